@@ -1,0 +1,125 @@
+# cgarods tests. Labels: cga (algebra unit tests), plugin (Bullet plugin), build (packaging:
+# installed-package consumer, precision ABI guard).
+enable_testing()
+
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# ---- cga_tests: tests/cga/*.cpp ---------------------------------------------------------------
+
+file(GLOB _cga_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cga/*.cpp)
+if(_cga_test_sources)
+    add_executable(cga_tests ${_cga_test_sources})
+    target_link_libraries(cga_tests PRIVATE cgarods::cga GTest::gtest_main Eigen3::Eigen)
+    cgarods_set_warnings(cga_tests)
+    cgarods_set_sanitizers(cga_tests)
+    gtest_discover_tests(cga_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cga)
+    # Every Gaalop script's SHA-256 must be in its generated header.
+    add_test(NAME cga_kernel_script_hashes
+        COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cga/check_kernel_hashes.cmake)
+    set_tests_properties(cga_kernel_script_hashes PROPERTIES LABELS cga)
+else()
+    message(STATUS "cgarods: tests/cga/*.cpp is empty, no cga_tests")
+endif()
+
+# ---- plugin_tests: tests/plugin/*.cpp ---------------------------------------------------------
+
+file(GLOB _plugin_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plugin/*.cpp)
+if(_plugin_test_sources)
+    add_executable(plugin_tests ${_plugin_test_sources})
+    target_link_libraries(plugin_tests PRIVATE cgarods::plugin GTest::gtest_main)
+    if(CGAROD_BULLET_DOUBLE)
+        target_compile_definitions(plugin_tests PRIVATE CGAROD_EXPECT_BULLET_DOUBLE=1)
+    else()
+        target_compile_definitions(plugin_tests PRIVATE CGAROD_EXPECT_BULLET_DOUBLE=0)
+    endif()
+    cgarods_set_warnings(plugin_tests)
+    cgarods_set_sanitizers(plugin_tests)
+    gtest_discover_tests(plugin_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS plugin)
+endif()
+
+# ---- Packaging tests (label build) ------------------------------------------------------------
+#
+# They install this build tree and build small projects against the installed package, so they
+# need the build to be complete (tools/test.sh runs ctest after the build) and only make sense
+# when cgarods is the top-level project (as a subproject the install would be the parent's).
+#
+# Fixtures order them: install_clean -> install_tree -> {install_consumer, abi_precision_*}.
+# The sub-builds use this build's generator, make program, compiler and configuration.
+
+if(NOT PROJECT_IS_TOP_LEVEL)
+    return()
+endif()
+
+set(_prefix "${PROJECT_BINARY_DIR}/install-test")
+set(_work "${CMAKE_CURRENT_BINARY_DIR}/package-tests")
+
+set(_sub_build_args
+    --build-generator "${CMAKE_GENERATOR}"
+    --build-makeprogram "${CMAKE_MAKE_PROGRAM}"
+    --build-config $<CONFIG>)
+if(CMAKE_GENERATOR_PLATFORM)
+    list(APPEND _sub_build_args --build-generator-platform "${CMAKE_GENERATOR_PLATFORM}")
+endif()
+if(CMAKE_GENERATOR_TOOLSET)
+    list(APPEND _sub_build_args --build-generator-toolset "${CMAKE_GENERATOR_TOOLSET}")
+endif()
+set(_sub_options
+    -DCMAKE_BUILD_TYPE=$<CONFIG>
+    -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+    -DCMAKE_PREFIX_PATH=${_prefix}
+    -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF)
+
+# Start from an empty prefix, so files removed from the project do not linger in the test.
+add_test(NAME install_clean
+    COMMAND ${CMAKE_COMMAND} -E rm -rf "${_prefix}" "${_work}")
+add_test(NAME install_tree
+    COMMAND ${CMAKE_COMMAND} --install "${PROJECT_BINARY_DIR}" --prefix "${_prefix}" --config $<CONFIG>)
+set_tests_properties(install_clean PROPERTIES LABELS build FIXTURES_SETUP cgarods_install_clean)
+set_tests_properties(install_tree PROPERTIES LABELS build
+    FIXTURES_REQUIRED cgarods_install_clean FIXTURES_SETUP cgarods_installed)
+
+# A plain find_package(cgarods) project: needs nothing but CMAKE_PREFIX_PATH.
+add_test(NAME install_consumer
+    COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test
+        "${CMAKE_CURRENT_SOURCE_DIR}/consumer" "${_work}/consumer"
+        ${_sub_build_args}
+        --build-options ${_sub_options} -DCGAROD_EXPECTED_PREFIX=${_prefix}
+        --test-command cgarods_consumer)
+set_tests_properties(install_consumer PROPERTIES LABELS build
+    FIXTURES_REQUIRED cgarods_installed TIMEOUT 600)
+
+# Precision ABI guard (see plugin/include/cgarods/config.h). The same consumer is built twice
+# against the installed package with the package's BT_USE_DOUBLE_PRECISION stripped and then set
+# explicitly: with the plugin's precision it must link and run (control), with the other one
+# the link must fail on the plugin's inline ABI namespace.
+if(CGAROD_BULLET_DOUBLE)
+    set(_other_precision OFF)
+    set(_other_namespace bt_f32)
+else()
+    set(_other_precision ON)
+    set(_other_namespace bt_f64)
+endif()
+
+add_test(NAME abi_precision_match
+    COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test
+        "${CMAKE_CURRENT_SOURCE_DIR}/plugin/abi_check" "${_work}/abi_match"
+        ${_sub_build_args}
+        --build-options ${_sub_options} -DABI_CHECK_DOUBLE=${CGAROD_BULLET_DOUBLE}
+        --test-command cgarods_abi_check)
+set_tests_properties(abi_precision_match PROPERTIES LABELS build
+    FIXTURES_REQUIRED cgarods_installed TIMEOUT 600)
+
+add_test(NAME abi_precision_mismatch
+    COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test
+        "${CMAKE_CURRENT_SOURCE_DIR}/plugin/abi_check" "${_work}/abi_mismatch"
+        ${_sub_build_args}
+        --build-options ${_sub_options} -DABI_CHECK_DOUBLE=${_other_precision}
+        --test-command cgarods_abi_check)
+# Passes only on the linker's complaint (GNU ld / gold: "undefined reference to", lld:
+# "undefined symbol:") about the other ABI namespace. The exit code is ignored, so a link
+# that succeeds (no message) or fails for another reason fails the test.
+set_tests_properties(abi_precision_mismatch PROPERTIES LABELS build
+    FIXTURES_REQUIRED cgarods_installed TIMEOUT 600
+    PASS_REGULAR_EXPRESSION "(undefined reference to|undefined symbol:) [^ ]*cgarods::${_other_namespace}::version\\(\\)")

@@ -1,0 +1,9 @@
+// Links only if this file and the plugin agree on BT_USE_DOUBLE_PRECISION.
+#include <cgarods/plugin.h>
+
+#include <cstdio>
+
+int main() {
+    std::printf("cgarods %s\n", cgarods::version());
+    return 0;
+}

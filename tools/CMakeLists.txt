@@ -1,0 +1,7 @@
+# Developer tools: benchmarks (not tests: they measure, they do not assert).
+
+find_package(benchmark REQUIRED)
+add_executable(cga_kernel_bench bench/kernel_bench.cpp)
+target_link_libraries(cga_kernel_bench PRIVATE cgarods::cga benchmark::benchmark Eigen3::Eigen)
+cgarods_set_warnings(cga_kernel_bench)
+cgarods_set_sanitizers(cga_kernel_bench)
