@@ -90,6 +90,16 @@ add_test(NAME install_consumer
 set_tests_properties(install_consumer PROPERTIES LABELS build
     FIXTURES_REQUIRED cgarods_installed TIMEOUT 600)
 
+# The embedding example of README.md, cut out of the README, built and run.
+add_test(NAME readme_example
+    COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test
+        "${CMAKE_CURRENT_SOURCE_DIR}/readme_example" "${_work}/readme_example"
+        ${_sub_build_args}
+        --build-options ${_sub_options} -DCGAROD_README=${PROJECT_SOURCE_DIR}/README.md
+        --test-command readme_example)
+set_tests_properties(readme_example PROPERTIES LABELS build
+    FIXTURES_REQUIRED cgarods_installed TIMEOUT 600)
+
 # Precision ABI guard (see plugin/include/cgarods/config.h). The same consumer is built twice
 # against the installed package with the package's BT_USE_DOUBLE_PRECISION stripped and then set
 # explicitly: with the plugin's precision it must link and run (control), with the other one

@@ -20,6 +20,7 @@ A typed input X is spelled X_field in the script (A_e12 is field e12 of A); a do
 spelled by its name. Gaalop exits 0 even on parse errors, so this tool checks its output itself.
 """
 import hashlib
+from fractions import Fraction
 import itertools
 import os
 import re
@@ -122,6 +123,157 @@ def run_gaalop(gaalop_home, script, workdir):
         return f.read()
 
 
+# --- Combining like terms ---------------------------------------------------------------------
+#
+# Gaalop (without Maxima) leaves products unsimplified: S e0 ~S comes out as
+# SO_1 * s + ... + s * (-e1inf) + ..., where SO_1 = -e1inf, i.e. the same product twice. The
+# post-processor expands each expression as a polynomial in its inputs (exact rational
+# coefficients), inlines intermediates that are a single term, and adds up like terms. Function
+# calls and divisions by non-constants are kept as opaque factors. This changes no value beyond
+# round-off; the kernel tests check every kernel against the reference algebra.
+
+_TOKEN = re.compile(r"\s*(?:(\d+\.\d*(?:[eE][-+]?\d+)?|\d+(?:[eE][-+]?\d+)?)|(\w+\[\d+\]|[A-Za-z_]\w*)|(.))")
+
+
+class _Parser:
+    def __init__(self, text, inline):
+        self.tokens = [m.groups() for m in _TOKEN.finditer(text) if any(m.groups())]
+        self.i = 0
+        self.inline = inline
+
+    def peek(self):
+        return self.tokens[self.i] if self.i < len(self.tokens) else (None, None, None)
+
+    def take(self, op=None):
+        t = self.peek()
+        if op is not None and t[2] != op:
+            raise RegenError(f"cannot parse Gaalop expression near token {self.i}: expected '{op}'")
+        self.i += 1
+        return t
+
+    def expr(self):
+        p = self.term()
+        while self.peek()[2] in ("+", "-"):
+            op = self.take()[2]
+            q = self.term()
+            p = _add(p, q if op == "+" else _scale(q, Fraction(-1)))
+        return p
+
+    def term(self):
+        p = self.unary()
+        while self.peek()[2] in ("*", "/"):
+            op = self.take()[2]
+            q = self.unary()
+            if op == "*":
+                p = _mul(p, q)
+            elif set(q) == {()}:
+                p = _scale(p, 1 / q[()])
+            else:
+                p = {(f"({_emit(p)}) / ({_emit(q)})",): Fraction(1)}
+        return p
+
+    def unary(self):
+        if self.peek()[2] == "-":
+            self.take()
+            return _scale(self.unary(), Fraction(-1))
+        if self.peek()[2] == "+":
+            self.take()
+            return self.unary()
+        return self.primary()
+
+    def primary(self):
+        num, name, op = self.take()
+        if num is not None:
+            return {(): Fraction(num)}
+        if name is not None:
+            if self.peek()[2] == "(":  # a function call: an opaque factor
+                self.take("(")
+                args = [self.expr()]
+                while self.peek()[2] == ",":
+                    self.take()
+                    args.append(self.expr())
+                self.take(")")
+                return {(f"{name}({', '.join(_emit(a) for a in args)})",): Fraction(1)}
+            return self.inline.get(name, {(name,): Fraction(1)})
+        if op == "(":
+            p = self.expr()
+            self.take(")")
+            return p
+        raise RegenError(f"cannot parse Gaalop expression: unexpected '{op}'")
+
+
+def _add(p, q):
+    r = dict(p)
+    for k, v in q.items():
+        r[k] = r.get(k, Fraction(0)) + v
+        if r[k] == 0:
+            del r[k]
+    return r
+
+
+def _scale(p, c):
+    return {k: v * c for k, v in p.items() if v * c != 0}
+
+
+def _mul(p, q):
+    r = {}
+    for k1, v1 in p.items():
+        for k2, v2 in q.items():
+            k = tuple(sorted(k1 + k2))
+            r[k] = r.get(k, Fraction(0)) + v1 * v2
+            if r[k] == 0:
+                del r[k]
+    return r
+
+
+def _number(c):
+    f = float(c)
+    if Fraction(f) != c:
+        raise RegenError(f"coefficient {c} is not exact in double precision")
+    return repr(f)
+
+
+def _emit(p):
+    """C++ text of a polynomial; a common |coefficient| is factored out."""
+    if not p:
+        return "0.0"
+    mags = {abs(v) for v in p.values()}
+    common = mags.pop() if len(mags) == 1 else Fraction(1)
+    parts = []
+    for k, v in p.items():
+        c = v / common
+        factors = list(k)
+        if abs(c) != 1 or not factors:
+            factors.insert(0, _number(abs(c)))
+        parts.append(("-" if c < 0 else "+", " * ".join(factors)))
+    text = ("-" if parts[0][0] == "-" else "") + parts[0][1]
+    for sign, t in parts[1:]:
+        text += f" {sign} {t}"
+    if common != 1:
+        text = f"{_number(common)} * ({text})" if len(parts) > 1 else f"{_number(common)} * {text}"
+    return text
+
+
+def simplify(assignments, outputs):
+    """assignments: [(var, idx, expr)] in order. Returns the same with expressions rewritten,
+    single-term intermediates inlined and intermediates nobody reads dropped."""
+    inline, polys = {}, []
+    for var, idx, expr in assignments:
+        p = _Parser(expr, inline).expr()
+        name = f"{var}[{idx}]"
+        if var not in outputs and len(p) <= 1:
+            inline[name] = p if p else {(): Fraction(0)}
+        polys.append((var, idx, p))
+    kept = [(v, i, p) for v, i, p in polys if v in outputs or f"{v}[{i}]" not in inline]
+    while True:  # drop intermediates no one reads
+        text = " ".join(_emit(p) for _, _, p in kept)
+        live = [(v, i, p) for v, i, p in kept if v in outputs or re.search(rf"\b{v}\[{i}\]", text)]
+        if len(live) == len(kept):
+            break
+        kept = live
+    return [(v, i, _emit(p)) for v, i, p in kept]
+
+
 def translate(path, iface, code):
     """Turn Gaalop's C function into the body of a typed inline function."""
     m = re.search(r"void\s+\w+\s*\(([^)]*)\)\s*\{(.*)\}", code, re.S)
@@ -151,7 +303,7 @@ def translate(path, iface, code):
         expr = re.sub(r"\b[A-Za-z_]\w*\b", lambda mm: names.get(mm.group(0), mm.group(0)), expr)
         return expr
 
-    lines, assigned = [], {}
+    assignments, blades_of = [], {}
     for raw in body.splitlines():
         raw = raw.strip()
         if not raw or re.match(r"(float|double)\s+\w+\[32\]\s*=", raw):
@@ -167,10 +319,15 @@ def translate(path, iface, code):
             raise RegenError(f"{path}: blade {idx} is {blade} in Gaalop's output, {BLADES[idx]} here")
         # References to blades never assigned are zero in Gaalop's zero-initialised arrays.
         for ref in re.findall(r"\b(\w+)\[(\d+)\]", expr):
-            if (ref[0], int(ref[1])) not in assigned:
+            if (ref[0], int(ref[1])) not in blades_of:
                 expr = expr.replace(f"{ref[0]}[{ref[1]}]", "0.0")
+        blades_of[(var, idx)] = blade
+        assignments.append((var, idx, expr))
+
+    lines, assigned = [], {}
+    for var, idx, expr in simplify(assignments, {out_name}):
         assigned[(var, idx)] = True
-        lines.append(f"    const double {var}_{idx} = {rewrite(expr)};  // {blade}")
+        lines.append(f"    const double {var}_{idx} = {rewrite(expr)};  // {blades_of[(var, idx)]}")
 
     if out_type == "double":
         lines.append(f"    return {out_name}_0;" if (out_name, 0) in assigned else "    return 0.0;")
@@ -251,6 +408,8 @@ def main(argv):
     failed = []
     with tempfile.TemporaryDirectory() as work:
         for script in scripts:
+            if not os.path.exists(script) and os.path.exists(os.path.join(SCRIPTS, script)):
+                script = os.path.join(SCRIPTS, script)  # a bare name: one of gaalop_scripts/
             script = os.path.abspath(script)
             name = os.path.splitext(os.path.basename(script))[0] + ".h"
             target = os.path.join(OUT_DIR, name)

@@ -29,9 +29,10 @@ TEST(Kernels, PointFromCoordinates) {
 }
 
 TEST(Kernels, ApplyMotorToPoint) {
+    // The kernel is for unit motors (it uses R ~R = 1): random rotations and translations.
     Random rnd(11);
     for (int i = 0; i < kTrials; ++i) {
-        const Motor M = (i % 2) ? rnd.motor() : rnd.any<Motor>();
+        const Motor M = rnd.motor(i % 2 ? 2.0 : 20.0);
         const Vec3 x = rnd.vec3(3);
         const Multivector ref = euclideanPart(sandwich(mv(M), mv(point(x))));
         ASSERT_LT(relDiff(mv(kernels::applyMotorToPoint(M, x)), ref), kTol);
@@ -50,7 +51,7 @@ TEST(Kernels, ComposeMotors) {
 TEST(Kernels, ScrewLocation) {
     Random rnd(13);
     for (int i = 0; i < kTrials; ++i) {
-        const Motor S = (i % 2) ? rnd.motor() : rnd.any<Motor>();
+        const Motor S = (i % 2) ? rnd.motor() : rnd.any<Motor>();  // exact for any motor
         const Multivector ref = euclideanPart(sandwich(mv(S), kE0));  // eq. (19)
         ASSERT_LT(relDiff(mv(kernels::screwLocation(S)), ref), kTol);
     }

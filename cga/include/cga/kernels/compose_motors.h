@@ -21,14 +21,14 @@ namespace cga::kernels {
 
 /// the motor product C = A B (apply B first, then A)
 inline Motor composeMotors(const Motor& A, const Motor& B) {
-    const double C_0 = A.s * B.s + (-(A.e12 * B.e12)) + (-(A.e13 * B.e13)) + (-(A.e23 * B.e23));  // 1
-    const double C_6 = A.s * B.e12 + A.e12 * B.s + (-(A.e13 * B.e23)) + A.e23 * B.e13;  // e1^e2
-    const double C_7 = A.s * B.e13 + A.e12 * B.e23 + A.e13 * B.s + (-(A.e23 * B.e12));  // e1^e3
-    const double C_8 = A.s * B.e1inf + A.e12 * B.e2inf + A.e13 * B.e3inf + A.e1inf * B.s + (-(A.e23 * B.e123inf)) + (-(A.e2inf * B.e12)) + (-(A.e3inf * B.e13)) + (-(A.e123inf * B.e23));  // e1^einf
-    const double C_10 = A.s * B.e23 + (-(A.e12 * B.e13)) + A.e13 * B.e12 + A.e23 * B.s;  // e2^e3
-    const double C_11 = A.s * B.e2inf + (-(A.e12 * B.e1inf)) + A.e13 * B.e123inf + A.e1inf * B.e12 + A.e23 * B.e3inf + A.e2inf * B.s + (-(A.e3inf * B.e23)) + A.e123inf * B.e13;  // e2^einf
-    const double C_13 = A.s * B.e3inf + (-(A.e12 * B.e123inf)) + (-(A.e13 * B.e1inf)) + A.e1inf * B.e13 + (-(A.e23 * B.e2inf)) + A.e2inf * B.e23 + A.e3inf * B.s + (-(A.e123inf * B.e12));  // e3^einf
-    const double C_26 = A.s * B.e123inf + A.e12 * B.e3inf + (-(A.e13 * B.e2inf)) + A.e1inf * B.e23 + A.e23 * B.e1inf + (-(A.e2inf * B.e13)) + A.e3inf * B.e12 + A.e123inf * B.s;  // e1^e2^e3^einf
+    const double C_0 = A.s * B.s - A.e12 * B.e12 - A.e13 * B.e13 - A.e23 * B.e23;  // 1
+    const double C_6 = A.s * B.e12 + A.e12 * B.s - A.e13 * B.e23 + A.e23 * B.e13;  // e1^e2
+    const double C_7 = A.s * B.e13 + A.e12 * B.e23 + A.e13 * B.s - A.e23 * B.e12;  // e1^e3
+    const double C_8 = A.s * B.e1inf + A.e12 * B.e2inf + A.e13 * B.e3inf + A.e1inf * B.s - A.e23 * B.e123inf - A.e2inf * B.e12 - A.e3inf * B.e13 - A.e123inf * B.e23;  // e1^einf
+    const double C_10 = A.s * B.e23 - A.e12 * B.e13 + A.e13 * B.e12 + A.e23 * B.s;  // e2^e3
+    const double C_11 = A.s * B.e2inf - A.e12 * B.e1inf + A.e13 * B.e123inf + A.e1inf * B.e12 + A.e23 * B.e3inf + A.e2inf * B.s - A.e3inf * B.e23 + A.e123inf * B.e13;  // e2^einf
+    const double C_13 = A.s * B.e3inf - A.e12 * B.e123inf - A.e13 * B.e1inf + A.e1inf * B.e13 - A.e23 * B.e2inf + A.e2inf * B.e23 + A.e3inf * B.s - A.e123inf * B.e12;  // e3^einf
+    const double C_26 = A.s * B.e123inf + A.e12 * B.e3inf - A.e13 * B.e2inf + A.e1inf * B.e23 + A.e23 * B.e1inf - A.e2inf * B.e13 + A.e3inf * B.e12 + A.e123inf * B.s;  // e1^e2^e3^einf
     Motor C;
     C.s = C_0;
     C.e12 = C_6;

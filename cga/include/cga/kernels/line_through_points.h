@@ -21,18 +21,18 @@ namespace cga::kernels {
 
 /// the OPNS line L* = A ^ B ^ einf through two points (Table 1)
 inline LineOpns lineThroughPoints(const Point& A, const Point& B) {
-    const double AB_6 = A.e1 * B.e2 + (-(A.e2 * B.e1));  // e1^e2
-    const double AB_7 = A.e1 * B.e3 + (-(A.e3 * B.e1));  // e1^e3
-    const double AB_9 = A.e1 * B.e0 + (-(A.e0 * B.e1));  // e1^e0
-    const double AB_10 = A.e2 * B.e3 + (-(A.e3 * B.e2));  // e2^e3
-    const double AB_12 = A.e2 * B.e0 + (-(A.e0 * B.e2));  // e2^e0
-    const double AB_14 = A.e3 * B.e0 + (-(A.e0 * B.e3));  // e3^e0
+    const double AB_6 = A.e1 * B.e2 - A.e2 * B.e1;  // e1^e2
+    const double AB_7 = A.e1 * B.e3 - A.e3 * B.e1;  // e1^e3
+    const double AB_9 = A.e1 * B.e0 - A.e0 * B.e1;  // e1^e0
+    const double AB_10 = A.e2 * B.e3 - A.e3 * B.e2;  // e2^e3
+    const double AB_12 = A.e2 * B.e0 - A.e0 * B.e2;  // e2^e0
+    const double AB_14 = A.e3 * B.e0 - A.e0 * B.e3;  // e3^e0
     const double L_17 = AB_6;  // e1^e2^einf
     const double L_19 = AB_7;  // e1^e3^einf
-    const double L_21 = (-AB_9);  // e1^einf^e0
+    const double L_21 = -AB_9;  // e1^einf^e0
     const double L_22 = AB_10;  // e2^e3^einf
-    const double L_24 = (-AB_12);  // e2^einf^e0
-    const double L_25 = (-AB_14);  // e3^einf^e0
+    const double L_24 = -AB_12;  // e2^einf^e0
+    const double L_25 = -AB_14;  // e3^einf^e0
     LineOpns L;
     L.e12inf = L_17;
     L.e13inf = L_19;

@@ -24,23 +24,15 @@ namespace cga::kernels {
 
 /// the closed-form exponential of a twist-shaped bivector B = BE + BI, BE Euclidean
 inline Motor motorExp(const Twist& B, double c, double sc, double k) {
-    const double BB_26 = B.e12 * B.e3inf + (-(B.e13 * B.e2inf)) + B.e1inf * B.e23 + B.e23 * B.e1inf + (-(B.e2inf * B.e13)) + B.e3inf * B.e12;  // e1^e2^e3^einf
-    const double H_26 = BB_26 / 2.0;  // e1^e2^e3^einf
-    const double F_6 = k * B.e12;  // e1^e2
-    const double F_7 = k * B.e13;  // e1^e3
-    const double F_10 = k * B.e23;  // e2^e3
-    const double G_8 = (-(F_10 * H_26));  // e1^einf
-    const double G_11 = F_7 * H_26;  // e2^einf
-    const double G_13 = (-(F_6 * H_26));  // e3^einf
-    const double G_26 = sc * H_26;  // e1^e2^e3^einf
+    const double BB_26 = 2.0 * (B.e12 * B.e3inf - B.e13 * B.e2inf + B.e1inf * B.e23);  // e1^e2^e3^einf
     const double M_0 = c;  // 1
-    const double M_6 = sc * B.e12;  // e1^e2
-    const double M_7 = sc * B.e13;  // e1^e3
-    const double M_8 = sc * B.e1inf + G_8;  // e1^einf
-    const double M_10 = sc * B.e23;  // e2^e3
-    const double M_11 = sc * B.e2inf + G_11;  // e2^einf
-    const double M_13 = sc * B.e3inf + G_13;  // e3^einf
-    const double M_26 = G_26;  // e1^e2^e3^einf
+    const double M_6 = B.e12 * sc;  // e1^e2
+    const double M_7 = B.e13 * sc;  // e1^e3
+    const double M_8 = B.e1inf * sc - 0.5 * BB_26 * B.e23 * k;  // e1^einf
+    const double M_10 = B.e23 * sc;  // e2^e3
+    const double M_11 = B.e2inf * sc + 0.5 * BB_26 * B.e13 * k;  // e2^einf
+    const double M_13 = B.e3inf * sc - 0.5 * BB_26 * B.e12 * k;  // e3^einf
+    const double M_26 = 0.5 * BB_26 * sc;  // e1^e2^e3^einf
     Motor M;
     M.s = M_0;
     M.e12 = M_6;

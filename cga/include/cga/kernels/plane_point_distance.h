@@ -21,7 +21,7 @@ namespace cga::kernels {
 
 /// pi . P (eq. 19): the signed distance x . n - d of a normalised point from a plane
 inline double planePointDistance(const Plane& pl, const Point& P) {
-    const double d_0 = pl.e1 * P.e1 + pl.e2 * P.e2 + pl.e3 * P.e3 + (-(pl.einf * P.e0));  // 1
+    const double d_0 = P.e1 * pl.e1 + P.e2 * pl.e2 + P.e3 * pl.e3 - P.e0 * pl.einf;  // 1
     return d_0;
 }
 

@@ -23,7 +23,7 @@ inline Point pointFromCoordinates(const Vec3& x) {
     const double P_1 = x.x;  // e1
     const double P_2 = x.y;  // e2
     const double P_3 = x.z;  // e3
-    const double P_4 = (x.x * x.x + x.y * x.y + x.z * x.z) / 2.0;  // einf
+    const double P_4 = 0.5 * (x.x * x.x + x.y * x.y + x.z * x.z);  // einf
     const double P_5 = 1.0;  // e0
     Point P;
     P.e1 = P_1;

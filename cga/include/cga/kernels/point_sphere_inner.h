@@ -20,7 +20,7 @@ namespace cga::kernels {
 
 /// P . S = 1/2 (r^2 - |x - c|^2) for a normalised point and sphere (positive inside)
 inline double pointSphereInner(const Point& P, const Sphere& S) {
-    const double d_0 = P.e1 * S.e1 + P.e2 * S.e2 + P.e3 * S.e3 + (-(P.einf * S.e0)) + (-(P.e0 * S.einf));  // 1
+    const double d_0 = P.e1 * S.e1 + P.e2 * S.e2 + P.e3 * S.e3 - P.einf * S.e0 - P.e0 * S.einf;  // 1
     return d_0;
 }
 

@@ -20,13 +20,9 @@ namespace cga::kernels {
 
 /// the Euclidean part of the location S e0 ~S of a unit screw S (eq. 19)
 inline Vec3 screwLocation(const Motor& S) {
-    const double SO_1 = (-S.e1inf);  // e1
-    const double SO_2 = (-S.e2inf);  // e2
-    const double SO_3 = (-S.e3inf);  // e3
-    const double SO_16 = (-S.e123inf);  // e1^e2^e3
-    const double X_1 = SO_1 * S.s + (-(SO_2 * (-S.e12))) + (-(SO_3 * (-S.e13))) + S.s * (-S.e1inf) + (-(SO_16 * (-S.e23))) + S.e12 * (-S.e2inf) + S.e13 * (-S.e3inf) + (-(S.e23 * S.e123inf));  // e1
-    const double X_2 = SO_1 * (-S.e12) + SO_2 * S.s + (-(SO_3 * (-S.e23))) + S.s * (-S.e2inf) + SO_16 * (-S.e13) + (-(S.e12 * (-S.e1inf))) + S.e13 * S.e123inf + S.e23 * (-S.e3inf);  // e2
-    const double X_3 = SO_1 * (-S.e13) + SO_2 * (-S.e23) + SO_3 * S.s + S.s * (-S.e3inf) + (-(SO_16 * (-S.e12))) + (-(S.e12 * S.e123inf)) + (-(S.e13 * (-S.e1inf))) + (-(S.e23 * (-S.e2inf)));  // e3
+    const double X_1 = 2.0 * (-S.e1inf * S.s - S.e12 * S.e2inf - S.e13 * S.e3inf - S.e123inf * S.e23);  // e1
+    const double X_2 = 2.0 * (S.e12 * S.e1inf - S.e2inf * S.s - S.e23 * S.e3inf + S.e123inf * S.e13);  // e2
+    const double X_3 = 2.0 * (S.e13 * S.e1inf + S.e23 * S.e2inf - S.e3inf * S.s - S.e12 * S.e123inf);  // e3
     Vec3 X;
     X.x = X_1;
     X.y = X_2;

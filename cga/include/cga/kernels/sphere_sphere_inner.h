@@ -20,7 +20,7 @@ namespace cga::kernels {
 
 /// S1 . S2 = 1/2 (r1^2 + r2^2 - |c1 - c2|^2) for normalised spheres
 inline double sphereSphereInner(const Sphere& S1, const Sphere& S2) {
-    const double d_0 = S1.e1 * S2.e1 + S1.e2 * S2.e2 + S1.e3 * S2.e3 + (-(S1.einf * S2.e0)) + (-(S1.e0 * S2.einf));  // 1
+    const double d_0 = S1.e1 * S2.e1 + S1.e2 * S2.e2 + S1.e3 * S2.e3 - S1.einf * S2.e0 - S1.e0 * S2.einf;  // 1
     return d_0;
 }
 

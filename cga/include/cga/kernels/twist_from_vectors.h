@@ -22,13 +22,12 @@ namespace cga::kernels {
 
 /// the twist bivector T = -(i w + v einf) (eq. 7, with v einf = v ^ einf) from the
 inline Twist twistFromVectors(const Vec3& w, const Vec3& v) {
-    const double IW_7 = (-w.y);  // e1^e3
-    const double T_6 = (-w.z);  // e1^e2
-    const double T_7 = (-IW_7);  // e1^e3
-    const double T_8 = (-v.x);  // e1^einf
-    const double T_10 = (-w.x);  // e2^e3
-    const double T_11 = (-v.y);  // e2^einf
-    const double T_13 = (-v.z);  // e3^einf
+    const double T_6 = -w.z;  // e1^e2
+    const double T_7 = w.y;  // e1^e3
+    const double T_8 = -v.x;  // e1^einf
+    const double T_10 = -w.x;  // e2^e3
+    const double T_11 = -v.y;  // e2^einf
+    const double T_13 = -v.z;  // e3^einf
     Twist T;
     T.e12 = T_6;
     T.e13 = T_7;

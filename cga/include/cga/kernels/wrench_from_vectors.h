@@ -22,16 +22,12 @@ namespace cga::kernels {
 
 /// the wrench bivector W = i tau + e0 f (eq. 9) from the torque tau and the force f
 inline Wrench wrenchFromVectors(const Vec3& tau, const Vec3& f) {
-    const double IT_7 = (-tau.y);  // e1^e3
-    const double EF_9 = (-f.x);  // e1^e0
-    const double EF_12 = (-f.y);  // e2^e0
-    const double EF_14 = (-f.z);  // e3^e0
     const double W_6 = tau.z;  // e1^e2
-    const double W_7 = IT_7;  // e1^e3
-    const double W_9 = EF_9;  // e1^e0
+    const double W_7 = -tau.y;  // e1^e3
+    const double W_9 = -f.x;  // e1^e0
     const double W_10 = tau.x;  // e2^e3
-    const double W_12 = EF_12;  // e2^e0
-    const double W_14 = EF_14;  // e3^e0
+    const double W_12 = -f.y;  // e2^e0
+    const double W_14 = -f.z;  // e3^e0
     Wrench W;
     W.e12 = W_6;
     W.e13 = W_7;
