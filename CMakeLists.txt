@@ -99,14 +99,14 @@ set(CGAROD_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/cgarods"
     CACHE STRING "Where to install cgarodsConfig.cmake, relative to the prefix")
 mark_as_advanced(CGAROD_INSTALL_CMAKEDIR)
 
-install(TARGETS cgarods_cga cgarods_plugin
+install(TARGETS cgarods_cga cgarods_rod cgarods_plugin
     EXPORT cgarodsTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Whole directories, so headers added later are installed without touching this file.
-install(DIRECTORY cga/include/cga plugin/include/cgarods
+install(DIRECTORY cga/include/cga plugin/include/cgarods plugin/rod/include/cgarods
     DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
     FILES_MATCHING PATTERN "*.h" PATTERN "*.hpp" PATTERN "*.inl")
 

@@ -42,3 +42,23 @@ function(cgarods_set_sanitizers target)
         target_link_options(${target} PUBLIC ${CGAROD_SANITIZE_FLAGS})
     endif()
 endfunction()
+
+# cgarods_add_library(NAME SOURCES...): the library cgarods_NAME with its alias cgarods::NAME,
+# public headers in ./include, C++17, our warnings and sanitizers. Every cgarods library is made
+# this way, so they install and export alike.
+function(cgarods_add_library name)
+    add_library(cgarods_${name} ${ARGN})
+    add_library(cgarods::${name} ALIAS cgarods_${name})
+    set_target_properties(cgarods_${name} PROPERTIES
+        EXPORT_NAME ${name}
+        VERSION ${PROJECT_VERSION}
+        SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
+        # Lets the static archive go into a consumer's shared library.
+        POSITION_INDEPENDENT_CODE ON)
+    target_include_directories(cgarods_${name} PUBLIC
+        $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+        $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+    target_compile_features(cgarods_${name} PUBLIC cxx_std_17)
+    cgarods_set_warnings(cgarods_${name})
+    cgarods_set_sanitizers(cgarods_${name})
+endfunction()

@@ -39,6 +39,19 @@ if(_plugin_test_sources)
     gtest_discover_tests(plugin_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS plugin)
 endif()
 
+# ---- rod_tests: tests/plugin/rod/*.cpp (label fem) ------------------------------------------
+
+file(GLOB _rod_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plugin/rod/*.cpp)
+if(_rod_test_sources)
+    add_executable(rod_tests ${_rod_test_sources})
+    target_link_libraries(rod_tests PRIVATE cgarods::rod GTest::gtest_main)
+    # Tests write scratch files (TetGen meshes) here.
+    target_compile_definitions(rod_tests PRIVATE CGAROD_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/rod_tmp")
+    cgarods_set_warnings(rod_tests)
+    cgarods_set_sanitizers(rod_tests)
+    gtest_discover_tests(rod_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS fem)
+endif()
+
 # ---- Packaging tests (label build) ------------------------------------------------------------
 #
 # They install this build tree and build small projects against the installed package, so they

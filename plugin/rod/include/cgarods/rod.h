@@ -1,0 +1,259 @@
+// An elastic rod (paper, section 4): a tetrahedral mesh under real-time linear FEM whose nodes
+// are located by CGA screws, moved by twists and pushed by wrenches, integrated by Iterated
+// Commutators (eqs. 10-12), their Verlet variant (eqs. 16-18) or linearised backward Euler.
+//
+// Settings apart from state (as Jolt does): RodSettings holds what many rods can share, built
+// and validated once (mesh, material, integrator, the assembled K and the masses); a Rod holds
+// one rod's live state. Units are SI throughout.
+//
+// Frames. A node's screw S carries its location S e0 ~S and a frame; its twist is in that body
+// frame, as eq. (11) S(t+dt) = S(t) exp(1/2 T dt) requires. Forces, velocities and positions
+// that the API takes or returns are in the world frame.
+//
+// Limitations (stated, not hidden): the linear model of the paper is not rotation invariant, so
+// a rod turned far from its rest orientation feels spurious forces (stiffness warping fixes
+// that); the implicit integrator treats contact forces explicitly.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCholesky>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cga/elements.h"
+#include "cgarods/fem.h"
+#include "cgarods/material.h"
+#include "cgarods/mesh.h"
+
+namespace cgarods {
+
+/// Time integration scheme of a rod.
+enum class Integrator {
+    /// Iterated Commutators, eqs. (10)-(12): first order. The screw is moved with the updated
+    /// twist (symplectic Euler): with T(t), as eq. (11) is written, the scheme is forward Euler,
+    /// which gains energy at every step in an undamped elastic body.
+    ExplicitIC,
+    /// The Verlet variant, eqs. (16)-(18): second order, one force evaluation per step.
+    VerletIC,
+    /// Linearised backward Euler: (M + dt C + dt^2 K) v+ = M v + dt f, factorised once and reused
+    /// while dt and the constraints do not change. Stable at any step; damps.
+    Implicit,
+};
+
+/// What many rods can share: rest mesh, material, integrator, and what is computed from them.
+class RodSettings {
+public:
+    /// Validates the mesh (throws MeshError naming the element or node), assembles the global
+    /// stiffness K once and lumps the masses.
+    RodSettings(TetMesh mesh, const Material& material, Integrator integrator = Integrator::VerletIC);
+
+    const TetMesh& mesh() const { return m_mesh; }
+    const Material& material() const { return m_material; }
+    Integrator integrator() const { return m_integrator; }
+    /// The global stiffness K (3n x 3n) in the rest frame of the mesh.
+    const StiffnessMatrix& stiffness() const { return m_stiffness; }
+    /// Lumped node masses in kg (all > 0).
+    const std::vector<double>& masses() const { return m_masses; }
+    /// Total mass in kg.
+    double totalMass() const { return m_totalMass; }
+    /// The outward boundary faces of the mesh (for contact, drawing, collision spheres).
+    const std::vector<FaceNodes>& boundaryFaces() const { return m_boundaryFaces; }
+    /// Largest angular frequency of the free, undamped rod, sqrt(lambda_max(M^-1 K)) in rad/s,
+    /// by power iteration (within 1%).
+    double maxAngularFrequency() const { return m_omegaMax; }
+
+private:
+    TetMesh m_mesh;
+    Material m_material;
+    Integrator m_integrator;
+    StiffnessMatrix m_stiffness;
+    std::vector<double> m_masses;
+    double m_totalMass = 0;
+    std::vector<FaceNodes> m_boundaryFaces;
+    double m_omegaMax = 0;
+};
+
+/// Penalty contact with planes (section 4.2): a node closer to a plane than `threshold` gets the
+/// force n eps k of eq. (20), eps = threshold - distance, plus damping and Coulomb friction.
+struct ContactSettings {
+    /// Hardness k in N/m per node, > 0 (eq. 20). The critical time step shrinks with it:
+    /// sqrt(k / m_node) adds to the highest frequency.
+    double hardness = 1e4;
+    /// Normal and tangential damping in N s/m per node, >= 0.
+    double damping = 10.0;
+    /// Coulomb friction coefficient, >= 0. A node sticks (a tangential spring of stiffness
+    /// `hardness` to where it first touched) until the spring force exceeds friction * normal force.
+    double friction = 0.5;
+    /// Distance in m at which contact begins, >= 0 (the paper's threshold). Usually 0.
+    double threshold = 0.0;
+};
+
+/// Per-step figures of a rod.
+struct RodDiagnostics {
+    double time = 0;              ///< simulated time in s
+    double kineticEnergy = 0;     ///< J: 1/2 m v^2 + 1/2 w^2 (identity inertia, eq. 13)
+    double elasticEnergy = 0;     ///< J: 1/2 u^T K u
+    double potentialEnergy = 0;   ///< J: gravity (zero at the origin) plus contact springs
+    double energyBudget = 0;      ///< J: initial energy plus the work of loads and drives since
+    double maxDisplacement = 0;   ///< m: largest |x - x0|
+    double maxPenetration = 0;    ///< m: deepest contact, threshold - distance
+    int contacts = 0;             ///< nodes touching a plane
+    /// Total energy in J.
+    double totalEnergy() const { return kineticEnergy + elasticEnergy + potentialEnergy; }
+};
+
+/// What one step did.
+struct StepReport {
+    /// False when the rod is (or became) unstable: it is then stopped in an error state with the
+    /// last finite state kept, and `message` says why.
+    bool ok = true;
+    /// The step exceeded the explicit critical time step (explicit integrators only).
+    bool exceededCriticalStep = false;
+    std::string message;
+};
+
+/// One elastic rod: live state on shared settings.
+class Rod {
+public:
+    /// A rod at rest in its mesh's shape, placed by `placement` (turned and moved as a whole,
+    /// rest shape included: section 5.1).
+    explicit Rod(std::shared_ptr<const RodSettings> settings, const cga::Motor& placement = cga::Motor{});
+
+    const RodSettings& settings() const { return *m_settings; }
+    int nodeCount() const { return static_cast<int>(m_screws.size()); }
+
+    // --- State ---------------------------------------------------------------------------
+
+    /// Screw (motor) of a node: its location S e0 ~S and frame. Transient: do not store.
+    const cga::Motor& screw(int node) const { return m_screws[static_cast<size_t>(node)]; }
+    /// Twist of a node, in its body frame.
+    const cga::Twist& twist(int node) const { return m_twists[static_cast<size_t>(node)]; }
+    /// Position of a node (world, m).
+    const cga::Vec3& position(int node) const { return m_positions[static_cast<size_t>(node)]; }
+    /// All node positions (world, m). Transient: do not store.
+    const std::vector<cga::Vec3>& positions() const { return m_positions; }
+    /// Rest position of a node (world, m): the mesh placed by the placement motor.
+    const cga::Vec3& restPosition(int node) const { return m_restPositions[static_cast<size_t>(node)]; }
+    /// Linear velocity of a node (world, m/s).
+    cga::Vec3 velocity(int node) const;
+    /// Sets every free node's linear velocity (world, m/s); angular velocities are zeroed.
+    void setVelocity(const cga::Vec3& v);
+    /// Turns and moves nodes (all when `nodes` is empty) by a motor: S <- M S. The rest shape
+    /// stays: this deforms the rod, or, applied to all nodes, moves it rigidly (then the linear
+    /// model's spurious rotation forces appear).
+    void applyMotor(const cga::Motor& M, const std::vector<int>& nodes = {});
+
+    // --- Boundary conditions and loads ----------------------------------------------------
+
+    /// Gravity in m/s^2 (world). Usually (0, 0, -9.81); zero by default.
+    void setGravity(const cga::Vec3& g);
+    /// Fixes nodes where they are now.
+    void pin(const std::vector<int>& nodes);
+    /// Drives nodes kinematically: their screws follow S(t) = motion(t) S(t0), with t the time
+    /// since this call (motion(0) should be the identity). A clamp turning about any axis, a
+    /// screw motion. Returns the group's index.
+    int drive(const std::vector<int>& nodes, std::function<cga::Motor(double t)> motion);
+    /// External wrench on a node (world frame, torque about the node), held until cleared.
+    void setExternalWrench(int node, const cga::Wrench& W);
+    /// External wrench on a set of nodes (a rod's end, a face): W = i tau + e0 f with the torque
+    /// about the world origin, spread over the nodes as forces whose resultant is f and whose
+    /// moment about the origin is tau (the physical way to twist a rod: a single node has no
+    /// extent). Replaces the nodes' wrenches; held until cleared. Throws if the torque has a part
+    /// about a line the nodes all lie on.
+    void setExternalWrench(const std::vector<int>& nodes, const cga::Wrench& W);
+    /// The external force on a node (world, N).
+    const cga::Vec3& externalForce(int node) const { return m_externalForces[static_cast<size_t>(node)]; }
+    /// Removes every external wrench.
+    void clearExternalWrenches();
+
+    // --- Contact --------------------------------------------------------------------------
+
+    /// Adds a plane the rod collides with (normalised, IPNS n + d einf). Returns its index.
+    int addPlane(const cga::Plane& plane);
+    /// Contact settings for all planes. Throws std::invalid_argument naming a bad field.
+    void setContact(const ContactSettings& contact);
+
+    // --- Stepping -------------------------------------------------------------------------
+
+    /// The explicit critical time step 2/omega_max (reduced by stiffness-proportional damping,
+    /// and by the contact hardness when planes are present), in s. Stepping an explicit rod
+    /// past it is reported in StepReport::exceededCriticalStep.
+    double criticalTimeStep() const;
+    /// Advances the rod by dt (s, > 0 and finite, else std::invalid_argument).
+    StepReport step(double dt);
+    /// True when the rod stopped in an error state; step() then does nothing.
+    bool failed() const { return !m_error.empty(); }
+    /// Why the rod stopped, or empty.
+    const std::string& error() const { return m_error; }
+    /// Figures of the last step (or of the initial state). Transient: do not store.
+    const RodDiagnostics& diagnostics() const { return m_diagnostics; }
+
+private:
+    struct Drive {
+        std::vector<int> nodes;
+        std::vector<cga::Motor> start;  // screws when the drive began
+        std::function<cga::Motor(double)> motion;
+        double startTime;
+    };
+
+    void computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
+                       std::vector<cga::Vec3>& force, bool updateAnchors);
+    void bodyAcceleration(int node, const cga::Vec3& force, const cga::Twist& V, cga::Twist& acceleration) const;
+    void advanceDrives(double t, double dt);
+    void stepExplicit(double dt, bool verlet);
+    void stepImplicit(double dt);
+    void updateDiagnostics(double dt);
+    void refreshPositions();
+    bool checkState(std::string& why) const;
+    void markConstraintsChanged();
+
+    std::shared_ptr<const RodSettings> m_settings;
+    cga::Rotor m_placementRotor;
+    bool m_placementTurns = false;
+
+    // Live state: screws, body twists, and what is derived from them each step.
+    std::vector<cga::Motor> m_screws;
+    std::vector<cga::Twist> m_twists;
+    std::vector<cga::Vec3> m_positions, m_velocities;  // world
+    std::vector<cga::Vec3> m_restPositions;            // world
+    std::vector<cga::Twist> m_accelerations;           // body, for the Verlet half step
+    bool m_accelerationsValid = false;
+    double m_time = 0;
+
+    // Boundary conditions and loads.
+    std::vector<char> m_fixed;  // 1 for pinned and driven nodes
+    std::vector<int> m_freeNodes;
+    std::vector<Drive> m_drives;
+    std::vector<cga::Vec3> m_externalForces, m_externalTorques;
+    bool m_hasExternalWrenches = false;
+    cga::Vec3 m_gravity{0, 0, 0};
+
+    // Contact.
+    std::vector<cga::Plane> m_planes;
+    ContactSettings m_contact;
+    std::vector<std::vector<cga::Vec3>> m_anchors;  // per plane, per node
+    std::vector<std::vector<char>> m_anchored;
+    double m_contactEnergy = 0, m_maxPenetration = 0;
+    int m_contactCount = 0;
+
+    // Work buffers, kept to avoid allocation in step().
+    Eigen::VectorXd m_u, m_Ku, m_rhs;
+    Eigen::MatrixXd m_uv, m_Kuv;
+    std::vector<cga::Vec3> m_forces;
+    std::vector<cga::Motor> m_savedScrews;
+    std::vector<cga::Twist> m_savedTwists;
+    double m_drivePower = 0, m_loadPower = 0, m_fixedKinetic = 0;
+
+    // Implicit solver: factorisation of A = (1 + dt alpha) M + (dt beta + dt^2) K over free DOFs.
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> m_solver;
+    double m_solverDt = 0;
+    bool m_solverValid = false;
+    std::vector<int> m_freeDof;  // node -> first free DOF or -1
+
+    RodDiagnostics m_diagnostics;
+    std::string m_error;
+};
+
+}  // namespace cgarods
