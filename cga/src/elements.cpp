@@ -233,14 +233,8 @@ Motor screwMotion(const Vec3& pointOnAxis, const Vec3& axis, double angle, doubl
     return toMotor(translator(pointOnAxis + slide * n)) * toMotor(R) * toMotor(translator(-pointOnAxis));
 }
 
-Motor reverse(const Motor& M) { return {M.s, -M.e12, -M.e13, -M.e23, -M.e1inf, -M.e2inf, -M.e3inf, M.e123inf}; }
 
-double normSquared(const Motor& M) { return M.s * M.s + M.e12 * M.e12 + M.e13 * M.e13 + M.e23 * M.e23; }
 
-bool isFinite(const Motor& M) {
-    return std::isfinite(M.s) && std::isfinite(M.e12) && std::isfinite(M.e13) && std::isfinite(M.e23) &&
-           std::isfinite(M.e1inf) && std::isfinite(M.e2inf) && std::isfinite(M.e3inf) && std::isfinite(M.e123inf);
-}
 
 Motor normalised(const Motor& M) {
     if (!isFinite(M)) throw std::invalid_argument("cga::normalised: motor is not finite");
@@ -262,7 +256,6 @@ Motor normalised(const Motor& M) {
             inv * (M.e123inf + beta * M.s)};
 }
 
-Rotor rotorPart(const Motor& M) { return {M.s, M.e12, M.e13, M.e23}; }
 Vec3 translationPart(const Motor& M) { return kernels::screwLocation(M); }
 
 // --- Twists and wrenches ---------------------------------------------------------------------
@@ -278,8 +271,6 @@ Twist twistOfScrew(const Vec3& s, const Vec3& b, double h, double omega) {
     return twist(omega * n, omega * (cross(b, n) + h * n));  // eq. (6)
 }
 
-Vec3 angular(const Twist& T) { return {-T.e23, T.e13, -T.e12}; }
-Vec3 linear(const Twist& T) { return {-T.e1inf, -T.e2inf, -T.e3inf}; }
 
 std::array<double, 6> toPlucker(const Twist& T) {
     const Vec3 w = angular(T), v = linear(T);
@@ -288,8 +279,6 @@ std::array<double, 6> toPlucker(const Twist& T) {
 
 Twist twistFromPlucker(const std::array<double, 6>& p) { return twist({p[0], p[1], p[2]}, {p[3], p[4], p[5]}); }
 
-Vec3 torque(const Wrench& W) { return {W.e23, -W.e13, W.e12}; }
-Vec3 force(const Wrench& W) { return {-W.e10, -W.e20, -W.e30}; }
 
 std::array<double, 6> toPlucker(const Wrench& W) {
     const Vec3 t = torque(W), f = force(W);

@@ -140,16 +140,19 @@ Motor screwMotion(const Vec3& pointOnAxis, const Vec3& axis, double angle, doubl
 /// Composition A B: apply B first, then A (Gaalop kernel).
 inline Motor operator*(const Motor& a, const Motor& b) { return kernels::composeMotors(a, b); }
 /// Reverse ~M; for a unit motor, its inverse.
-Motor reverse(const Motor& M);
+inline Motor reverse(const Motor& M) { return {M.s, -M.e12, -M.e13, -M.e23, -M.e1inf, -M.e2inf, -M.e3inf, M.e123inf}; }
 /// M ~M: 1 for a unit motor (its scalar part; the rest is zero for any rotor times translator).
-double normSquared(const Motor& M);
+inline double normSquared(const Motor& M) { return M.s * M.s + M.e12 * M.e12 + M.e13 * M.e13 + M.e23 * M.e23; }
 /// M scaled to a unit motor (Euclidean part normalised, einf part made orthogonal to it).
 /// Throws if M has no rotational part (M ~M = 0) or is non-finite.
 Motor normalised(const Motor& M);
 /// True if all coefficients are finite.
-bool isFinite(const Motor& M);
+inline bool isFinite(const Motor& M) {
+    return std::isfinite(M.s) && std::isfinite(M.e12) && std::isfinite(M.e13) && std::isfinite(M.e23) &&
+           std::isfinite(M.e1inf) && std::isfinite(M.e2inf) && std::isfinite(M.e3inf) && std::isfinite(M.e123inf);
+}
 /// The rotor part R of a unit motor M = T R (rigidMotion's convention).
-Rotor rotorPart(const Motor& M);
+inline Rotor rotorPart(const Motor& M) { return {M.s, M.e12, M.e13, M.e23}; }
 /// The translation t of a unit motor M = T(t) R, i.e. its location.
 Vec3 translationPart(const Motor& M);
 
@@ -174,9 +177,9 @@ inline Twist twist(const Vec3& w, const Vec3& v) { return kernels::twistFromVect
 /// angular speed omega (rad/s). Throws on a zero axis.
 Twist twistOfScrew(const Vec3& s, const Vec3& b, double h, double omega);
 /// Angular velocity w of a twist.
-Vec3 angular(const Twist& T);
+inline Vec3 angular(const Twist& T) { return {-T.e23, T.e13, -T.e12}; }
 /// Linear velocity v of a twist.
-Vec3 linear(const Twist& T);
+inline Vec3 linear(const Twist& T) { return {-T.e1inf, -T.e2inf, -T.e3inf}; }
 /// The 6x1 Plücker form (w; v) of eq. (6), and back.
 std::array<double, 6> toPlucker(const Twist& T);
 Twist twistFromPlucker(const std::array<double, 6>& p);
@@ -184,9 +187,9 @@ Twist twistFromPlucker(const std::array<double, 6>& p);
 /// Wrench bivector i tau + e0 f from torque tau (N m) and force f (N) (eq. 8, 9).
 inline Wrench wrench(const Vec3& tau, const Vec3& f) { return kernels::wrenchFromVectors(tau, f); }
 /// Torque of a wrench.
-Vec3 torque(const Wrench& W);
+inline Vec3 torque(const Wrench& W) { return {W.e23, -W.e13, W.e12}; }
 /// Force of a wrench.
-Vec3 force(const Wrench& W);
+inline Vec3 force(const Wrench& W) { return {-W.e10, -W.e20, -W.e30}; }
 /// The 6x1 form (tau; f) of eq. (8), and back.
 std::array<double, 6> toPlucker(const Wrench& W);
 Wrench wrenchFromPlucker(const std::array<double, 6>& p);

@@ -222,4 +222,73 @@ std::vector<double> lumpedMasses(const TetMesh& mesh, double density) {
     return m;
 }
 
+BlockMatrix3::BlockMatrix3(const StiffnessMatrix& K) {
+    const int n = static_cast<int>(K.rows() / 3);
+    m_rowStart.assign(static_cast<size_t>(n) + 1, 0);
+    std::vector<int> slot(static_cast<size_t>(n), -1);  // block column -> index in this block row
+    for (int bi = 0; bi < n; ++bi) {
+        const size_t rowBegin = m_columns.size();
+        for (int r = 0; r < 3; ++r)
+            for (StiffnessMatrix::InnerIterator it(K, 3 * bi + r); it; ++it) {
+                const int bj = static_cast<int>(it.col() / 3);
+                if (slot[static_cast<size_t>(bj)] < 0) {
+                    slot[static_cast<size_t>(bj)] = static_cast<int>(m_columns.size());
+                    m_columns.push_back(bj);
+                    m_values.resize(m_values.size() + 9, 0.0);
+                }
+                m_values[static_cast<size_t>(9 * slot[static_cast<size_t>(bj)] + 3 * r + it.col() % 3)] = it.value();
+            }
+        for (size_t k = rowBegin; k < m_columns.size(); ++k) slot[static_cast<size_t>(m_columns[k])] = -1;
+        m_rowStart[static_cast<size_t>(bi) + 1] = static_cast<int>(m_columns.size());
+    }
+}
+
+size_t BlockMatrix3::bytes() const {
+    return m_values.size() * sizeof(double) + m_columns.size() * sizeof(int) + m_rowStart.size() * sizeof(int);
+}
+
+void BlockMatrix3::multiply(const double* x, double* y) const {
+    const int n = blockRows();
+    const double* v = m_values.data();
+    for (int i = 0; i < n; ++i) {
+        double a0 = 0, a1 = 0, a2 = 0;
+        for (int k = m_rowStart[static_cast<size_t>(i)]; k < m_rowStart[static_cast<size_t>(i) + 1]; ++k) {
+            const double* b = v + 9 * k;
+            const double* xj = x + 3 * m_columns[static_cast<size_t>(k)];
+            a0 += b[0] * xj[0] + b[1] * xj[1] + b[2] * xj[2];
+            a1 += b[3] * xj[0] + b[4] * xj[1] + b[5] * xj[2];
+            a2 += b[6] * xj[0] + b[7] * xj[1] + b[8] * xj[2];
+        }
+        y[3 * i] = a0;
+        y[3 * i + 1] = a1;
+        y[3 * i + 2] = a2;
+    }
+}
+
+void BlockMatrix3::multiply2(const double* x1, const double* x2, double* y1, double* y2) const {
+    const int n = blockRows();
+    const double* v = m_values.data();
+    for (int i = 0; i < n; ++i) {
+        double a0 = 0, a1 = 0, a2 = 0, c0 = 0, c1 = 0, c2 = 0;
+        for (int k = m_rowStart[static_cast<size_t>(i)]; k < m_rowStart[static_cast<size_t>(i) + 1]; ++k) {
+            const double* b = v + 9 * k;
+            const int j = 3 * m_columns[static_cast<size_t>(k)];
+            const double* p = x1 + j;
+            const double* q = x2 + j;
+            a0 += b[0] * p[0] + b[1] * p[1] + b[2] * p[2];
+            a1 += b[3] * p[0] + b[4] * p[1] + b[5] * p[2];
+            a2 += b[6] * p[0] + b[7] * p[1] + b[8] * p[2];
+            c0 += b[0] * q[0] + b[1] * q[1] + b[2] * q[2];
+            c1 += b[3] * q[0] + b[4] * q[1] + b[5] * q[2];
+            c2 += b[6] * q[0] + b[7] * q[1] + b[8] * q[2];
+        }
+        y1[3 * i] = a0;
+        y1[3 * i + 1] = a1;
+        y1[3 * i + 2] = a2;
+        y2[3 * i] = c0;
+        y2[3 * i + 1] = c1;
+        y2[3 * i + 2] = c2;
+    }
+}
+
 }  // namespace cgarods

@@ -322,7 +322,7 @@ std::vector<FaceNodes> boundaryFaces(const TetMesh& mesh) {
 TetMesh generateRod(const RodMeshSettings& settings) {
     requirePositive("length", settings.length);
     requirePositive("width", settings.width);
-    requirePositive("height", settings.height);
+    if (settings.section == CrossSection::Rectangle) requirePositive("height", settings.height);  // a circle has none
     requireAtLeastOne("cellsAlong", settings.cellsAlong);
     requireAtLeastOne("cellsAcross", settings.cellsAcross);
     if (settings.section != CrossSection::Rectangle && settings.section != CrossSection::Circle)

@@ -15,10 +15,13 @@ cga::Rotor inverse(const cga::Rotor& R) { return {R.s, -R.e12, -R.e13, -R.e23}; 
 
 bool isIdentity(const cga::Rotor& R) { return R.s == 1.0 && R.e12 == 0.0 && R.e13 == 0.0 && R.e23 == 0.0; }
 
+// R x ~R; a node's frame is usually not turned, and then this costs a compare.
+cga::Vec3 turn(const cga::Rotor& R, const cga::Vec3& x) { return isIdentity(R) ? x : cga::apply(R, x); }
+
 // Largest eigenvalue of M^-1/2 K M^-1/2 by power iteration, stopped when the Rayleigh quotient
 // settles (it approaches from below).
-double maxEigenvalue(const StiffnessMatrix& K, const std::vector<double>& masses) {
-    const Eigen::Index n = K.rows();
+double maxEigenvalue(const BlockMatrix3& K, const std::vector<double>& masses) {
+    const Eigen::Index n = 3 * static_cast<Eigen::Index>(K.blockRows());
     if (n == 0) return 0;
     Eigen::VectorXd invSqrtM(n);
     for (Eigen::Index i = 0; i < n; ++i) invSqrtM[i] = 1.0 / std::sqrt(masses[static_cast<size_t>(i / 3)]);
@@ -26,8 +29,11 @@ double maxEigenvalue(const StiffnessMatrix& K, const std::vector<double>& masses
     for (Eigen::Index i = 0; i < n; ++i) x[i] = std::sin(1.0 + 12.9898 * static_cast<double>(i));  // fixed, mode-rich
     x.normalize();
     double lambda = 0;
+    Eigen::VectorXd scaled(n), y(n);
     for (int it = 0; it < 500; ++it) {
-        Eigen::VectorXd y = invSqrtM.cwiseProduct(K * invSqrtM.cwiseProduct(x));
+        scaled = invSqrtM.cwiseProduct(x);
+        K.multiply(scaled.data(), y.data());
+        y = invSqrtM.cwiseProduct(y);
         const double next = x.dot(y);
         const double norm = y.norm();
         if (!(norm > 0)) return 0;
@@ -54,10 +60,11 @@ RodSettings::RodSettings(TetMesh mesh, const Material& material, Integrator inte
     : m_mesh(std::move(mesh)), m_material(material), m_integrator(integrator) {
     validate(m_mesh);
     m_stiffness = assembleStiffness(m_mesh, m_material);
+    m_stiffnessBlocks = BlockMatrix3(m_stiffness);
     m_masses = lumpedMasses(m_mesh, m_material.density());
     for (double m : m_masses) m_totalMass += m;
     m_boundaryFaces = cgarods::boundaryFaces(m_mesh);
-    m_omegaMax = std::sqrt(std::max(0.0, maxEigenvalue(m_stiffness, m_masses)));
+    m_omegaMax = std::sqrt(std::max(0.0, maxEigenvalue(m_stiffnessBlocks, m_masses)));
 }
 
 // --- Rod: set-up -----------------------------------------------------------------------------
@@ -279,24 +286,20 @@ void Rod::computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::
         m_u[static_cast<Eigen::Index>(3 * i + 1)] = d.y;
         m_u[static_cast<Eigen::Index>(3 * i + 2)] = d.z;
     }
-    const StiffnessMatrix& K = m_settings->stiffness();
-    const Eigen::VectorXd* y = &m_Ku;
+    const BlockMatrix3& K = m_settings->stiffnessBlocks();
     if (beta > 0) {
-        // One pass over K for both K u and K v: the product is bound by K's memory traffic.
-        m_uv.resize(m_u.size(), 2);
-        m_uv.col(0) = m_u;
+        // K u and K v in one pass over K: the product is bound by K's memory traffic.
+        m_v.resize(m_u.size());
+        m_Kv.resize(m_u.size());
         for (size_t i = 0; i < n; ++i) {
             const cga::Vec3 w = m_placementTurns ? cga::apply(toRest, v[i]) : v[i];
-            m_uv(static_cast<Eigen::Index>(3 * i), 1) = w.x;
-            m_uv(static_cast<Eigen::Index>(3 * i + 1), 1) = w.y;
-            m_uv(static_cast<Eigen::Index>(3 * i + 2), 1) = w.z;
+            m_v[static_cast<Eigen::Index>(3 * i)] = w.x;
+            m_v[static_cast<Eigen::Index>(3 * i + 1)] = w.y;
+            m_v[static_cast<Eigen::Index>(3 * i + 2)] = w.z;
         }
-        m_Kuv.noalias() = K * m_uv;
-        m_Ku = m_Kuv.col(0);
-        m_rhs = m_Kuv.col(0) + beta * m_Kuv.col(1);
-        y = &m_rhs;
+        K.multiply2(m_u.data(), m_v.data(), m_Ku.data(), m_Kv.data());
     } else {
-        m_Ku.noalias() = K * m_u;
+        K.multiply(m_u.data(), m_Ku.data());
     }
     m_diagnostics.elasticEnergy = 0.5 * m_u.dot(m_Ku);
 
@@ -304,8 +307,9 @@ void Rod::computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::
     m_maxPenetration = 0;
     m_contactCount = 0;
     for (size_t i = 0; i < n; ++i) {
-        cga::Vec3 f{-(*y)[static_cast<Eigen::Index>(3 * i)], -(*y)[static_cast<Eigen::Index>(3 * i + 1)],
-                    -(*y)[static_cast<Eigen::Index>(3 * i + 2)]};
+        const Eigen::Index r = static_cast<Eigen::Index>(3 * i);
+        cga::Vec3 f{-m_Ku[r], -m_Ku[r + 1], -m_Ku[r + 2]};
+        if (beta > 0) f = f - beta * cga::Vec3{m_Kv[r], m_Kv[r + 1], m_Kv[r + 2]};
         if (m_placementTurns) f = cga::apply(m_placementRotor, f);
         f = f + masses[i] * (m_gravity - alpha * v[i]) + m_externalForces[i];
 
@@ -359,8 +363,8 @@ void Rod::bodyAcceleration(int node, const cga::Vec3& force, const cga::Twist& V
     const cga::Rotor Rinv = inverse(R);
     const double m = m_settings->masses()[i];
     const cga::Vec3 w = cga::angular(V), v = cga::linear(V);
-    const cga::Vec3 a = (1.0 / m) * cga::apply(Rinv, force) - cga::cross(w, v);
-    const cga::Vec3 alpha = m_hasExternalWrenches ? cga::apply(Rinv, m_externalTorques[i]) : cga::Vec3{};
+    const cga::Vec3 a = (1.0 / m) * turn(Rinv, force) - cga::cross(w, v);
+    const cga::Vec3 alpha = m_hasExternalWrenches ? turn(Rinv, m_externalTorques[i]) : cga::Vec3{};
     acceleration = cga::twist(alpha, a);
 }
 
@@ -381,10 +385,13 @@ void Rod::advanceDrives(double t, double dt) {
 }
 
 void Rod::refreshPositions() {
-    for (size_t i = 0; i < m_screws.size(); ++i) {
-        m_positions[i] = cga::location(m_screws[i]);  // S e0 ~S
-        m_velocities[i] = cga::apply(cga::rotorPart(m_screws[i]), cga::linear(m_twists[i]));
-    }
+    for (size_t i = 0; i < m_screws.size(); ++i) m_positions[i] = cga::location(m_screws[i]);  // S e0 ~S
+    refreshVelocities();
+}
+
+void Rod::refreshVelocities() {
+    for (size_t i = 0; i < m_screws.size(); ++i)
+        m_velocities[i] = turn(cga::rotorPart(m_screws[i]), cga::linear(m_twists[i]));
 }
 
 // --- Stepping --------------------------------------------------------------------------------
@@ -415,7 +422,7 @@ void Rod::stepExplicit(double dt, bool verlet) {
             const size_t k = static_cast<size_t>(i);
             m_twists[k] = m_twists[k] + (0.5 * dt) * m_accelerations[k];
         }
-        refreshPositions();
+        refreshVelocities();
     }
 }
 
@@ -473,10 +480,9 @@ void Rod::stepImplicit(double dt) {
     for (int i : m_freeNodes) {
         const size_t k = static_cast<size_t>(i);
         const Eigen::Index r = m_freeDof[k];
-        cga::Vec3 kuv{m_Ku[static_cast<Eigen::Index>(3 * k)], m_Ku[static_cast<Eigen::Index>(3 * k + 1)],
-                      m_Ku[static_cast<Eigen::Index>(3 * k + 2)]};
-        if (beta > 0) kuv = {m_rhs[static_cast<Eigen::Index>(3 * k)], m_rhs[static_cast<Eigen::Index>(3 * k + 1)],
-                             m_rhs[static_cast<Eigen::Index>(3 * k + 2)]};
+        const Eigen::Index r3 = static_cast<Eigen::Index>(3 * k);
+        cga::Vec3 kuv{m_Ku[r3], m_Ku[r3 + 1], m_Ku[r3 + 2]};
+        if (beta > 0) kuv = kuv + beta * cga::Vec3{m_Kv[r3], m_Kv[r3 + 1], m_Kv[r3 + 2]};
         if (m_placementTurns) kuv = cga::apply(m_placementRotor, kuv);
         const cga::Vec3 other = m_forces[k] + kuv + (mass[k] * alpha) * v0[k];
         cga::Vec3 b = mass[k] * v0[k] + dt * other;  // M v + dt f_other, world
@@ -492,8 +498,8 @@ void Rod::stepImplicit(double dt) {
         if (m_placementTurns) v = cga::apply(m_placementRotor, v);
         const cga::Rotor Rinv = inverse(cga::rotorPart(m_screws[k]));
         cga::Vec3 omega = cga::angular(m_twists[k]);
-        if (m_hasExternalWrenches) omega = omega + dt * cga::apply(Rinv, m_externalTorques[k]);
-        m_twists[k] = cga::twist(omega, cga::apply(Rinv, v));
+        if (m_hasExternalWrenches) omega = omega + dt * turn(Rinv, m_externalTorques[k]);
+        m_twists[k] = cga::twist(omega, turn(Rinv, v));
         m_screws[k] = m_screws[k] * cga::exp(0.5 * dt * m_twists[k]);  // eq. (11) with T(t + dt)
     }
     refreshPositions();

@@ -373,6 +373,8 @@ TEST(GenerateRod, RejectsBadSettings) {
     s = good;
     s.height = -0.5;
     expectInvalidArgument(s, {"RodMeshSettings.height", "got -0.5"});
+    s.section = CrossSection::Circle;  // a circle has no height
+    EXPECT_NO_THROW(generateRod(s));
     s = good;
     s.cellsAlong = 0;
     expectInvalidArgument(s, {"RodMeshSettings.cellsAlong", ">= 1", "got 0"});

@@ -20,6 +20,38 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 /// The global stiffness: row-major, so that K u streams through memory once.
 using StiffnessMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
 
+/// A symmetric matrix of 3 x 3 blocks, one block row per node (block sparse row storage): the
+/// form of K that the step loop multiplies. One column index per block instead of per entry
+/// streams a quarter less memory than K's CSR form, and each block row sums into three
+/// independent accumulators.
+class BlockMatrix3 {
+public:
+    BlockMatrix3() = default;
+    /// The blocks of a 3n x 3n matrix (entries outside a block's 3 x 3 pattern become zeros).
+    explicit BlockMatrix3(const StiffnessMatrix& K);
+
+    /// Number of block rows (nodes).
+    int blockRows() const { return static_cast<int>(m_rowStart.size()) - 1; }
+    /// Number of stored 3 x 3 blocks.
+    long blockCount() const { return static_cast<long>(m_columns.size()); }
+    /// Bytes one product streams from the matrix itself.
+    size_t bytes() const;
+    /// y = A x for x, y of 3 n doubles (node-major xyz).
+    void multiply(const double* x, double* y) const;
+    /// y1 = A x1 and y2 = A x2 in one pass over A.
+    void multiply2(const double* x1, const double* x2, double* y1, double* y2) const;
+
+    const std::vector<int>& rowStart() const { return m_rowStart; }
+    const std::vector<int>& columns() const { return m_columns; }
+    /// 9 doubles per block, row-major.
+    const std::vector<double>& values() const { return m_values; }
+
+private:
+    std::vector<int> m_rowStart;
+    std::vector<int> m_columns;
+    std::vector<double> m_values;
+};
+
 /// Isotropic elasticity matrix D: stress = D strain.
 Matrix6d elasticityMatrix(const Material& material);
 

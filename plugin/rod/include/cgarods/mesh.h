@@ -17,13 +17,16 @@ namespace cgarods {
 /// Element order: linear 4-node or quadratic 10-node tetrahedra.
 enum class ElementOrder { Linear = 1, Quadratic = 2 };
 
-/// Nodes of one element: 4 or 10 used, the rest -1.
+/// Nodes of one element: the first 4 or 10 are used (TetMesh::nodesPerElement), the rest ignored.
 using TetNodes = std::array<int, 10>;
 
 /// A tetrahedral mesh: rest positions (m) and elements.
 struct TetMesh {
+    /// Order of every element.
     ElementOrder order = ElementOrder::Linear;
+    /// Rest positions of the nodes, m.
     std::vector<cga::Vec3> nodes;
+    /// Node indices (0-based) of each element.
     std::vector<TetNodes> elements;
 
     /// 4 or 10.
@@ -46,9 +49,9 @@ enum class CrossSection { Rectangle, Circle };
 struct RodMeshSettings {
     /// Length along x in m, > 0. Usually 1.
     double length = 1.0;
-    /// Section size in m, > 0: extent along y and z (Rectangle), or the diameter (Circle, which
-    /// uses width only).
+    /// Section size along y in m, > 0; the diameter of a Circle.
     double width = 0.1;
+    /// Section size along z in m, > 0 (Rectangle only; a Circle ignores it).
     double height = 0.1;
     CrossSection section = CrossSection::Rectangle;
     /// Cells (hexahedra) along x, >= 1.
@@ -70,12 +73,13 @@ TetMesh generateRod(const RodMeshSettings& settings);
 /// range, a degenerate or inverted element, a node that no element uses.
 TetMesh loadTetGen(const std::string& nodeFile, const std::string& eleFile);
 
-/// Checks a mesh (index ranges, unused nodes, non-finite coordinates, degenerate or inverted
-/// elements, for quadratic elements at the corners and the 4 Gauss points of the element's
-/// Jacobian). Throws MeshError naming the element or node.
+/// Checks a mesh (at least one element, index ranges, unused nodes, non-finite coordinates,
+/// degenerate or inverted elements, for quadratic elements at the corners and the 4 Gauss points
+/// of the element's Jacobian). Throws MeshError naming the element or node (0-based).
 void validate(const TetMesh& mesh);
 
-/// The same mesh with quadratic elements: one new node at the midpoint of every edge.
+/// The same mesh with quadratic elements: one new node at the midpoint of every edge, appended
+/// after the corners in order of first appearance. A quadratic mesh is returned unchanged.
 TetMesh toQuadratic(const TetMesh& linear);
 
 /// A boundary face: 3 corner nodes ordered so that the normal (right hand) points out of the

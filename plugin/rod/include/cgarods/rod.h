@@ -54,6 +54,8 @@ public:
     Integrator integrator() const { return m_integrator; }
     /// The global stiffness K (3n x 3n) in the rest frame of the mesh.
     const StiffnessMatrix& stiffness() const { return m_stiffness; }
+    /// The same K in 3 x 3 blocks, as the step loop multiplies it.
+    const BlockMatrix3& stiffnessBlocks() const { return m_stiffnessBlocks; }
     /// Lumped node masses in kg (all > 0).
     const std::vector<double>& masses() const { return m_masses; }
     /// Total mass in kg.
@@ -69,6 +71,7 @@ private:
     Material m_material;
     Integrator m_integrator;
     StiffnessMatrix m_stiffness;
+    BlockMatrix3 m_stiffnessBlocks;
     std::vector<double> m_masses;
     double m_totalMass = 0;
     std::vector<FaceNodes> m_boundaryFaces;
@@ -206,6 +209,7 @@ private:
     void stepImplicit(double dt);
     void updateDiagnostics(double dt);
     void refreshPositions();
+    void refreshVelocities();
     bool checkState(std::string& why) const;
     void markConstraintsChanged();
 
@@ -239,8 +243,7 @@ private:
     int m_contactCount = 0;
 
     // Work buffers, kept to avoid allocation in step().
-    Eigen::VectorXd m_u, m_Ku, m_rhs;
-    Eigen::MatrixXd m_uv, m_Kuv;
+    Eigen::VectorXd m_u, m_Ku, m_v, m_Kv;
     std::vector<cga::Vec3> m_forces;
     std::vector<cga::Motor> m_savedScrews;
     std::vector<cga::Twist> m_savedTwists;

@@ -1,0 +1,244 @@
+// Rod step benchmark: the cost of one explicit (Verlet IC) and one implicit step, per node and
+// per element, for both element orders at about 1k, 10k and 100k nodes, against the
+// memory-bandwidth floor of one sparse product K u measured in the same run; then the cost of
+// one simulated second of the 1 x 0.1 x 0.1 m cantilever at 3% tip-deflection error per order.
+//
+//   build/tools/rod_bench           # implicit steps up to 10k nodes
+//   build/tools/rod_bench --full    # also the implicit step at 100k nodes (minutes)
+//
+// The floor is the time to stream K (in its 3 x 3 block form) and the vectors u and K u once (a
+// summing loop over the same arrays, fastest of several runs): no product can beat it. Eigen's
+// CSR product is timed beside it for comparison.
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cgarods/rod.h"
+
+using namespace cgarods;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds(const std::function<void()>& f) {
+    const auto t0 = Clock::now();
+    f();
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Fastest of `repeats` runs of f, in seconds.
+double fastest(int repeats, const std::function<void()>& f) {
+    double best = INFINITY;
+    for (int r = 0; r < repeats; ++r) best = std::min(best, seconds(f));
+    return best;
+}
+
+volatile double g_sink;
+
+// Streams the arrays one product K u reads and writes (K in the 3 x 3 block form the step
+// multiplies, and the vectors u and K u): eight independent sums, so that memory, not the
+// latency of one chain of additions, sets the pace.
+double streamFloor(const BlockMatrix3& K, const Eigen::VectorXd& u, Eigen::VectorXd& y) {
+    return fastest(7, [&] {
+        const double* v = K.values().data();
+        const int* c = K.columns().data();
+        const int* o = K.rowStart().data();
+        const size_t nv = K.values().size(), nc = K.columns().size(), no = K.rowStart().size();
+        double s[8] = {};
+        int si[8] = {};
+        size_t k = 0;
+        for (; k + 8 <= nv; k += 8)
+            for (int j = 0; j < 8; ++j) s[j] += v[k + j];
+        for (; k < nv; ++k) s[0] += v[k];
+        for (k = 0; k + 8 <= nc; k += 8)
+            for (int j = 0; j < 8; ++j) si[j] |= c[k + j];
+        for (; k < nc; ++k) si[0] |= c[k];
+        for (k = 0; k < no; ++k) si[0] |= o[k];
+        for (Eigen::Index r = 0; r < u.size(); ++r) s[r & 7] += u[r];
+        double total = 0;
+        for (int j = 0; j < 8; ++j) total += s[j] + si[j];
+        for (Eigen::Index r = 0; r < y.size(); ++r) y[r] = total;
+        g_sink = total;
+    });
+}
+
+struct Beam {
+    double E = 1e7, nu = 0.3, rho = 1000;
+    Material material() const {
+        Material m;
+        m.setYoungsModulus(E).setPoissonRatio(nu).setDensity(rho);
+        return m;
+    }
+};
+
+TetMesh rodMesh(ElementOrder order, int along, int across) {
+    RodMeshSettings s;
+    s.cellsAlong = along;
+    s.cellsAcross = across;
+    s.order = order;
+    return generateRod(s);
+}
+
+std::vector<int> rootNodes(const TetMesh& mesh) {
+    std::vector<int> r;
+    for (int i = 0; i < mesh.nodeCount(); ++i)
+        if (mesh.nodes[static_cast<size_t>(i)].x < 1e-9) r.push_back(i);
+    return r;
+}
+
+// A clamped rod sagging under gravity: every node moves, nothing is special-cased.
+std::unique_ptr<Rod> sagging(std::shared_ptr<const RodSettings> s) {
+    auto rod = std::make_unique<Rod>(std::move(s));
+    rod->pin(rootNodes(rod->settings().mesh()));
+    rod->setGravity({0, 0, -9.81});
+    return rod;
+}
+
+double stepCost(Rod& rod, double dt, int warm, int timed) {
+    for (int k = 0; k < warm; ++k) rod.step(dt);
+    double best = INFINITY;
+    for (int r = 0; r < 3; ++r) best = std::min(best, seconds([&] {
+                                        for (int k = 0; k < timed; ++k) rod.step(dt);
+                                    }) / timed);
+    if (rod.failed()) std::printf("  (rod failed: %s)\n", rod.error().c_str());
+    return best;
+}
+
+void stepTable(bool full) {
+    struct Size {
+        ElementOrder order;
+        int along, across;
+    };
+    const Size sizes[] = {{ElementOrder::Linear, 40, 4},     {ElementOrder::Linear, 100, 9},
+                          {ElementOrder::Linear, 400, 15},   {ElementOrder::Quadratic, 20, 2},
+                          {ElementOrder::Quadratic, 50, 4},  {ElementOrder::Quadratic, 120, 9}};
+    std::printf("Step cost (fastest of 3 runs; floor = streaming K and the vectors once)\n\n");
+    std::printf("| order | nodes | elements | 3x3 blocks | floor (ms) | K u (ms) | K u, Eigen CSR (ms) | Verlet step (ms) "
+                "| Verlet / floor | per node (ns) | per element (ns) | implicit factorise (s) | implicit step (ms) "
+                "| implicit / floor |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for (const Size& sz : sizes) {
+        auto s = std::make_shared<RodSettings>(rodMesh(sz.order, sz.along, sz.across), Beam().material());
+        const BlockMatrix3& K = s->stiffnessBlocks();
+        const int n = s->mesh().nodeCount(), ne = s->mesh().elementCount();
+        Eigen::VectorXd u = Eigen::VectorXd::Random(3 * n), y(3 * n);
+        const double floor = streamFloor(K, u, y);
+        const double spmv = fastest(7, [&] { K.multiply(u.data(), y.data()); });
+        const double spmvCsr = fastest(7, [&] { y.noalias() = s->stiffness() * u; });
+
+        auto explicitRod = sagging(s);
+        const double dt = 0.9 * explicitRod->criticalTimeStep();
+        const int timed = std::max(5, static_cast<int>(2e6 / n));
+        const double verlet = stepCost(*explicitRod, dt, 3, timed);
+
+        double factorise = NAN, implicitStep = NAN;
+        if (full || n < 50000) {
+            auto s2 = std::make_shared<RodSettings>(s->mesh(), Beam().material(), Integrator::Implicit);
+            auto implicitRod = sagging(s2);
+            const double dtImplicit = 10 * dt;
+            factorise = seconds([&] { implicitRod->step(dtImplicit); });
+            implicitStep = stepCost(*implicitRod, dtImplicit, 1, std::max(3, timed / 10));
+        }
+        std::printf("| %s | %d | %d | %ld | %.3f | %.3f | %.3f | %.3f | %.2f | %.0f | %.0f | %s | %s | %s |\n",
+                    sz.order == ElementOrder::Linear ? "linear" : "quadratic", n, ne, K.blockCount(), 1e3 * floor,
+                    1e3 * spmv, 1e3 * spmvCsr, 1e3 * verlet, verlet / floor, 1e9 * verlet / n, 1e9 * verlet / ne,
+                    std::isnan(factorise) ? "-" : std::to_string(factorise).substr(0, 5).c_str(),
+                    std::isnan(implicitStep) ? "-" : std::to_string(1e3 * implicitStep).substr(0, 6).c_str(),
+                    std::isnan(implicitStep) ? "-" : std::to_string(implicitStep / floor).substr(0, 5).c_str());
+        std::fflush(stdout);
+    }
+}
+
+// Static tip deflection error against Timoshenko (as the fem tests compute it).
+double tipError(const RodSettings& s) {
+    const TetMesh& mesh = s.mesh();
+    const double L = 1.0, b = 0.1, h = 0.1, E = Beam().E, nu = Beam().nu, P = -1.0;
+    const double I = b * h * h * h / 12, G = E / (2 * (1 + nu)), kappa = 10 * (1 + nu) / (12 + 11 * nu);
+    const double want = P * L * L * L / (3 * E * I) + P * L / (kappa * G * b * h);
+    std::vector<int> dof(static_cast<size_t>(mesh.nodeCount()), -1);
+    int next = 0;
+    for (int i = 0; i < mesh.nodeCount(); ++i)
+        if (mesh.nodes[static_cast<size_t>(i)].x > 1e-9) {
+            dof[static_cast<size_t>(i)] = next;
+            next += 3;
+        }
+    std::vector<Eigen::Triplet<double>> t;
+    const StiffnessMatrix& K = s.stiffness();
+    for (int r = 0; r < K.outerSize(); ++r) {
+        const int fr = dof[static_cast<size_t>(r / 3)];
+        if (fr < 0) continue;
+        for (StiffnessMatrix::InnerIterator it(K, r); it; ++it) {
+            const int fc = dof[static_cast<size_t>(it.col() / 3)];
+            if (fc >= 0) t.emplace_back(fr + r % 3, fc + static_cast<int>(it.col() % 3), it.value());
+        }
+    }
+    Eigen::SparseMatrix<double> Kf(next, next);
+    Kf.setFromTriplets(t.begin(), t.end());
+    // The tip load spread over the tip nodes in proportion to their share of the tip face.
+    Eigen::VectorXd f = Eigen::VectorXd::Zero(next);
+    double area = 0;
+    std::vector<std::pair<int, double>> shares;
+    for (const FaceNodes& face : s.boundaryFaces()) {
+        bool on = true;
+        for (int k = 0; k < 3; ++k) on = on && mesh.nodes[static_cast<size_t>(face[static_cast<size_t>(k)])].x > L - 1e-9;
+        if (!on) continue;
+        const cga::Vec3 &a = mesh.nodes[static_cast<size_t>(face[0])], &bb = mesh.nodes[static_cast<size_t>(face[1])],
+                        &c = mesh.nodes[static_cast<size_t>(face[2])];
+        const double A = 0.5 * cga::norm(cga::cross(bb - a, c - a));
+        area += A;
+        for (int k = 0; k < 3; ++k)
+            shares.emplace_back(face[static_cast<size_t>(mesh.order == ElementOrder::Quadratic ? 3 + k : k)], A / 3);
+    }
+    for (const auto& [node, A] : shares) f[dof[static_cast<size_t>(node)] + 2] += P * A / area;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(Kf);
+    const Eigen::VectorXd u = ldlt.solve(f);
+    double sum = 0;
+    int count = 0;
+    for (int i = 0; i < mesh.nodeCount(); ++i)
+        if (mesh.nodes[static_cast<size_t>(i)].x > L - 1e-9) {
+            sum += u[dof[static_cast<size_t>(i)] + 2];
+            ++count;
+        }
+    return sum / count / want - 1.0;
+}
+
+void accuracyTable() {
+    struct Case {
+        ElementOrder order;
+        int along, across;
+    };
+    // The coarsest meshes of the fem tests' sequences within 3% (see the cantilever test table).
+    const Case cases[] = {{ElementOrder::Linear, 140, 14}, {ElementOrder::Quadratic, 10, 1}};
+    std::printf("\nOne simulated second of the cantilever at <= 3%% tip-deflection error (Verlet IC at 0.9 dt_crit)\n\n");
+    std::printf("| order | cells | elements | nodes | tip error | dt (s) | steps per s | step (ms) | cost of 1 s (s) |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|\n");
+    for (const Case& c : cases) {
+        auto s = std::make_shared<RodSettings>(rodMesh(c.order, c.along, c.across), Beam().material());
+        const double err = tipError(*s);
+        auto rod = sagging(s);
+        const double dt = 0.9 * rod->criticalTimeStep();
+        const double step = stepCost(*rod, dt, 3, std::max(5, static_cast<int>(2e6 / s->mesh().nodeCount())));
+        const double steps = std::ceil(1.0 / dt);
+        std::printf("| %s | %dx%dx%d | %d | %d | %+.2f%% | %.3g | %.0f | %.4f | %.3g |\n",
+                    c.order == ElementOrder::Linear ? "linear" : "quadratic", c.along, c.across, c.across,
+                    s->mesh().elementCount(), s->mesh().nodeCount(), 100 * err, dt, steps, 1e3 * step, steps * step);
+        std::fflush(stdout);
+    }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    const bool full = argc > 1 && std::strcmp(argv[1], "--full") == 0;
+    stepTable(full);
+    accuracyTable();
+    return 0;
+}
