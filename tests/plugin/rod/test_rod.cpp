@@ -96,7 +96,7 @@ TEST(Integrators, UndampedVerletConservesEnergy) {
         ASSERT_TRUE(rod.step(dt).ok);
         drift = std::max(drift, std::abs(rod.diagnostics().totalEnergy() / E0 - 1.0));
     }
-    std::printf("  Verlet, 10^4 steps at dt = %.3g s (0.5 dt_crit): max energy drift %.4f%%\n", dt, 100 * drift);
+    std::printf("  Verlet, 10^4 steps at dt = %.3g s (0.5 dt_crit): max energy drift %.2e (relative)\n", dt, drift);
     EXPECT_LT(drift, 0.005);
 }
 
