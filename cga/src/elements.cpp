@@ -1,7 +1,9 @@
 // Typed elements: construction, conversion, motors, exp/log, distances, best rotor.
 #include "cga/elements.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -374,6 +376,61 @@ Rotor bestRotor(const Vec3* from, const Vec3* to, const double* weights, int n) 
     q.normalize();
     // Quaternion (w, x, y, z) about axis (x, y, z) -> rotor s - (i v): e23 = -x, e13 = y, e12 = -z.
     return {q[0], -q[3], q[2], -q[1]};
+}
+
+Rotor polarRotor(const std::array<double, 9>& A, const Rotor& start, int maxIterations, double tolerance) {
+    double scale = 0;
+    for (double a : A) {
+        if (!std::isfinite(a)) throw std::invalid_argument("cga::polarRotor: matrix is not finite");
+        scale = std::max(scale, std::abs(a));
+    }
+    if (scale == 0) return start;
+    const Vec3 from[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    const Vec3 to[3] = {{A[0], A[3], A[6]}, {A[1], A[4], A[7]}, {A[2], A[5], A[8]}};
+    // An inverted (or flat) A has a maximum that the iteration can miss: Horn's exact fit.
+    if (dot(to[0], cross(to[1], to[2])) <= 0) return bestRotor(from, to, nullptr, 3);
+    // Maximise f(R) = trace(R^T A) over rotations. With B = m(R)^T A and its symmetric part Bs,
+    // turning R by a body rotation Omega changes f by g . Omega - 1/2 Omega^T H Omega, where
+    // g = (B32 - B23, B13 - B31, B21 - B12) and H = trace(Bs) I - Bs. Newton's step
+    // Omega = H^-1 g converges quadratically near the maximum; where H is not positive
+    // definite (far from it, or an inverted A), Mueller et al.'s step g / |trace B| is taken.
+    Motor R = toMotor(start);
+    double trace = 0;
+    bool converged = false;
+    for (int it = 0; it < maxIterations; ++it) {
+        const std::array<double, 9> m = toMatrix(rotorPart(R));
+        Eigen::Matrix3d B;
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c)
+                B(r, c) = m[static_cast<size_t>(r)] * A[static_cast<size_t>(c)] + m[static_cast<size_t>(3 + r)] * A[static_cast<size_t>(3 + c)] +
+                          m[static_cast<size_t>(6 + r)] * A[static_cast<size_t>(6 + c)];
+        const Eigen::Vector3d g(B(2, 1) - B(1, 2), B(0, 2) - B(2, 0), B(1, 0) - B(0, 1));
+        const Eigen::Matrix3d Bs = 0.5 * (B + B.transpose());
+        const Eigen::Matrix3d H = Bs.trace() * Eigen::Matrix3d::Identity() - Bs;
+        trace = B.trace();
+        Eigen::Vector3d omega;
+        const Eigen::LLT<Eigen::Matrix3d> llt(H);
+        if (llt.info() == Eigen::Success && H.determinant() > 1e-12 * scale * scale * scale)
+            omega = llt.solve(g);
+        else
+            omega = g / (std::abs(B.trace()) + 1e-9 * scale);
+        if (omega.squaredNorm() < tolerance * tolerance) {
+            converged = true;
+            break;
+        }
+        R = R * exp(0.5 * twist({omega.x(), omega.y(), omega.z()}, {0, 0, 0}));  // body-frame turn
+        trace = NAN;  // of the turned R: not known yet
+    }
+    if (std::isnan(trace)) {
+        const std::array<double, 9> m = toMatrix(rotorPart(R));
+        trace = 0;
+        for (int k = 0; k < 9; ++k) trace += m[static_cast<size_t>(k)] * A[static_cast<size_t>(k)];
+    }
+    // The saddle of a half turn, or no convergence in maxIterations: Horn's exact fit.
+    if (!(trace > 0) || (!converged && maxIterations >= 20)) return bestRotor(from, to, nullptr, 3);
+    const Rotor r = rotorPart(R);
+    const double n = std::sqrt(r.s * r.s + r.e12 * r.e12 + r.e13 * r.e13 + r.e23 * r.e23);
+    return {r.s / n, r.e12 / n, r.e13 / n, r.e23 / n};
 }
 
 std::array<double, 9> toMatrix(const Rotor& R) {

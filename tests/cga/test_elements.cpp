@@ -321,3 +321,68 @@ TEST(BadInput, IsRejectedWithAMessage) {
 
 }  // namespace
 }  // namespace cga::test
+
+namespace cga::test {
+namespace {
+
+// Polar rotation by SVD (the reference): U V^T with the sign fixed to a proper rotation.
+Eigen::Matrix3d polarBySvd(const Eigen::Matrix3d& A) {
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const double d = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+    return svd.matrixU() * Eigen::Vector3d(1, 1, d).asDiagonal() * svd.matrixV().transpose();
+}
+
+TEST(PolarRotor, MatchesThePolarDecompositionBySvd) {
+    Random rnd(40);
+    int worstIterationsCase = 0;
+    for (int i = 0; i < 500; ++i) {
+        // A deformation gradient: a rotation (any angle, up to a half turn) times a stretch.
+        const Rotor R = rotor(rnd.unitVec3(), rnd.uniform(-M_PI, M_PI));
+        const auto m = toMatrix(R);
+        Eigen::Matrix3d Rm;
+        Rm << m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8];
+        Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
+        for (int r = 0; r < 3; ++r)
+            for (int c = r; c < 3; ++c) S(r, c) = S(c, r) = S(r, c) + 0.3 * rnd.uniform();
+        if (i % 5 == 0) S.col(0) *= -1;  // an inverted element
+        const Eigen::Matrix3d A = Rm * S;
+        std::array<double, 9> a;
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) a[static_cast<size_t>(3 * r + c)] = A(r, c);
+        const auto got = toMatrix(polarRotor(a));  // cold start from the identity
+        const Eigen::Matrix3d want = polarBySvd(A);
+        double err = 0;
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) err = std::max(err, std::abs(got[static_cast<size_t>(3 * r + c)] - want(r, c)));
+        // Where the two largest... singular values of an inverted A are near-equal the proper
+        // rotation is ill-conditioned; the objective trace(R^T A) must still match.
+        if (err > 1e-8) {
+            const Eigen::Matrix3d G = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(got.data());
+            EXPECT_NEAR((G.transpose() * A).trace(), (want.transpose() * A).trace(), 1e-9) << "case " << i;
+            ++worstIterationsCase;
+        }
+    }
+    EXPECT_LT(worstIterationsCase, 25);
+}
+
+TEST(PolarRotor, HalfTurnDegenerateAndNonFinite) {
+    // A half turn from a cold start sits on the iteration's saddle: Horn's method takes over.
+    const auto half = toMatrix(rotor({0.3, -1, 0.5}, M_PI));
+    const auto got = toMatrix(polarRotor(half));
+    for (int k = 0; k < 9; ++k) EXPECT_NEAR(got[static_cast<size_t>(k)], half[static_cast<size_t>(k)], 1e-9);
+    // Zero: the warm start comes back; rank-deficient: a finite rotation.
+    const Rotor start = rotor({1, 0, 0}, 0.4);
+    EXPECT_EQ(polarRotor({0, 0, 0, 0, 0, 0, 0, 0, 0}, start).s, start.s);
+    const Rotor flat = polarRotor({1, 0, 0, 0, 1, 0, 0, 0, 0});
+    EXPECT_TRUE(std::isfinite(flat.s) && std::isfinite(flat.e12));
+    EXPECT_NEAR(flat.s, 1.0, 1e-12);
+    EXPECT_THROW(polarRotor({std::nan(""), 0, 0, 0, 1, 0, 0, 0, 1}), std::invalid_argument);
+    // Warm-started 1 mrad off, two Newton iterations reach round-off (quadratic convergence).
+    const auto A = toMatrix(rotor({1, 2, 3}, 1.0));
+    const Rotor near = rotor({1, 2, 3}, 0.999);
+    const auto twice = toMatrix(polarRotor(A, near, 2, 0.0));
+    for (int k = 0; k < 9; ++k) EXPECT_NEAR(twice[static_cast<size_t>(k)], A[static_cast<size_t>(k)], 1e-14);
+}
+
+}  // namespace
+}  // namespace cga::test

@@ -230,6 +230,18 @@ double signedDistance(const Sphere& a, const Sphere& b);
 /// collinear input gives a rotor that maps the line correctly (the turn about it is arbitrary).
 /// Throws on non-finite input.
 Rotor bestRotor(const Vec3* from, const Vec3* to, const double* weights, int n);
+/// The rotor R maximising trace(m(R)^T A) for a 3 x 3 matrix A (row-major): for det A > 0 the
+/// rotation of A's polar decomposition A = R S, e.g. of a deformation gradient; for an inverted
+/// A (det A < 0) the nearest proper rotation. Warm-started from `start`: Newton's method on
+/// rotations (quadratic: one or two iterations when A changes little between calls), with the
+/// step of Mueller et al. 2016 ("A robust method to extract the rotational part of
+/// deformations") where Newton's is not a step uphill, until the step is below `tolerance` (rad)
+/// or after `maxIterations`. Horn's exact method (bestRotor) answers instead for an inverted or
+/// flat A (det A <= 0), when the iteration ends on the saddle of a half turn
+/// (trace(m(R)^T A) <= 0), and when 20 or more allowed iterations did not converge. Never NaN:
+/// A = 0 returns `start`; non-finite A throws.
+Rotor polarRotor(const std::array<double, 9>& A, const Rotor& start = Rotor{}, int maxIterations = 20,
+                 double tolerance = 1e-13);
 /// The rotation matrix (row-major) of a unit rotor: R x ~R = m x.
 std::array<double, 9> toMatrix(const Rotor& R);
 /// R x ~R.
