@@ -247,9 +247,15 @@ size_t BlockMatrix3::bytes() const {
     return m_values.size() * sizeof(double) + m_columns.size() * sizeof(int) + m_rowStart.size() * sizeof(int);
 }
 
-void BlockMatrix3::multiply(const double* x, double* y) const {
+int BlockMatrix3::blockIndex(int i, int j) const {
+    for (int k = m_rowStart[static_cast<size_t>(i)]; k < m_rowStart[static_cast<size_t>(i) + 1]; ++k)
+        if (m_columns[static_cast<size_t>(k)] == j) return k;
+    return -1;
+}
+
+void BlockMatrix3::multiply(const double* x, double* y, const double* values) const {
     const int n = blockRows();
-    const double* v = m_values.data();
+    const double* v = values ? values : m_values.data();
     for (int i = 0; i < n; ++i) {
         double a0 = 0, a1 = 0, a2 = 0;
         for (int k = m_rowStart[static_cast<size_t>(i)]; k < m_rowStart[static_cast<size_t>(i) + 1]; ++k) {

@@ -56,11 +56,36 @@ void requireNode(const Rod& rod, int node, const char* fn) {
 
 // --- RodSettings -----------------------------------------------------------------------------
 
-RodSettings::RodSettings(TetMesh mesh, const Material& material, Integrator integrator)
-    : m_mesh(std::move(mesh)), m_material(material), m_integrator(integrator) {
+RodSettings::RodSettings(TetMesh mesh, const Material& material, Integrator integrator, Warping warping)
+    : m_mesh(std::move(mesh)), m_material(material), m_integrator(integrator), m_warping(warping) {
     validate(m_mesh);
     m_stiffness = assembleStiffness(m_mesh, m_material);
     m_stiffnessBlocks = BlockMatrix3(m_stiffness);
+    if (m_warping == Warping::PerElement) {
+        // Each element's Ke, its rest shape gradients at the centroid (for F), and where its
+        // node pairs sit in K's blocks (for the warped K of implicit and static solves).
+        const Matrix6d D = elasticityMatrix(m_material);
+        const int k = m_mesh.nodesPerElement();
+        const size_t ne = static_cast<size_t>(m_mesh.elementCount());
+        m_elementStiffness.resize(ne * static_cast<size_t>(9 * k * k));
+        m_elementGradients.resize(ne * static_cast<size_t>(3 * k));
+        m_elementBlocks.resize(ne * static_cast<size_t>(k * k));
+        for (int e = 0; e < m_mesh.elementCount(); ++e) {
+            const Eigen::MatrixXd Ke = cgarods::elementStiffness(m_mesh, e, D);
+            Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+                m_elementStiffness.data() + static_cast<size_t>(e) * static_cast<size_t>(9 * k * k), 3 * k, 3 * k) = Ke;
+            double detJ;
+            const Eigen::MatrixXd B = strainDisplacement(m_mesh, e, 0.25, 0.25, 0.25, &detJ);
+            const TetNodes& el = m_mesh.elements[static_cast<size_t>(e)];
+            for (int a = 0; a < k; ++a) {
+                for (int j = 0; j < 3; ++j)
+                    m_elementGradients[static_cast<size_t>(e * 3 * k + 3 * a + j)] = B(j, 3 * a + j);
+                for (int b = 0; b < k; ++b)
+                    m_elementBlocks[static_cast<size_t>(e * k * k + a * k + b)] =
+                        m_stiffnessBlocks.blockIndex(el[static_cast<size_t>(a)], el[static_cast<size_t>(b)]);
+            }
+        }
+    }
     m_masses = lumpedMasses(m_mesh, m_material.density());
     for (double m : m_masses) m_totalMass += m;
     m_boundaryFaces = cgarods::boundaryFaces(m_mesh);
@@ -90,8 +115,15 @@ Rod::Rod(std::shared_ptr<const RodSettings> settings, const cga::Motor& placemen
     m_externalForces.assign(n, cga::Vec3{});
     m_externalTorques.assign(n, cga::Vec3{});
     m_forces.assign(n, cga::Vec3{});
+    m_elastic.assign(n, cga::Vec3{});
     m_u.resize(static_cast<Eigen::Index>(3 * n));
     m_Ku.resize(static_cast<Eigen::Index>(3 * n));
+    const Warping warping = m_settings->warping();
+    const size_t rotations = warping == Warping::PerElement ? static_cast<size_t>(mesh.elementCount())
+                             : warping == Warping::PerVertex ? n
+                                                             : 0;
+    m_rotors.assign(rotations, m_placementRotor);  // warm starts: the placement's turn
+    m_rotationMatrices.assign(rotations, cga::toMatrix(m_placementRotor));
     markConstraintsChanged();
 }
 
@@ -106,6 +138,16 @@ void Rod::setVelocity(const cga::Vec3& v) {
         const cga::Rotor R = cga::rotorPart(m_screws[static_cast<size_t>(i)]);
         m_twists[static_cast<size_t>(i)] = cga::twist({0, 0, 0}, cga::apply(inverse(R), v));
     }
+    refreshPositions();
+    markConstraintsChanged();
+}
+
+void Rod::setVelocity(int node, const cga::Vec3& v) {
+    requireNode(*this, node, "setVelocity");
+    if (!cga::isFinite(v)) throw std::invalid_argument("Rod::setVelocity: velocity is not finite");
+    if (m_fixed[static_cast<size_t>(node)]) throw std::invalid_argument("Rod::setVelocity: the node is pinned or driven");
+    const cga::Rotor R = cga::rotorPart(m_screws[static_cast<size_t>(node)]);
+    m_twists[static_cast<size_t>(node)] = cga::twist(cga::angular(m_twists[static_cast<size_t>(node)]), turn(inverse(R), v));
     refreshPositions();
     markConstraintsChanged();
 }
@@ -243,6 +285,8 @@ void Rod::markConstraintsChanged() {
         }
     m_accelerationsValid = false;
     m_solverValid = false;
+    m_patternValid = false;
+    m_lastSolution.resize(0);
     computeForces(m_positions, m_velocities, m_forces, false);
     updateDiagnostics(0.0);
     m_diagnostics.energyBudget = m_diagnostics.totalEnergy();
@@ -272,46 +316,17 @@ double Rod::criticalTimeStep() const {
 // rest frame (eq. of section 4), Rayleigh damping, gravity, external wrenches and plane contact
 // (eqs. 19, 20). Also the elastic and contact energies of that state.
 void Rod::computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
-                        std::vector<cga::Vec3>& force, bool updateAnchors) {
+                        std::vector<cga::Vec3>& force, bool updateAnchors, bool damping) {
     const size_t n = x.size();
     const auto& masses = m_settings->masses();
     const Material& mat = m_settings->material();
-    const double alpha = mat.rayleighAlpha(), beta = mat.rayleighBeta();
-    const cga::Rotor toRest = inverse(m_placementRotor);
-
-    for (size_t i = 0; i < n; ++i) {
-        cga::Vec3 d = x[i] - m_restPositions[i];
-        if (m_placementTurns) d = cga::apply(toRest, d);
-        m_u[static_cast<Eigen::Index>(3 * i)] = d.x;
-        m_u[static_cast<Eigen::Index>(3 * i + 1)] = d.y;
-        m_u[static_cast<Eigen::Index>(3 * i + 2)] = d.z;
-    }
-    const BlockMatrix3& K = m_settings->stiffnessBlocks();
-    if (beta > 0) {
-        // K u and K v in one pass over K: the product is bound by K's memory traffic.
-        m_v.resize(m_u.size());
-        m_Kv.resize(m_u.size());
-        for (size_t i = 0; i < n; ++i) {
-            const cga::Vec3 w = m_placementTurns ? cga::apply(toRest, v[i]) : v[i];
-            m_v[static_cast<Eigen::Index>(3 * i)] = w.x;
-            m_v[static_cast<Eigen::Index>(3 * i + 1)] = w.y;
-            m_v[static_cast<Eigen::Index>(3 * i + 2)] = w.z;
-        }
-        K.multiply2(m_u.data(), m_v.data(), m_Ku.data(), m_Kv.data());
-    } else {
-        K.multiply(m_u.data(), m_Ku.data());
-    }
-    m_diagnostics.elasticEnergy = 0.5 * m_u.dot(m_Ku);
-
+    const double alpha = damping ? mat.rayleighAlpha() : 0.0;
+    elasticForces(x, v, damping ? mat.rayleighBeta() : 0.0);
     m_contactEnergy = 0;
     m_maxPenetration = 0;
     m_contactCount = 0;
     for (size_t i = 0; i < n; ++i) {
-        const Eigen::Index r = static_cast<Eigen::Index>(3 * i);
-        cga::Vec3 f{-m_Ku[r], -m_Ku[r + 1], -m_Ku[r + 2]};
-        if (beta > 0) f = f - beta * cga::Vec3{m_Kv[r], m_Kv[r + 1], m_Kv[r + 2]};
-        if (m_placementTurns) f = cga::apply(m_placementRotor, f);
-        f = f + masses[i] * (m_gravity - alpha * v[i]) + m_externalForces[i];
+        cga::Vec3 f = m_elastic[i] + masses[i] * (m_gravity - alpha * v[i]) + m_externalForces[i];
 
         for (size_t p = 0; p < m_planes.size(); ++p) {
             const cga::Plane& pl = m_planes[p];
@@ -351,6 +366,216 @@ void Rod::computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::
             ++m_contactCount;
         }
         force[i] = f;
+    }
+}
+
+// Elastic (and stiffness-proportional damping) forces at x, v into m_elastic, world frame, and
+// the elastic energy.
+void Rod::elasticForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta) {
+    switch (m_settings->warping()) {
+        case Warping::PerElement: elasticForcesPerElement(x, v, beta); return;
+        case Warping::PerVertex: elasticForcesPerVertex(x, v, beta); return;
+        case Warping::None: break;
+    }
+    // The paper's linear model: f = -K (x - x0), in the placement's rest frame.
+    const size_t n = x.size();
+    const cga::Rotor toRest = inverse(m_placementRotor);
+    for (size_t i = 0; i < n; ++i) {
+        cga::Vec3 d = x[i] - m_restPositions[i];
+        if (m_placementTurns) d = cga::apply(toRest, d);
+        m_u.segment<3>(static_cast<Eigen::Index>(3 * i)) << d.x, d.y, d.z;
+    }
+    const BlockMatrix3& K = m_settings->stiffnessBlocks();
+    if (beta > 0) {
+        // K u and K v in one pass over K: the product is bound by K's memory traffic.
+        m_v.resize(m_u.size());
+        m_Kv.resize(m_u.size());
+        for (size_t i = 0; i < n; ++i) {
+            const cga::Vec3 w = m_placementTurns ? cga::apply(toRest, v[i]) : v[i];
+            m_v.segment<3>(static_cast<Eigen::Index>(3 * i)) << w.x, w.y, w.z;
+        }
+        K.multiply2(m_u.data(), m_v.data(), m_Ku.data(), m_Kv.data());
+    } else {
+        K.multiply(m_u.data(), m_Ku.data());
+    }
+    m_diagnostics.elasticEnergy = 0.5 * m_u.dot(m_Ku);
+    for (size_t i = 0; i < n; ++i) {
+        const Eigen::Index r = static_cast<Eigen::Index>(3 * i);
+        cga::Vec3 f{-m_Ku[r], -m_Ku[r + 1], -m_Ku[r + 2]};
+        if (beta > 0) f = f - beta * cga::Vec3{m_Kv[r], m_Kv[r + 1], m_Kv[r + 2]};
+        m_elastic[i] = m_placementTurns ? cga::apply(m_placementRotor, f) : f;
+    }
+}
+
+namespace {
+
+cga::Vec3 timesTransposed(const std::array<double, 9>& m, const cga::Vec3& x) {  // m^T x
+    return {m[0] * x.x + m[3] * x.y + m[6] * x.z, m[1] * x.x + m[4] * x.y + m[7] * x.z,
+            m[2] * x.x + m[5] * x.y + m[8] * x.z};
+}
+
+cga::Vec3 times(const std::array<double, 9>& m, const cga::Vec3& x) {  // m x
+    return {m[0] * x.x + m[1] * x.y + m[2] * x.z, m[3] * x.x + m[4] * x.y + m[5] * x.z,
+            m[6] * x.x + m[7] * x.y + m[8] * x.z};
+}
+
+// The rotation extraction of one step: warm-started, so a few Newton iterations at most.
+constexpr int kRotationIterations = 8;
+
+}  // namespace
+
+// Corotational elements: f_e = -R_e Ke (R_e^T (x - x_0) - (X - X_0)), offsets from the element's
+// first node, R_e the rotation of the deformation gradient F = sum_a x_a (dN_a/dX)^T at the
+// centroid. The forces of an element sum to zero (Ke's rows do).
+void Rod::elasticForcesPerElement(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta) {
+    const TetMesh& mesh = m_settings->mesh();
+    const int k = mesh.nodesPerElement(), k3 = 3 * k;
+    const double* KeAll = m_settings->elementStiffness().data();
+    const double* GAll = m_settings->elementGradients().data();
+    std::fill(m_elastic.begin(), m_elastic.end(), cga::Vec3{});
+    double energy = 0;
+    double u[30], w[30], y[30];
+    for (int e = 0; e < mesh.elementCount(); ++e) {
+        const TetNodes& el = mesh.elements[static_cast<size_t>(e)];
+        const double* G = GAll + static_cast<size_t>(e) * static_cast<size_t>(k3);
+        std::array<double, 9> F{};
+        for (int a = 0; a < k; ++a) {
+            const cga::Vec3& xa = x[static_cast<size_t>(el[static_cast<size_t>(a)])];
+            for (int j = 0; j < 3; ++j) {
+                F[static_cast<size_t>(j)] += xa.x * G[3 * a + j];
+                F[static_cast<size_t>(3 + j)] += xa.y * G[3 * a + j];
+                F[static_cast<size_t>(6 + j)] += xa.z * G[3 * a + j];
+            }
+        }
+        cga::Rotor& R = m_rotors[static_cast<size_t>(e)];
+        R = cga::polarRotor(F, R, kRotationIterations);
+        std::array<double, 9>& Rm = m_rotationMatrices[static_cast<size_t>(e)];
+        Rm = cga::toMatrix(R);
+        const cga::Vec3 x0 = x[static_cast<size_t>(el[0])], X0 = mesh.nodes[static_cast<size_t>(el[0])];
+        for (int a = 0; a < k; ++a) {
+            const size_t na = static_cast<size_t>(el[static_cast<size_t>(a)]);
+            const cga::Vec3 d = timesTransposed(Rm, x[na] - x0) - (mesh.nodes[na] - X0);
+            u[3 * a] = d.x;
+            u[3 * a + 1] = d.y;
+            u[3 * a + 2] = d.z;
+            const cga::Vec3 dv = beta > 0 ? timesTransposed(Rm, v[na]) : cga::Vec3{};
+            w[3 * a] = d.x + beta * dv.x;
+            w[3 * a + 1] = d.y + beta * dv.y;
+            w[3 * a + 2] = d.z + beta * dv.z;
+        }
+        const double* Ke = KeAll + static_cast<size_t>(e) * static_cast<size_t>(k3 * k3);
+        double eu = 0;
+        for (int r = 0; r < k3; ++r) {
+            const double* row = Ke + r * k3;
+            double sw = 0, su = 0;
+            for (int c = 0; c < k3; ++c) {
+                sw += row[c] * w[c];
+                su += row[c] * u[c];
+            }
+            y[r] = sw;
+            eu += u[r] * su;
+        }
+        energy += 0.5 * eu;
+        for (int a = 0; a < k; ++a) {
+            cga::Vec3& f = m_elastic[static_cast<size_t>(el[static_cast<size_t>(a)])];
+            f = f - times(Rm, {y[3 * a], y[3 * a + 1], y[3 * a + 2]});
+        }
+    }
+    m_diagnostics.elasticEnergy = energy;
+}
+
+// Per-vertex warping (Mueller et al. 2002): node i's rotation R_i is the best fit of its rest
+// offsets to its neighbours onto the deformed ones, and turns its row of K:
+// f_i = -R_i sum_j K_ij (R_i^T (x_j - x_i) - (X_j - X_i)).
+void Rod::elasticForcesPerVertex(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta) {
+    const TetMesh& mesh = m_settings->mesh();
+    const BlockMatrix3& K = m_settings->stiffnessBlocks();
+    const std::vector<int>& start = K.rowStart();
+    const std::vector<int>& cols = K.columns();
+    const double* blocks = K.values().data();
+    const size_t n = x.size();
+    // The energy of the linear model in each node's frame (per-vertex warping has no exact
+    // potential), from displacements about the centroids.
+    cga::Vec3 c{0, 0, 0}, C{0, 0, 0};
+    for (size_t i = 0; i < n; ++i) {
+        c = c + x[i];
+        C = C + mesh.nodes[i];
+    }
+    c = (1.0 / static_cast<double>(n)) * c;
+    C = (1.0 / static_cast<double>(n)) * C;
+    double energy = 0;
+    for (size_t i = 0; i < n; ++i) {
+        std::array<double, 9> A{};
+        for (int b = start[i]; b < start[i + 1]; ++b) {
+            const size_t j = static_cast<size_t>(cols[static_cast<size_t>(b)]);
+            const cga::Vec3 d = x[j] - x[i], D = mesh.nodes[j] - mesh.nodes[i];
+            A[0] += d.x * D.x, A[1] += d.x * D.y, A[2] += d.x * D.z;
+            A[3] += d.y * D.x, A[4] += d.y * D.y, A[5] += d.y * D.z;
+            A[6] += d.z * D.x, A[7] += d.z * D.y, A[8] += d.z * D.z;
+        }
+        cga::Rotor& R = m_rotors[i];
+        R = cga::polarRotor(A, R, kRotationIterations);
+        std::array<double, 9>& Rm = m_rotationMatrices[i];
+        Rm = cga::toMatrix(R);
+        cga::Vec3 y{0, 0, 0};
+        for (int b = start[i]; b < start[i + 1]; ++b) {
+            const size_t j = static_cast<size_t>(cols[static_cast<size_t>(b)]);
+            cga::Vec3 d = timesTransposed(Rm, x[j] - x[i]) - (mesh.nodes[j] - mesh.nodes[i]);
+            if (beta > 0) d = d + beta * timesTransposed(Rm, v[j]);
+            const double* B = blocks + 9 * b;
+            y = y + cga::Vec3{B[0] * d.x + B[1] * d.y + B[2] * d.z, B[3] * d.x + B[4] * d.y + B[5] * d.z,
+                              B[6] * d.x + B[7] * d.y + B[8] * d.z};
+        }
+        m_elastic[i] = -1.0 * times(Rm, y);
+        energy += 0.5 * cga::dot(timesTransposed(Rm, x[i] - c) - (mesh.nodes[i] - C), y);
+    }
+    m_diagnostics.elasticEnergy = energy;
+}
+
+// K_R = R K R^T of this state's rotations, in K's block structure: per element
+// sum_e R_e Ke R_e^T, per vertex R_i K_ij R_j^T (symmetric; the per-vertex forces turn rows
+// only, so this is their Jacobian up to that asymmetry).
+void Rod::assembleWarpedStiffness() {
+    const BlockMatrix3& K = m_settings->stiffnessBlocks();
+    m_warpedValues.assign(K.values().size(), 0.0);
+    auto addTurned = [&](double* out, const std::array<double, 9>& Ra, const double* B, const std::array<double, 9>& Rb,
+                         bool transposedB) {
+        double T[9];  // B Rb^T
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) {
+                double t = 0;
+                for (int q = 0; q < 3; ++q) t += (transposedB ? B[3 * q + r] : B[3 * r + q]) * Rb[static_cast<size_t>(3 * c + q)];
+                T[3 * r + c] = t;
+            }
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) {
+                double t = 0;
+                for (int q = 0; q < 3; ++q) t += Ra[static_cast<size_t>(3 * r + q)] * T[3 * q + c];
+                out[3 * r + c] += t;
+            }
+    };
+    if (m_settings->warping() == Warping::PerElement) {
+        const TetMesh& mesh = m_settings->mesh();
+        const int k = mesh.nodesPerElement(), k3 = 3 * k;
+        for (int e = 0; e < mesh.elementCount(); ++e) {
+            const double* Ke = m_settings->elementStiffness().data() + static_cast<size_t>(e) * static_cast<size_t>(k3 * k3);
+            const int* blocks = m_settings->elementBlocks().data() + static_cast<size_t>(e) * static_cast<size_t>(k * k);
+            const std::array<double, 9>& Rm = m_rotationMatrices[static_cast<size_t>(e)];
+            for (int a = 0; a < k; ++a)
+                for (int b = 0; b < k; ++b) {
+                    double B[9];
+                    for (int r = 0; r < 3; ++r)
+                        for (int c = 0; c < 3; ++c) B[3 * r + c] = Ke[(3 * a + r) * k3 + 3 * b + c];
+                    addTurned(m_warpedValues.data() + 9 * blocks[a * k + b], Rm, B, Rm, false);
+                }
+        }
+    } else {
+        const std::vector<int>& start = K.rowStart();
+        const std::vector<int>& cols = K.columns();
+        for (size_t i = 0; i + 1 < start.size(); ++i)
+            for (int b = start[i]; b < start[i + 1]; ++b)
+                addTurned(m_warpedValues.data() + 9 * b, m_rotationMatrices[i], K.values().data() + 9 * b,
+                          m_rotationMatrices[static_cast<size_t>(cols[static_cast<size_t>(b)])], false);
     }
 }
 
@@ -426,76 +651,149 @@ void Rod::stepExplicit(double dt, bool verlet) {
     }
 }
 
+// The pattern of A = a M + b K over the free DOFs (K's pattern), and where each entry of K's
+// blocks and each mass diagonal lands in A's values.
+void Rod::buildSystemPattern() {
+    const BlockMatrix3& K = m_settings->stiffnessBlocks();
+    const std::vector<int>& start = K.rowStart();
+    const std::vector<int>& cols = K.columns();
+    const Eigen::Index nFree = static_cast<Eigen::Index>(3 * m_freeNodes.size());
+    std::vector<Eigen::Triplet<double>> t;
+    for (size_t i = 0; i + 1 < start.size(); ++i) {
+        const int fr = m_freeDof[i];
+        if (fr < 0) continue;
+        for (int b = start[i]; b < start[i + 1]; ++b) {
+            const int fc = m_freeDof[static_cast<size_t>(cols[static_cast<size_t>(b)])];
+            if (fc < 0) continue;
+            for (int r = 0; r < 3; ++r)
+                for (int c = 0; c < 3; ++c) t.emplace_back(fr + r, fc + c, 1.0);
+        }
+    }
+    m_system.resize(nFree, nFree);
+    m_system.setFromTriplets(t.begin(), t.end());
+    m_system.makeCompressed();
+    m_systemIndex.assign(K.values().size(), -1);
+    for (size_t i = 0; i + 1 < start.size(); ++i) {
+        const int fr = m_freeDof[i];
+        if (fr < 0) continue;
+        for (int b = start[i]; b < start[i + 1]; ++b) {
+            const int fc = m_freeDof[static_cast<size_t>(cols[static_cast<size_t>(b)])];
+            if (fc < 0) continue;
+            for (int r = 0; r < 3; ++r)
+                for (int c = 0; c < 3; ++c)
+                    m_systemIndex[static_cast<size_t>(9 * b + 3 * r + c)] =
+                        static_cast<int>(&m_system.coeffRef(fr + r, fc + c) - m_system.valuePtr());
+        }
+    }
+    m_systemDiagonal.resize(static_cast<size_t>(nFree));
+    for (Eigen::Index d = 0; d < nFree; ++d)
+        m_systemDiagonal[static_cast<size_t>(d)] = static_cast<int>(&m_system.coeffRef(d, d) - m_system.valuePtr());
+    m_patternValid = true;
+    m_analysed = false;
+}
+
+// A = massFactor M + stiffnessFactor K over the free DOFs, K warped when the rod is.
+void Rod::fillSystem(double massFactor, double stiffnessFactor) {
+    if (!m_patternValid) buildSystemPattern();
+    const bool warped = m_settings->warping() != Warping::None;
+    const std::vector<double>& values = warped ? m_warpedValues : m_settings->stiffnessBlocks().values();
+    double* a = m_system.valuePtr();
+    std::fill(a, a + m_system.nonZeros(), 0.0);
+    for (size_t k = 0; k < values.size(); ++k)
+        if (m_systemIndex[k] >= 0) a[m_systemIndex[k]] += stiffnessFactor * values[k];
+    const auto& masses = m_settings->masses();
+    for (int i : m_freeNodes)
+        for (int r = 0; r < 3; ++r)
+            a[m_systemDiagonal[static_cast<size_t>(m_freeDof[static_cast<size_t>(i)] + r)]] += massFactor * masses[static_cast<size_t>(i)];
+}
+
+// Linearised backward Euler: with f(x+) = f(x) - K (x+ - x) (K warped by this step's rotations),
+//   ((1 + dt alpha) M + (dt^2 + dt beta) K_ff) v+_f = M v_f + dt (f_f - K_fk (dx_k + beta v+_k)),
+// f without Rayleigh damping. Unwarped, A is constant and factorised once; warped, it changes
+// every step and is solved as setWarpedSolver says.
 void Rod::stepImplicit(double dt) {
     const auto& masses = m_settings->masses();
     const Material& mat = m_settings->material();
     const double alpha = mat.rayleighAlpha(), beta = mat.rayleighBeta();
-    const StiffnessMatrix& K = m_settings->stiffness();
+    const bool warped = m_settings->warping() != Warping::None;
+    const BlockMatrix3& K = m_settings->stiffnessBlocks();
     const Eigen::Index nFree = static_cast<Eigen::Index>(3 * m_freeNodes.size());
 
-    if (!m_solverValid || dt != m_solverDt) {
-        // A = (1 + dt alpha) M + (dt beta + dt^2) K over the free DOFs, factorised once.
-        std::vector<Eigen::Triplet<double>> t;
-        t.reserve(static_cast<size_t>(K.nonZeros()));
-        const double ks = dt * beta + dt * dt;
-        for (Eigen::Index r = 0; r < K.outerSize(); ++r) {
-            const int fr = m_freeDof[static_cast<size_t>(r / 3)];
-            if (fr < 0) continue;
-            for (StiffnessMatrix::InnerIterator it(K, r); it; ++it) {
-                const int fc = m_freeDof[static_cast<size_t>(it.col() / 3)];
-                if (fc >= 0) t.emplace_back(fr + static_cast<int>(r % 3), fc + static_cast<int>(it.col() % 3), ks * it.value());
-            }
-            t.emplace_back(fr + static_cast<int>(r % 3), fr + static_cast<int>(r % 3),
-                           (1.0 + dt * alpha) * masses[static_cast<size_t>(r / 3)]);
-        }
-        Eigen::SparseMatrix<double> A(nFree, nFree);
-        A.setFromTriplets(t.begin(), t.end());
-        m_solver.compute(A);
-        if (m_solver.info() != Eigen::Success) throw std::domain_error("the implicit system could not be factorised");
-        m_solverDt = dt;
-        m_solverValid = true;
-    }
-
-    // Loads other than elasticity and damping (gravity, wrenches, contact) at x(t): forces
-    // with the elastic and damping parts taken out again.
     const std::vector<cga::Vec3> x0 = m_positions, v0 = m_velocities;
-    computeForces(x0, v0, m_forces, true);
-    const cga::Rotor toRest = inverse(m_placementRotor);
-    const std::vector<double>& mass = masses;
+    computeForces(x0, v0, m_forces, true, false);  // and this state's rotations
+    if (warped) assembleWarpedStiffness();
 
-    // Driven nodes to t + dt; then w = (u_f(t), u_k(t+dt) + beta v_k(t+dt)) in the rest frame.
+    // The solve's frame: K's rest frame for the unwarped model (turned by the placement), the
+    // world for the warped one (its K_R is in the world already).
+    const bool turnFrame = !warped && m_placementTurns;
+    const cga::Rotor toFrame = inverse(m_placementRotor);
+
     advanceDrives(m_time + dt, dt);
     refreshPositions();
-    Eigen::VectorXd w(static_cast<Eigen::Index>(3 * m_screws.size()));
+    Eigen::VectorXd z = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(3 * m_screws.size())), Kz(z.size());
+    bool anyDriven = false;
     for (size_t i = 0; i < m_screws.size(); ++i) {
-        cga::Vec3 d = (m_fixed[i] ? m_positions[i] : x0[i]) - m_restPositions[i];
-        if (m_fixed[i]) d = d + beta * m_velocities[i];
-        if (m_placementTurns) d = cga::apply(toRest, d);
-        w.segment<3>(static_cast<Eigen::Index>(3 * i)) << d.x, d.y, d.z;
+        if (!m_fixed[i]) continue;
+        cga::Vec3 d = (m_positions[i] - x0[i]) + beta * m_velocities[i];
+        if (turnFrame) d = cga::apply(toFrame, d);
+        z.segment<3>(static_cast<Eigen::Index>(3 * i)) << d.x, d.y, d.z;
+        anyDriven = anyDriven || cga::dot(d, d) > 0;
     }
-    const Eigen::VectorXd y = K * w;
-    // m_forces holds -K(u + beta v) - alpha M v + other at x(t); add back the elastic and
-    // damping parts to keep only the other loads.
+    if (anyDriven) {
+        K.multiply(z.data(), Kz.data(), warped ? m_warpedValues.data() : nullptr);
+    } else {
+        Kz.setZero();
+    }
     Eigen::VectorXd rhs(nFree);
     for (int i : m_freeNodes) {
         const size_t k = static_cast<size_t>(i);
-        const Eigen::Index r = m_freeDof[k];
-        const Eigen::Index r3 = static_cast<Eigen::Index>(3 * k);
-        cga::Vec3 kuv{m_Ku[r3], m_Ku[r3 + 1], m_Ku[r3 + 2]};
-        if (beta > 0) kuv = kuv + beta * cga::Vec3{m_Kv[r3], m_Kv[r3 + 1], m_Kv[r3 + 2]};
-        if (m_placementTurns) kuv = cga::apply(m_placementRotor, kuv);
-        const cga::Vec3 other = m_forces[k] + kuv + (mass[k] * alpha) * v0[k];
-        cga::Vec3 b = mass[k] * v0[k] + dt * other;  // M v + dt f_other, world
-        if (m_placementTurns) b = cga::apply(toRest, b);
-        rhs.segment<3>(r) << b.x - dt * y[static_cast<Eigen::Index>(3 * k)], b.y - dt * y[static_cast<Eigen::Index>(3 * k + 1)],
-            b.z - dt * y[static_cast<Eigen::Index>(3 * k + 2)];
+        cga::Vec3 b = masses[k] * v0[k] + dt * m_forces[k];
+        if (turnFrame) b = cga::apply(toFrame, b);
+        const Eigen::Index r = m_freeDof[k], q = static_cast<Eigen::Index>(3 * k);
+        rhs.segment<3>(r) << b.x - dt * Kz[q], b.y - dt * Kz[q + 1], b.z - dt * Kz[q + 2];
     }
-    const Eigen::VectorXd vNext = m_solver.solve(rhs);
+
+    const double massFactor = 1.0 + dt * alpha, stiffnessFactor = dt * dt + dt * beta;
+    Eigen::VectorXd vNext;
+    if (!warped) {
+        if (!m_solverValid || dt != m_solverDt) {
+            fillSystem(massFactor, stiffnessFactor);
+            m_solver.compute(m_system);
+            if (m_solver.info() != Eigen::Success) throw std::domain_error("the implicit system could not be factorised");
+            m_solverDt = dt;
+            m_solverValid = true;
+        }
+        vNext = m_solver.solve(rhs);
+    } else {
+        fillSystem(massFactor, stiffnessFactor);
+        if (m_warpedSolver == WarpedSolver::Refactorize) {
+            if (!m_analysed) {
+                m_solver.analyzePattern(m_system);
+                m_analysed = true;
+            }
+            m_solver.factorize(m_system);
+            if (m_solver.info() != Eigen::Success) throw std::domain_error("the implicit system could not be factorised");
+            vNext = m_solver.solve(rhs);
+        } else {
+            if (m_lastSolution.size() != nFree) {
+                m_lastSolution.resize(nFree);
+                for (int i : m_freeNodes)
+                    m_lastSolution.segment<3>(m_freeDof[static_cast<size_t>(i)])
+                        << v0[static_cast<size_t>(i)].x, v0[static_cast<size_t>(i)].y, v0[static_cast<size_t>(i)].z;
+            }
+            m_cg.setTolerance(1e-10);
+            m_cg.setMaxIterations(std::max<Eigen::Index>(100, nFree));
+            m_cg.compute(m_system);
+            vNext = m_cg.solveWithGuess(rhs, m_lastSolution);
+            if (m_cg.info() != Eigen::Success) throw std::domain_error("the implicit system's CG did not converge");
+        }
+        m_lastSolution = vNext;
+    }
 
     for (int i : m_freeNodes) {
         const size_t k = static_cast<size_t>(i);
         cga::Vec3 v{vNext[m_freeDof[k]], vNext[m_freeDof[k] + 1], vNext[m_freeDof[k] + 2]};
-        if (m_placementTurns) v = cga::apply(m_placementRotor, v);
+        if (turnFrame) v = cga::apply(m_placementRotor, v);
         const cga::Rotor Rinv = inverse(cga::rotorPart(m_screws[k]));
         cga::Vec3 omega = cga::angular(m_twists[k]);
         if (m_hasExternalWrenches) omega = omega + dt * turn(Rinv, m_externalTorques[k]);
@@ -504,6 +802,70 @@ void Rod::stepImplicit(double dt) {
     }
     refreshPositions();
     computeForces(m_positions, m_velocities, m_forces, false);  // energies of the new state
+}
+
+StaticReport Rod::solveStatic(int maxIterations, double tolerance) {
+    if (m_freeNodes.size() == m_screws.size())
+        throw std::domain_error("Rod::solveStatic: no node is pinned or driven, a free rod has no equilibrium");
+    StaticReport report;
+    const bool warped = m_settings->warping() != Warping::None;
+    const bool turnFrame = !warped && m_placementTurns;
+    const cga::Rotor toFrame = inverse(m_placementRotor);
+    for (int i : m_freeNodes) m_twists[static_cast<size_t>(i)] = cga::Twist{};
+    refreshVelocities();
+    // The scale of the residual: the loads, or failing those the elastic forces.
+    auto residual = [&] {
+        computeForces(m_positions, m_velocities, m_forces, false, false);
+        double r = 0;
+        for (int i : m_freeNodes) r = std::max(r, cga::norm(m_forces[static_cast<size_t>(i)]));
+        return r;
+    };
+    double scale = 0;
+    const auto& masses = m_settings->masses();
+    for (int i : m_freeNodes)
+        scale = std::max(scale, cga::norm(masses[static_cast<size_t>(i)] * m_gravity + m_externalForces[static_cast<size_t>(i)]));
+    double r = residual();
+    if (scale == 0) scale = std::max(r, 1e-300);
+    const Eigen::Index nFree = static_cast<Eigen::Index>(3 * m_freeNodes.size());
+    bool factorised = false;
+    for (report.iterations = 0; report.iterations < maxIterations && r > tolerance * scale; ++report.iterations) {
+        // dx = K_ff^-1 f: Newton with the (warped) stiffness, without the geometric stiffness.
+        if (warped) assembleWarpedStiffness();
+        if (warped || !factorised) {
+            fillSystem(0.0, 1.0);
+            m_solver.compute(m_system);
+            if (m_solver.info() != Eigen::Success) throw std::domain_error("Rod::solveStatic: the stiffness is singular");
+            factorised = true;
+        }
+        Eigen::VectorXd f(nFree);
+        for (int i : m_freeNodes) {
+            cga::Vec3 b = m_forces[static_cast<size_t>(i)];
+            if (turnFrame) b = cga::apply(toFrame, b);
+            f.segment<3>(m_freeDof[static_cast<size_t>(i)]) << b.x, b.y, b.z;
+        }
+        const Eigen::VectorXd dx = m_solver.solve(f);
+        // Backtrack while the residual grows (large rotations).
+        const std::vector<cga::Motor> before = m_screws;
+        double step = 1.0, next = r;
+        for (int tries = 0; tries < 8; ++tries, step *= 0.5) {
+            m_screws = before;
+            for (int i : m_freeNodes) {
+                cga::Vec3 d{dx[m_freeDof[static_cast<size_t>(i)]], dx[m_freeDof[static_cast<size_t>(i)] + 1],
+                            dx[m_freeDof[static_cast<size_t>(i)] + 2]};
+                if (turnFrame) d = cga::apply(m_placementRotor, d);
+                m_screws[static_cast<size_t>(i)] = cga::toMotor(cga::translator(step * d)) * m_screws[static_cast<size_t>(i)];
+            }
+            refreshPositions();
+            next = residual();
+            if (next < r) break;
+        }
+        r = next;
+        if (!std::isfinite(r)) throw std::domain_error("Rod::solveStatic: the iteration diverged");
+    }
+    report.residual = r;
+    report.converged = r <= tolerance * scale;
+    markConstraintsChanged();
+    return report;
 }
 
 StepReport Rod::step(double dt) {

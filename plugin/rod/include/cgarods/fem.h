@@ -34,10 +34,13 @@ public:
     int blockRows() const { return static_cast<int>(m_rowStart.size()) - 1; }
     /// Number of stored 3 x 3 blocks.
     long blockCount() const { return static_cast<long>(m_columns.size()); }
+    /// Index of the block (row i, column j), or -1.
+    int blockIndex(int i, int j) const;
     /// Bytes one product streams from the matrix itself.
     size_t bytes() const;
-    /// y = A x for x, y of 3 n doubles (node-major xyz).
-    void multiply(const double* x, double* y) const;
+    /// y = A x for x, y of 3 n doubles (node-major xyz); `values` (9 a block) replaces the
+    /// stored ones when given (a matrix of the same pattern, e.g. a warped K).
+    void multiply(const double* x, double* y, const double* values = nullptr) const;
     /// y1 = A x1 and y2 = A x2 in one pass over A.
     void multiply2(const double* x1, const double* x2, double* y1, double* y2) const;
 

@@ -10,13 +10,21 @@
 // frame, as eq. (11) S(t+dt) = S(t) exp(1/2 T dt) requires. Forces, velocities and positions
 // that the API takes or returns are in the world frame.
 //
-// Limitations (stated, not hidden): the linear model of the paper is not rotation invariant, so
-// a rod turned far from its rest orientation feels spurious forces (stiffness warping fixes
-// that); the implicit integrator treats contact forces explicitly.
+// Stiffness warping (Mueller et al. 2002) fixes the linear model's spurious forces under large
+// rotations: with Warping::PerElement (corotational) each element's forces are computed in its
+// rotated frame, f_e = -R_e K_e (R_e^T x_e - x0_e), R_e the rotation of the element's
+// deformation gradient (cga::polarRotor); with Warping::PerVertex each row of K is turned by its
+// node's rotation. Warping::None is the paper's linear model (rotations are not extracted).
+//
+// Limitations (stated, not hidden): without warping a rod turned far from its rest orientation
+// feels spurious forces; the implicit integrator treats contact forces explicitly; per-vertex
+// warping is not exactly momentum-conserving (its "ghost" forces are measured in the tests).
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCholesky>
+#include <array>
 #include <functional>
 #include <memory>
 #include <string>
@@ -42,16 +50,33 @@ enum class Integrator {
     Implicit,
 };
 
-/// What many rods can share: rest mesh, material, integrator, and what is computed from them.
+/// Stiffness warping of a rod (see the top of this file).
+enum class Warping {
+    None,        ///< the paper's linear model: K once, no rotations
+    PerVertex,   ///< Mueller et al. 2002: a rotation per node turns its row of K
+    PerElement,  ///< corotational: a rotation per element, forces that sum to zero
+};
+
+/// How a warped implicit rod solves its system, which changes every step.
+enum class WarpedSolver {
+    ConjugateGradient,  ///< warm-started from the last step's velocities, Jacobi-preconditioned
+    Refactorize,        ///< a new LDL^T factorisation every step (the pattern is analysed once)
+};
+
+/// What many rods can share: rest mesh, material, integrator, warping, and what is computed
+/// from them.
 class RodSettings {
 public:
     /// Validates the mesh (throws MeshError naming the element or node), assembles the global
-    /// stiffness K once and lumps the masses.
-    RodSettings(TetMesh mesh, const Material& material, Integrator integrator = Integrator::VerletIC);
+    /// stiffness K once and lumps the masses; for PerElement warping keeps each element's
+    /// stiffness and shape gradients.
+    RodSettings(TetMesh mesh, const Material& material, Integrator integrator = Integrator::VerletIC,
+                Warping warping = Warping::None);
 
     const TetMesh& mesh() const { return m_mesh; }
     const Material& material() const { return m_material; }
     Integrator integrator() const { return m_integrator; }
+    Warping warping() const { return m_warping; }
     /// The global stiffness K (3n x 3n) in the rest frame of the mesh.
     const StiffnessMatrix& stiffness() const { return m_stiffness; }
     /// The same K in 3 x 3 blocks, as the step loop multiplies it.
@@ -66,10 +91,20 @@ public:
     /// by power iteration (within 1%).
     double maxAngularFrequency() const { return m_omegaMax; }
 
+    /// PerElement data, element e at offset e (3k)^2, e 3k and e k^2 (k nodes per element):
+    /// stiffness Ke (row-major), rest shape gradients dN_a/dX at the centroid (k rows of 3),
+    /// and the index of each node pair's block in stiffnessBlocks().
+    const std::vector<double>& elementStiffness() const { return m_elementStiffness; }
+    const std::vector<double>& elementGradients() const { return m_elementGradients; }
+    const std::vector<int>& elementBlocks() const { return m_elementBlocks; }
+
 private:
     TetMesh m_mesh;
     Material m_material;
     Integrator m_integrator;
+    Warping m_warping;
+    std::vector<double> m_elementStiffness, m_elementGradients;
+    std::vector<int> m_elementBlocks;
     StiffnessMatrix m_stiffness;
     BlockMatrix3 m_stiffnessBlocks;
     std::vector<double> m_masses;
@@ -105,6 +140,14 @@ struct RodDiagnostics {
     int contacts = 0;             ///< nodes touching a plane
     /// Total energy in J.
     double totalEnergy() const { return kineticEnergy + elasticEnergy + potentialEnergy; }
+};
+
+/// What Rod::solveStatic did.
+struct StaticReport {
+    bool converged = false;
+    int iterations = 0;
+    /// Largest residual force on a free node at the end, N.
+    double residual = 0;
 };
 
 /// What one step did.
@@ -143,6 +186,14 @@ public:
     cga::Vec3 velocity(int node) const;
     /// Sets every free node's linear velocity (world, m/s); angular velocities are zeroed.
     void setVelocity(const cga::Vec3& v);
+    /// Sets the linear velocity of one free node (world, m/s).
+    void setVelocity(int node, const cga::Vec3& v);
+    /// Total force on each node in the present state (world, N): elastic, damping, gravity,
+    /// external and contact. Transient: do not store.
+    const std::vector<cga::Vec3>& forces() const { return m_forces; }
+    /// The rotations of the warped model in the present state: per element (PerElement), per
+    /// node (PerVertex), none (None). Transient: do not store.
+    const std::vector<cga::Rotor>& rotations() const { return m_rotors; }
     /// Turns and moves nodes (all when `nodes` is empty) by a motor: S <- M S. The rest shape
     /// stays: this deforms the rod, or, applied to all nodes, moves it rigidly (then the linear
     /// model's spurious rotation forces appear).
@@ -186,6 +237,13 @@ public:
     double criticalTimeStep() const;
     /// Advances the rod by dt (s, > 0 and finite, else std::invalid_argument).
     StepReport step(double dt);
+    /// Moves the free nodes to static equilibrium under the present loads (gravity, wrenches,
+    /// contact springs), with pinned and driven nodes where they are: Newton-like iterations
+    /// with the (warped) stiffness, backtracking when the residual grows. Velocities are zeroed.
+    /// Throws std::domain_error if no node is fixed (a free rod has no equilibrium).
+    StaticReport solveStatic(int maxIterations = 200, double tolerance = 1e-9);
+    /// How a warped implicit rod solves its system (default: ConjugateGradient; README).
+    void setWarpedSolver(WarpedSolver solver) { m_warpedSolver = solver; }
     /// True when the rod stopped in an error state; step() then does nothing.
     bool failed() const { return !m_error.empty(); }
     /// Why the rod stopped, or empty.
@@ -202,7 +260,13 @@ private:
     };
 
     void computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
-                       std::vector<cga::Vec3>& force, bool updateAnchors);
+                       std::vector<cga::Vec3>& force, bool updateAnchors, bool damping = true);
+    void elasticForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
+    void elasticForcesPerElement(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
+    void elasticForcesPerVertex(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
+    void assembleWarpedStiffness();
+    void buildSystemPattern();
+    void fillSystem(double massFactor, double stiffnessFactor);
     void bodyAcceleration(int node, const cga::Vec3& force, const cga::Twist& V, cga::Twist& acceleration) const;
     void advanceDrives(double t, double dt);
     void stepExplicit(double dt, bool verlet);
@@ -249,10 +313,25 @@ private:
     std::vector<cga::Twist> m_savedTwists;
     double m_drivePower = 0, m_loadPower = 0, m_fixedKinetic = 0;
 
-    // Implicit solver: factorisation of A = (1 + dt alpha) M + (dt beta + dt^2) K over free DOFs.
+    // Warping: the rotations (per element or node, warm starts of the next extraction), their
+    // matrices, and the elastic forces of the present state.
+    std::vector<cga::Rotor> m_rotors;
+    std::vector<std::array<double, 9>> m_rotationMatrices;
+    std::vector<cga::Vec3> m_elastic;
+    std::vector<double> m_warpedValues;  // K_R in the block structure of K (implicit, static)
+
+    // Implicit and static solves: A = a M + b K (K warped or not) over the free DOFs, with the
+    // position in A of every block entry of K (-1: a fixed DOF) and of the mass diagonal.
+    Eigen::SparseMatrix<double> m_system;
+    std::vector<int> m_systemIndex, m_systemDiagonal;
+    bool m_patternValid = false;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> m_solver;
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> m_cg;
+    Eigen::VectorXd m_lastSolution;
+    WarpedSolver m_warpedSolver = WarpedSolver::ConjugateGradient;
     double m_solverDt = 0;
     bool m_solverValid = false;
+    bool m_analysed = false;
     std::vector<int> m_freeDof;  // node -> first free DOF or -1
 
     RodDiagnostics m_diagnostics;
