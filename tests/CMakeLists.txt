@@ -52,6 +52,17 @@ if(_rod_test_sources)
     gtest_discover_tests(rod_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS fem)
 endif()
 
+# ---- warping_tests: tests/plugin/rod/warping/*.cpp (label warping) ---------------------------
+
+file(GLOB _warping_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plugin/rod/warping/*.cpp)
+if(_warping_test_sources)
+    add_executable(warping_tests ${_warping_test_sources})
+    target_link_libraries(warping_tests PRIVATE cgarods::rod GTest::gtest_main)
+    cgarods_set_warnings(warping_tests)
+    cgarods_set_sanitizers(warping_tests)
+    gtest_discover_tests(warping_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS warping)
+endif()
+
 # ---- Packaging tests (label build) ------------------------------------------------------------
 #
 # They install this build tree and build small projects against the installed package, so they

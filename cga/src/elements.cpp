@@ -427,7 +427,7 @@ Rotor polarRotor(const std::array<double, 9>& A, const Rotor& start, int maxIter
         for (int k = 0; k < 9; ++k) trace += m[static_cast<size_t>(k)] * A[static_cast<size_t>(k)];
     }
     // The saddle of a half turn, or no convergence in maxIterations: Horn's exact fit.
-    if (!(trace > 0) || (!converged && maxIterations >= 20)) return bestRotor(from, to, nullptr, 3);
+    if (!(trace > 0) || !converged) return bestRotor(from, to, nullptr, 3);
     const Rotor r = rotorPart(R);
     const double n = std::sqrt(r.s * r.s + r.e12 * r.e12 + r.e13 * r.e13 + r.e23 * r.e23);
     return {r.s / n, r.e12 / n, r.e13 / n, r.e23 / n};

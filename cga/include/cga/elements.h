@@ -238,7 +238,7 @@ Rotor bestRotor(const Vec3* from, const Vec3* to, const double* weights, int n);
 /// deformations") where Newton's is not a step uphill, until the step is below `tolerance` (rad)
 /// or after `maxIterations`. Horn's exact method (bestRotor) answers instead for an inverted or
 /// flat A (det A <= 0), when the iteration ends on the saddle of a half turn
-/// (trace(m(R)^T A) <= 0), and when 20 or more allowed iterations did not converge. Never NaN:
+/// (trace(m(R)^T A) <= 0), and when maxIterations did not converge. Never NaN:
 /// A = 0 returns `start`; non-finite A throws.
 Rotor polarRotor(const std::array<double, 9>& A, const Rotor& start = Rotor{}, int maxIterations = 20,
                  double tolerance = 1e-13);

@@ -494,8 +494,10 @@ void Rod::elasticForcesPerVertex(const std::vector<cga::Vec3>& x, const std::vec
     const std::vector<int>& cols = K.columns();
     const double* blocks = K.values().data();
     const size_t n = x.size();
-    // The energy of the linear model in each node's frame (per-vertex warping has no exact
-    // potential), from displacements about the centroids.
+    // Per-vertex warping has no exact potential. Its energy is reported as the linear model's in
+    // the rod's best-fit frame (displacements about the centroids, turned back by the rotation
+    // that best maps the rest shape onto the present one): never negative, zero for rigid
+    // motions, the linear energy for small rotations.
     cga::Vec3 c{0, 0, 0}, C{0, 0, 0};
     for (size_t i = 0; i < n; ++i) {
         c = c + x[i];
@@ -503,7 +505,21 @@ void Rod::elasticForcesPerVertex(const std::vector<cga::Vec3>& x, const std::vec
     }
     c = (1.0 / static_cast<double>(n)) * c;
     C = (1.0 / static_cast<double>(n)) * C;
-    double energy = 0;
+    std::array<double, 9> fit{};
+    for (size_t i = 0; i < n; ++i) {
+        const cga::Vec3 d = x[i] - c, D = mesh.nodes[i] - C;
+        fit[0] += d.x * D.x, fit[1] += d.x * D.y, fit[2] += d.x * D.z;
+        fit[3] += d.y * D.x, fit[4] += d.y * D.y, fit[5] += d.y * D.z;
+        fit[6] += d.z * D.x, fit[7] += d.z * D.y, fit[8] += d.z * D.z;
+    }
+    m_bestFit = cga::polarRotor(fit, m_bestFit, kRotationIterations);
+    const std::array<double, 9> Fm = cga::toMatrix(m_bestFit);
+    for (size_t i = 0; i < n; ++i) {
+        const cga::Vec3 d = timesTransposed(Fm, x[i] - c) - (mesh.nodes[i] - C);
+        m_u.segment<3>(static_cast<Eigen::Index>(3 * i)) << d.x, d.y, d.z;
+    }
+    K.multiply(m_u.data(), m_Ku.data());
+    m_diagnostics.elasticEnergy = 0.5 * m_u.dot(m_Ku);
     for (size_t i = 0; i < n; ++i) {
         std::array<double, 9> A{};
         for (int b = start[i]; b < start[i + 1]; ++b) {
@@ -527,9 +543,7 @@ void Rod::elasticForcesPerVertex(const std::vector<cga::Vec3>& x, const std::vec
                               B[6] * d.x + B[7] * d.y + B[8] * d.z};
         }
         m_elastic[i] = -1.0 * times(Rm, y);
-        energy += 0.5 * cga::dot(timesTransposed(Rm, x[i] - c) - (mesh.nodes[i] - C), y);
     }
-    m_diagnostics.elasticEnergy = energy;
 }
 
 // K_R = R K R^T of this state's rotations, in K's block structure: per element
@@ -813,25 +827,68 @@ StaticReport Rod::solveStatic(int maxIterations, double tolerance) {
     const cga::Rotor toFrame = inverse(m_placementRotor);
     for (int i : m_freeNodes) m_twists[static_cast<size_t>(i)] = cga::Twist{};
     refreshVelocities();
-    // The scale of the residual: the loads, or failing those the elastic forces.
+    // Residual: the forces on the free nodes; the line search uses their 2-norm, the test for
+    // convergence the largest (kept in `largest`).
+    double largest = 0;
     auto residual = [&] {
         computeForces(m_positions, m_velocities, m_forces, false, false);
-        double r = 0;
-        for (int i : m_freeNodes) r = std::max(r, cga::norm(m_forces[static_cast<size_t>(i)]));
-        return r;
+        double sum = 0;
+        largest = 0;
+        for (int i : m_freeNodes) {
+            const double f2 = cga::dot(m_forces[static_cast<size_t>(i)], m_forces[static_cast<size_t>(i)]);
+            sum += f2;
+            largest = std::max(largest, f2);
+        }
+        largest = std::sqrt(largest);
+        return std::sqrt(sum);
     };
     double scale = 0;
     const auto& masses = m_settings->masses();
     for (int i : m_freeNodes)
         scale = std::max(scale, cga::norm(masses[static_cast<size_t>(i)] * m_gravity + m_externalForces[static_cast<size_t>(i)]));
     double r = residual();
-    if (scale == 0) scale = std::max(r, 1e-300);
+    if (scale == 0) scale = std::max(largest, 1e-300);
     const Eigen::Index nFree = static_cast<Eigen::Index>(3 * m_freeNodes.size());
+    // The iteration also ends at round-off: an update below 1e-10 of the rod's size.
+    double size = 0;
+    for (size_t i = 1; i < m_restPositions.size(); ++i) size = std::max(size, cga::norm(m_restPositions[i] - m_restPositions[0]));
+    bool settled = false;
+    // Newton-like steps x <- x + K_ff^-1 f(x) with the (warped) stiffness but without the
+    // geometric stiffness, so they converge only linearly under large rotations: sped up by
+    // Anderson acceleration over the last few iterates, and halved while they would raise the
+    // largest residual force. A warped K_R is refactorised every third iteration: it changes
+    // little from one to the next, and a factorisation costs far more than an iteration.
+    constexpr int kDepth = 5;
+    std::vector<Eigen::VectorXd> dX, dG;  // differences of iterates and of their updates
+    Eigen::VectorXd xPrev, gPrev;
+    auto freePositions = [&] {
+        Eigen::VectorXd p(nFree);
+        for (int i : m_freeNodes) {
+            cga::Vec3 x = m_positions[static_cast<size_t>(i)];
+            if (turnFrame) x = cga::apply(toFrame, x);
+            p.segment<3>(m_freeDof[static_cast<size_t>(i)]) << x.x, x.y, x.z;
+        }
+        return p;
+    };
+    auto moveTo = [&](const std::vector<cga::Motor>& from, const Eigen::VectorXd& p) {
+        m_screws = from;
+        refreshPositions();
+        for (int i : m_freeNodes) {
+            cga::Vec3 x{p[m_freeDof[static_cast<size_t>(i)]], p[m_freeDof[static_cast<size_t>(i)] + 1],
+                        p[m_freeDof[static_cast<size_t>(i)] + 2]};
+            if (turnFrame) x = cga::apply(m_placementRotor, x);
+            m_screws[static_cast<size_t>(i)] =
+                cga::toMotor(cga::translator(x - m_positions[static_cast<size_t>(i)])) * m_screws[static_cast<size_t>(i)];
+        }
+        refreshPositions();
+        residual();
+        return largest;
+    };
     bool factorised = false;
-    for (report.iterations = 0; report.iterations < maxIterations && r > tolerance * scale; ++report.iterations) {
-        // dx = K_ff^-1 f: Newton with the (warped) stiffness, without the geometric stiffness.
-        if (warped) assembleWarpedStiffness();
-        if (warped || !factorised) {
+    for (report.iterations = 0; report.iterations < maxIterations && largest > tolerance * scale && !settled;
+         ++report.iterations) {
+        if (!factorised || (warped && report.iterations % 3 == 0)) {
+            if (warped) assembleWarpedStiffness();
             fillSystem(0.0, 1.0);
             m_solver.compute(m_system);
             if (m_solver.info() != Eigen::Success) throw std::domain_error("Rod::solveStatic: the stiffness is singular");
@@ -843,27 +900,42 @@ StaticReport Rod::solveStatic(int maxIterations, double tolerance) {
             if (turnFrame) b = cga::apply(toFrame, b);
             f.segment<3>(m_freeDof[static_cast<size_t>(i)]) << b.x, b.y, b.z;
         }
-        const Eigen::VectorXd dx = m_solver.solve(f);
-        // Backtrack while the residual grows (large rotations).
+        const Eigen::VectorXd g = m_solver.solve(f);
+        const Eigen::VectorXd x = freePositions();
+        settled = g.cwiseAbs().maxCoeff() < 1e-10 * size;
         const std::vector<cga::Motor> before = m_screws;
-        double step = 1.0, next = r;
-        for (int tries = 0; tries < 8; ++tries, step *= 0.5) {
-            m_screws = before;
-            for (int i : m_freeNodes) {
-                cga::Vec3 d{dx[m_freeDof[static_cast<size_t>(i)]], dx[m_freeDof[static_cast<size_t>(i)] + 1],
-                            dx[m_freeDof[static_cast<size_t>(i)] + 2]};
-                if (turnFrame) d = cga::apply(m_placementRotor, d);
-                m_screws[static_cast<size_t>(i)] = cga::toMotor(cga::translator(step * d)) * m_screws[static_cast<size_t>(i)];
+        const double worst = largest;
+        bool accepted = false;
+        if (xPrev.size()) {
+            dX.push_back(x - xPrev);
+            dG.push_back(g - gPrev);
+            if (static_cast<int>(dX.size()) > kDepth) {
+                dX.erase(dX.begin());
+                dG.erase(dG.begin());
             }
-            refreshPositions();
-            next = residual();
-            if (next < r) break;
+            // Anderson: x + g - (dX + dG) gamma, gamma = argmin |g - dG gamma|.
+            Eigen::MatrixXd G(nFree, static_cast<Eigen::Index>(dG.size()));
+            for (size_t k = 0; k < dG.size(); ++k) G.col(static_cast<Eigen::Index>(k)) = dG[k];
+            const Eigen::VectorXd gamma = G.colPivHouseholderQr().solve(g);
+            Eigen::VectorXd next = x + g;
+            for (size_t k = 0; k < dG.size(); ++k) next -= gamma[static_cast<Eigen::Index>(k)] * (dX[k] + dG[k]);
+            accepted = moveTo(before, next) < worst;
         }
-        r = next;
+        xPrev = x;
+        gPrev = g;
+        if (!accepted) {
+            // The plain step, halved while the largest residual grows; if none lowers it, the
+            // shortest is taken all the same (a rod turning far must pass through worse states).
+            dX.clear();
+            dG.clear();
+            double step = 1.0;
+            for (int tries = 0; tries < 8 && !accepted; ++tries, step *= 0.5) accepted = moveTo(before, x + step * g) < worst;
+        }
+        r = largest;
         if (!std::isfinite(r)) throw std::domain_error("Rod::solveStatic: the iteration diverged");
     }
-    report.residual = r;
-    report.converged = r <= tolerance * scale;
+    report.residual = largest;
+    report.converged = largest <= tolerance * scale || settled;
     markConstraintsChanged();
     return report;
 }

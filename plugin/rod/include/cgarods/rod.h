@@ -239,7 +239,9 @@ public:
     StepReport step(double dt);
     /// Moves the free nodes to static equilibrium under the present loads (gravity, wrenches,
     /// contact springs), with pinned and driven nodes where they are: Newton-like iterations
-    /// with the (warped) stiffness, backtracking when the residual grows. Velocities are zeroed.
+    /// with the (warped) stiffness, backtracking when the residual grows, until the largest
+    /// residual nodal force is below tolerance times the largest nodal load, or the step is
+    /// below 1e-10 of the rod's size (round-off). Velocities are zeroed.
     /// Throws std::domain_error if no node is fixed (a free rod has no equilibrium).
     StaticReport solveStatic(int maxIterations = 200, double tolerance = 1e-9);
     /// How a warped implicit rod solves its system (default: ConjugateGradient; README).
@@ -319,6 +321,7 @@ private:
     std::vector<std::array<double, 9>> m_rotationMatrices;
     std::vector<cga::Vec3> m_elastic;
     std::vector<double> m_warpedValues;  // K_R in the block structure of K (implicit, static)
+    cga::Rotor m_bestFit;                // PerVertex: the rod's best-fit rotation, for its energy
 
     // Implicit and static solves: A = a M + b K (K warped or not) over the free DOFs, with the
     // position in A of every block entry of K (-1: a fixed DOF) and of the mass diagonal.
