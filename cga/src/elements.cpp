@@ -1,9 +1,7 @@
 // Typed elements: construction, conversion, motors, exp/log, distances, best rotor.
 #include "cga/elements.h"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#include <Eigen/LU>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -399,27 +397,41 @@ Rotor polarRotor(const std::array<double, 9>& A, const Rotor& start, int maxIter
     bool converged = false;
     for (int it = 0; it < maxIterations; ++it) {
         const std::array<double, 9> m = toMatrix(rotorPart(R));
-        Eigen::Matrix3d B;
+        double B[3][3];  // m^T A
         for (int r = 0; r < 3; ++r)
             for (int c = 0; c < 3; ++c)
-                B(r, c) = m[static_cast<size_t>(r)] * A[static_cast<size_t>(c)] + m[static_cast<size_t>(3 + r)] * A[static_cast<size_t>(3 + c)] +
+                B[r][c] = m[static_cast<size_t>(r)] * A[static_cast<size_t>(c)] + m[static_cast<size_t>(3 + r)] * A[static_cast<size_t>(3 + c)] +
                           m[static_cast<size_t>(6 + r)] * A[static_cast<size_t>(6 + c)];
-        const Eigen::Vector3d g(B(2, 1) - B(1, 2), B(0, 2) - B(2, 0), B(1, 0) - B(0, 1));
-        const Eigen::Matrix3d Bs = 0.5 * (B + B.transpose());
-        const Eigen::Matrix3d H = Bs.trace() * Eigen::Matrix3d::Identity() - Bs;
-        trace = B.trace();
-        Eigen::Vector3d omega;
-        const Eigen::LLT<Eigen::Matrix3d> llt(H);
-        if (llt.info() == Eigen::Success && H.determinant() > 1e-12 * scale * scale * scale)
-            omega = llt.solve(g);
-        else
-            omega = g / (std::abs(B.trace()) + 1e-9 * scale);
-        if (omega.squaredNorm() < tolerance * tolerance) {
+        const double g[3] = {B[2][1] - B[1][2], B[0][2] - B[2][0], B[1][0] - B[0][1]};
+        trace = B[0][0] + B[1][1] + B[2][2];
+        // H = trace(Bs) I - Bs, symmetric; positive definite by Sylvester's criterion.
+        const double h00 = trace - B[0][0], h11 = trace - B[1][1], h22 = trace - B[2][2];
+        const double h01 = -0.5 * (B[0][1] + B[1][0]), h02 = -0.5 * (B[0][2] + B[2][0]), h12 = -0.5 * (B[1][2] + B[2][1]);
+        const double c00 = h11 * h22 - h12 * h12, c01 = h02 * h12 - h01 * h22, c02 = h01 * h12 - h02 * h11;
+        const double det = h00 * c00 + h01 * c01 + h02 * c02;
+        const bool newton = h00 > 0 && h00 * h11 - h01 * h01 > 0 && det > 1e-12 * scale * scale * scale;
+        Vec3 omega;
+        if (newton) {
+            // H^-1 g by the adjugate.
+            const double c11 = h00 * h22 - h02 * h02, c12 = h01 * h02 - h00 * h12, c22 = h00 * h11 - h01 * h01;
+            omega = {(c00 * g[0] + c01 * g[1] + c02 * g[2]) / det, (c01 * g[0] + c11 * g[1] + c12 * g[2]) / det,
+                     (c02 * g[0] + c12 * g[1] + c22 * g[2]) / det};
+        } else {
+            const double k = 1.0 / (std::abs(trace) + 1e-9 * scale);
+            omega = {k * g[0], k * g[1], k * g[2]};
+        }
+        const double step2 = dot(omega, omega);
+        if (step2 < tolerance * tolerance) {
             converged = true;
             break;
         }
-        R = R * exp(0.5 * twist({omega.x(), omega.y(), omega.z()}, {0, 0, 0}));  // body-frame turn
+        R = R * exp(0.5 * twist(omega, {0, 0, 0}));  // body-frame turn
         trace = NAN;  // of the turned R: not known yet
+        // Newton converges quadratically: after a Newton step of size s the error is about s^2.
+        if (newton && step2 < tolerance) {
+            converged = true;
+            break;
+        }
     }
     if (std::isnan(trace)) {
         const std::array<double, 9> m = toMatrix(rotorPart(R));

@@ -5,6 +5,7 @@
 //
 //   build/tools/rod_bench           # implicit steps up to 10k nodes
 //   build/tools/rod_bench --full    # also the implicit step at 100k nodes (minutes)
+//   build/tools/rod_bench --warping # the cost and accuracy of stiffness warping
 //
 // The floor is the time to stream K (in its 3 x 3 block form) and the vectors u and K u once (a
 // summing loop over the same arrays, fastest of several runs): no product can beat it. Eigen's
@@ -234,11 +235,92 @@ void accuracyTable() {
     }
 }
 
+const char* warpingName(Warping w) {
+    return w == Warping::None ? "None" : w == Warping::PerVertex ? "PerVertex" : "PerElement";
+}
+
+// Each warping mode's step against None's, explicit (Verlet IC) and implicit (CG and
+// refactorisation for the warped system), on a cantilever sagging under gravity.
+void warpingCostTable() {
+    struct Size {
+        ElementOrder order;
+        int along, across;
+    };
+    const Size sizes[] = {{ElementOrder::Linear, 100, 9}, {ElementOrder::Quadratic, 50, 4}};
+    std::printf("Warping cost per step (fastest of 3 runs)\n\n");
+    std::printf("| order | nodes | warping | Verlet step (ms) | / None | implicit, CG (ms) | implicit, refactorise (ms) "
+                "| best implicit / None |\n|---|---|---|---|---|---|---|---|\n");
+    for (const Size& sz : sizes) {
+        double verletNone = 0, implicitNone = 0;
+        for (Warping w : {Warping::None, Warping::PerVertex, Warping::PerElement}) {
+            auto s = std::make_shared<RodSettings>(rodMesh(sz.order, sz.along, sz.across), Beam().material(),
+                                                   Integrator::VerletIC, w);
+            auto rod = sagging(s);
+            const double dt = 0.9 * rod->criticalTimeStep();
+            const int n = s->mesh().nodeCount();
+            const double verlet = stepCost(*rod, dt, 3, std::max(5, static_cast<int>(2e6 / n)));
+            auto si = std::make_shared<RodSettings>(s->mesh(), Beam().material(), Integrator::Implicit, w);
+            double cg = NAN, refactor = NAN;
+            for (WarpedSolver solver : {WarpedSolver::ConjugateGradient, WarpedSolver::Refactorize}) {
+                auto ri = sagging(si);
+                ri->setWarpedSolver(solver);
+                const double t = stepCost(*ri, 10 * dt, 2, 5);
+                (solver == WarpedSolver::ConjugateGradient ? cg : refactor) = t;
+                if (w == Warping::None) break;  // one constant factorisation either way
+            }
+            if (w == Warping::None) {
+                verletNone = verlet;
+                implicitNone = cg;
+            }
+            const double best = std::isnan(refactor) ? cg : std::min(cg, refactor);
+            std::printf("| %s | %d | %s | %.3f | %.2f | %.2f | %s | %.2f |\n", sz.order == ElementOrder::Linear ? "linear" : "quadratic",
+                        n, warpingName(w), 1e3 * verlet, verlet / verletNone, 1e3 * cg,
+                        std::isnan(refactor) ? "-" : std::to_string(1e3 * refactor).substr(0, 6).c_str(), best / implicitNone);
+            std::fflush(stdout);
+        }
+    }
+}
+
+// The accuracy warping buys: the large-deflection cantilever (k = P L^2 / (E I) = 10, dead tip
+// load, 1 x 0.05 x 0.05 m, quadratic 40x2x2) against the elastica (0.55500, 0.81061).
+void warpingAccuracyTable() {
+    std::printf("\nLarge-deflection cantilever, k = 10, quadratic 40x2x2, tip displacement / L against the elastica "
+                "(0.5550, 0.8106)\n\n| warping | horizontal | vertical | error (h, v) | static iterations |\n|---|---|---|---|---|\n");
+    for (Warping w : {Warping::None, Warping::PerVertex, Warping::PerElement}) {
+        RodMeshSettings ms;
+        ms.width = ms.height = 0.05;
+        ms.cellsAlong = 40;
+        ms.cellsAcross = 2;
+        ms.order = ElementOrder::Quadratic;
+        auto s = std::make_shared<RodSettings>(generateRod(ms), Beam().material(), Integrator::VerletIC, w);
+        Rod rod(s);
+        rod.pin(rootNodes(s->mesh()));
+        std::vector<int> tip;
+        for (int i = 0; i < s->mesh().nodeCount(); ++i)
+            if (s->mesh().nodes[static_cast<size_t>(i)].x > 1 - 1e-9) tip.push_back(i);
+        const double EI = Beam().E * 0.05 * 0.05 * 0.05 * 0.05 / 12;
+        const cga::Vec3 F{0, 0, -10 * EI};
+        rod.setExternalWrench(tip, cga::wrench(cga::cross({1, 0, 0}, F), F));
+        const StaticReport r = rod.solveStatic(600, 1e-6);
+        cga::Vec3 m{0, 0, 0};
+        for (int i : tip) m = m + (1.0 / static_cast<double>(tip.size())) * rod.position(i);
+        const double h = 1 - m.x, v = -m.z;
+        std::printf("| %s | %.4f | %.4f | %+.1f%%, %+.1f%% | %d%s |\n", warpingName(w), h, v, 100 * (h / 0.55500 - 1),
+                    100 * (v / 0.81061 - 1), r.iterations, r.converged ? "" : " (not converged)");
+        std::fflush(stdout);
+    }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-    const bool full = argc > 1 && std::strcmp(argv[1], "--full") == 0;
-    stepTable(full);
+    const std::string mode = argc > 1 ? argv[1] : "";
+    if (mode == "--warping") {
+        warpingCostTable();
+        warpingAccuracyTable();
+        return 0;
+    }
+    stepTable(mode == "--full");
     accuracyTable();
     return 0;
 }

@@ -70,12 +70,14 @@ RodSettings::RodSettings(TetMesh mesh, const Material& material, Integrator inte
         m_elementStiffness.resize(ne * static_cast<size_t>(9 * k * k));
         m_elementGradients.resize(ne * static_cast<size_t>(3 * k));
         m_elementBlocks.resize(ne * static_cast<size_t>(k * k));
+        m_elementVolumes.resize(ne);
         for (int e = 0; e < m_mesh.elementCount(); ++e) {
             const Eigen::MatrixXd Ke = cgarods::elementStiffness(m_mesh, e, D);
             Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
                 m_elementStiffness.data() + static_cast<size_t>(e) * static_cast<size_t>(9 * k * k), 3 * k, 3 * k) = Ke;
             double detJ;
             const Eigen::MatrixXd B = strainDisplacement(m_mesh, e, 0.25, 0.25, 0.25, &detJ);
+            m_elementVolumes[static_cast<size_t>(e)] = elementVolume(m_mesh, e);
             const TetNodes& el = m_mesh.elements[static_cast<size_t>(e)];
             for (int a = 0; a < k; ++a) {
                 for (int j = 0; j < 3; ++j)
@@ -433,6 +435,10 @@ void Rod::elasticForcesPerElement(const std::vector<cga::Vec3>& x, const std::ve
     const double* KeAll = m_settings->elementStiffness().data();
     const double* GAll = m_settings->elementGradients().data();
     std::fill(m_elastic.begin(), m_elastic.end(), cga::Vec3{});
+    const bool linear = mesh.order == ElementOrder::Linear;
+    const Material& mat = m_settings->material();
+    const double nu = mat.poissonRatio(), E = mat.youngsModulus();
+    const double lambda = E * nu / ((1 + nu) * (1 - 2 * nu)), mu = E / (2 * (1 + nu));
     double energy = 0;
     double u[30], w[30], y[30];
     for (int e = 0; e < mesh.elementCount(); ++e) {
@@ -451,6 +457,39 @@ void Rod::elasticForcesPerElement(const std::vector<cga::Vec3>& x, const std::ve
         R = cga::polarRotor(F, R, kRotationIterations);
         std::array<double, 9>& Rm = m_rotationMatrices[static_cast<size_t>(e)];
         Rm = cga::toMatrix(R);
+        if (linear) {
+            // Constant strain: Ke u is V B^T D B u, and B u in the element's frame is the strain
+            // sym(R^T F) - I. So f_a = -V R sigma g_a, sigma = lambda tr(eps) I + 2 mu eps, at a
+            // fraction of Ke's cost and memory. Stiffness damping from the strain rate alike.
+            Eigen::Matrix3d Fe, Re;
+            for (int r = 0; r < 3; ++r)
+                for (int c = 0; c < 3; ++c) {
+                    Fe(r, c) = F[static_cast<size_t>(3 * r + c)];
+                    Re(r, c) = Rm[static_cast<size_t>(3 * r + c)];
+                }
+            const Eigen::Matrix3d S = Re.transpose() * Fe;
+            const Eigen::Matrix3d eps = 0.5 * (S + S.transpose()) - Eigen::Matrix3d::Identity();
+            Eigen::Matrix3d sigma = (lambda * eps.trace()) * Eigen::Matrix3d::Identity() + (2 * mu) * eps;
+            const double V = m_settings->elementVolumes()[static_cast<size_t>(e)];
+            energy += 0.5 * V * (sigma.array() * eps.array()).sum();
+            if (beta > 0) {
+                Eigen::Matrix3d Fdot = Eigen::Matrix3d::Zero();
+                for (int a = 0; a < 4; ++a) {
+                    const cga::Vec3& va = v[static_cast<size_t>(el[static_cast<size_t>(a)])];
+                    Fdot += Eigen::Vector3d(va.x, va.y, va.z) * Eigen::RowVector3d(G[3 * a], G[3 * a + 1], G[3 * a + 2]);
+                }
+                const Eigen::Matrix3d Sd = Re.transpose() * Fdot;
+                const Eigen::Matrix3d rate = 0.5 * (Sd + Sd.transpose());
+                sigma += beta * ((lambda * rate.trace()) * Eigen::Matrix3d::Identity() + (2 * mu) * rate);
+            }
+            const Eigen::Matrix3d P = V * (Re * sigma);  // f_a = -P g_a
+            for (int a = 0; a < 4; ++a) {
+                const Eigen::Vector3d fa = P * Eigen::Vector3d(G[3 * a], G[3 * a + 1], G[3 * a + 2]);
+                cga::Vec3& f = m_elastic[static_cast<size_t>(el[static_cast<size_t>(a)])];
+                f = f - cga::Vec3{fa.x(), fa.y(), fa.z()};
+            }
+            continue;
+        }
         const cga::Vec3 x0 = x[static_cast<size_t>(el[0])], X0 = mesh.nodes[static_cast<size_t>(el[0])];
         for (int a = 0; a < k; ++a) {
             const size_t na = static_cast<size_t>(el[static_cast<size_t>(a)]);

@@ -97,13 +97,15 @@ public:
     const std::vector<double>& elementStiffness() const { return m_elementStiffness; }
     const std::vector<double>& elementGradients() const { return m_elementGradients; }
     const std::vector<int>& elementBlocks() const { return m_elementBlocks; }
+    /// PerElement: each element's rest volume, m^3.
+    const std::vector<double>& elementVolumes() const { return m_elementVolumes; }
 
 private:
     TetMesh m_mesh;
     Material m_material;
     Integrator m_integrator;
     Warping m_warping;
-    std::vector<double> m_elementStiffness, m_elementGradients;
+    std::vector<double> m_elementStiffness, m_elementGradients, m_elementVolumes;
     std::vector<int> m_elementBlocks;
     StiffnessMatrix m_stiffness;
     BlockMatrix3 m_stiffnessBlocks;
