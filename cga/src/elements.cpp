@@ -421,6 +421,7 @@ Rotor polarRotor(const std::array<double, 9>& A, const Rotor& start, int maxIter
             omega = {k * g[0], k * g[1], k * g[2]};
         }
         const double step2 = dot(omega, omega);
+        if (!std::isfinite(step2)) break;  // Horn's method below
         if (step2 < tolerance * tolerance) {
             converged = true;
             break;

@@ -301,7 +301,13 @@ void warpingAccuracyTable() {
         const double EI = Beam().E * 0.05 * 0.05 * 0.05 * 0.05 / 12;
         const cga::Vec3 F{0, 0, -10 * EI};
         rod.setExternalWrench(tip, cga::wrench(cga::cross({1, 0, 0}, F), F));
-        const StaticReport r = rod.solveStatic(600, 1e-6);
+        StaticReport r;
+        try {
+            r = rod.solveStatic(600, 1e-6);
+        } catch (const std::domain_error& e) {
+            std::printf("| %s | - | - | diverged: %s | - |\n", warpingName(w), e.what());
+            continue;
+        }
         cga::Vec3 m{0, 0, 0};
         for (int i : tip) m = m + (1.0 / static_cast<double>(tip.size())) * rod.position(i);
         const double h = 1 - m.x, v = -m.z;

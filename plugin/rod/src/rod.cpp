@@ -860,6 +860,21 @@ void Rod::stepImplicit(double dt) {
 StaticReport Rod::solveStatic(int maxIterations, double tolerance) {
     if (m_freeNodes.size() == m_screws.size())
         throw std::domain_error("Rod::solveStatic: no node is pinned or driven, a free rod has no equilibrium");
+    // Nothing half-done: a failed solve leaves the rod as it was.
+    const std::vector<cga::Motor> screws = m_screws;
+    const std::vector<cga::Twist> twists = m_twists;
+    try {
+        return solveStaticFrom(maxIterations, tolerance);
+    } catch (const std::exception& e) {
+        m_screws = screws;
+        m_twists = twists;
+        refreshPositions();
+        markConstraintsChanged();
+        throw std::domain_error(std::string(e.what()) + " (Rod::solveStatic: the rod is left as it was)");
+    }
+}
+
+StaticReport Rod::solveStaticFrom(int maxIterations, double tolerance) {
     StaticReport report;
     const bool warped = m_settings->warping() != Warping::None;
     const bool turnFrame = !warped && m_placementTurns;
@@ -971,7 +986,7 @@ StaticReport Rod::solveStatic(int maxIterations, double tolerance) {
             for (int tries = 0; tries < 8 && !accepted; ++tries, step *= 0.5) accepted = moveTo(before, x + step * g) < worst;
         }
         r = largest;
-        if (!std::isfinite(r)) throw std::domain_error("Rod::solveStatic: the iteration diverged");
+        if (!std::isfinite(r) || !std::isfinite(x.sum() + g.sum())) throw std::domain_error("Rod::solveStatic: the iteration diverged");
     }
     report.residual = largest;
     report.converged = largest <= tolerance * scale || settled;

@@ -346,6 +346,13 @@ TEST(Rod, RejectsBadInputNamingIt) {
     ContactSettings c;
     c.hardness = 0;
     expectReject([&] { rod.setContact(c); }, "ContactSettings.hardness");
+    // A free rod has no static equilibrium; the refusal leaves it as it was.
+    try {
+        rod.solveStatic();
+        ADD_FAILURE() << "solveStatic accepted a free rod";
+    } catch (const std::domain_error& e) {
+        EXPECT_NE(std::string(e.what()).find("no node is pinned or driven"), std::string::npos) << e.what();
+    }
     c = ContactSettings{};
     c.friction = -0.1;
     expectReject([&] { rod.setContact(c); }, "ContactSettings.friction");

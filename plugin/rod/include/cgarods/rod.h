@@ -244,7 +244,9 @@ public:
     /// with the (warped) stiffness, backtracking when the residual grows, until the largest
     /// residual nodal force is below tolerance times the largest nodal load, or the step is
     /// below 1e-10 of the rod's size (round-off). Velocities are zeroed.
-    /// Throws std::domain_error if no node is fixed (a free rod has no equilibrium).
+    /// Throws std::domain_error, leaving the rod as it was, if no node is fixed (a free rod has
+    /// no equilibrium) or the iteration diverges (per-vertex warping far from rest can: its
+    /// forces have no potential).
     StaticReport solveStatic(int maxIterations = 200, double tolerance = 1e-9);
     /// How a warped implicit rod solves its system (default: ConjugateGradient; README).
     void setWarpedSolver(WarpedSolver solver) { m_warpedSolver = solver; }
@@ -269,6 +271,7 @@ private:
     void elasticForcesPerElement(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
     void elasticForcesPerVertex(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
     void assembleWarpedStiffness();
+    StaticReport solveStaticFrom(int maxIterations, double tolerance);
     void buildSystemPattern();
     void fillSystem(double massFactor, double stiffnessFactor);
     void bodyAcceleration(int node, const cga::Vec3& force, const cga::Twist& V, cga::Twist& acceleration) const;
