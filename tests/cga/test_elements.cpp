@@ -334,7 +334,7 @@ Eigen::Matrix3d polarBySvd(const Eigen::Matrix3d& A) {
 
 TEST(PolarRotor, MatchesThePolarDecompositionBySvd) {
     Random rnd(40);
-    int worstIterationsCase = 0;
+    int illConditioned = 0;
     for (int i = 0; i < 500; ++i) {
         // A deformation gradient: a rotation (any angle, up to a half turn) times a stretch.
         const Rotor R = rotor(rnd.unitVec3(), rnd.uniform(-M_PI, M_PI));
@@ -354,15 +354,15 @@ TEST(PolarRotor, MatchesThePolarDecompositionBySvd) {
         double err = 0;
         for (int r = 0; r < 3; ++r)
             for (int c = 0; c < 3; ++c) err = std::max(err, std::abs(got[static_cast<size_t>(3 * r + c)] - want(r, c)));
-        // Where the two largest... singular values of an inverted A are near-equal the proper
-        // rotation is ill-conditioned; the objective trace(R^T A) must still match.
+        // Where two singular values of an inverted A are near-equal the proper rotation is
+        // ill-conditioned; the objective trace(R^T A) must still match.
         if (err > 1e-8) {
             const Eigen::Matrix3d G = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(got.data());
             EXPECT_NEAR((G.transpose() * A).trace(), (want.transpose() * A).trace(), 1e-9) << "case " << i;
-            ++worstIterationsCase;
+            ++illConditioned;
         }
     }
-    EXPECT_LT(worstIterationsCase, 25);
+    EXPECT_LT(illConditioned, 25);
 }
 
 TEST(PolarRotor, HalfTurnDegenerateAndNonFinite) {

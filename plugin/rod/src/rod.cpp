@@ -94,7 +94,11 @@ RodSettings::RodSettings(TetMesh mesh, const Material& material, Integrator inte
     m_omegaMax = std::sqrt(std::max(0.0, maxEigenvalue(m_stiffnessBlocks, m_masses)));
 }
 
+RodSettings::~RodSettings() = default;
+
 // --- Rod: set-up -----------------------------------------------------------------------------
+
+Rod::~Rod() = default;
 
 Rod::Rod(std::shared_ptr<const RodSettings> settings, const cga::Motor& placement) : m_settings(std::move(settings)) {
     if (!m_settings) throw std::invalid_argument("Rod: settings are null");
@@ -711,33 +715,28 @@ void Rod::buildSystemPattern() {
     const std::vector<int>& start = K.rowStart();
     const std::vector<int>& cols = K.columns();
     const Eigen::Index nFree = static_cast<Eigen::Index>(3 * m_freeNodes.size());
-    std::vector<Eigen::Triplet<double>> t;
-    for (size_t i = 0; i + 1 < start.size(); ++i) {
-        const int fr = m_freeDof[i];
-        if (fr < 0) continue;
-        for (int b = start[i]; b < start[i + 1]; ++b) {
-            const int fc = m_freeDof[static_cast<size_t>(cols[static_cast<size_t>(b)])];
-            if (fc < 0) continue;
-            for (int r = 0; r < 3; ++r)
-                for (int c = 0; c < 3; ++c) t.emplace_back(fr + r, fc + c, 1.0);
+    // Every entry of every block between two free nodes: f(block entry, row, column in A).
+    auto forFreeEntries = [&](const auto& f) {
+        for (size_t i = 0; i + 1 < start.size(); ++i) {
+            const int fr = m_freeDof[i];
+            if (fr < 0) continue;
+            for (int b = start[i]; b < start[i + 1]; ++b) {
+                const int fc = m_freeDof[static_cast<size_t>(cols[static_cast<size_t>(b)])];
+                if (fc < 0) continue;
+                for (int r = 0; r < 3; ++r)
+                    for (int c = 0; c < 3; ++c) f(static_cast<size_t>(9 * b + 3 * r + c), fr + r, fc + c);
+            }
         }
-    }
+    };
+    std::vector<Eigen::Triplet<double>> t;
+    forFreeEntries([&](size_t, int row, int col) { t.emplace_back(row, col, 1.0); });
     m_system.resize(nFree, nFree);
     m_system.setFromTriplets(t.begin(), t.end());
     m_system.makeCompressed();
     m_systemIndex.assign(K.values().size(), -1);
-    for (size_t i = 0; i + 1 < start.size(); ++i) {
-        const int fr = m_freeDof[i];
-        if (fr < 0) continue;
-        for (int b = start[i]; b < start[i + 1]; ++b) {
-            const int fc = m_freeDof[static_cast<size_t>(cols[static_cast<size_t>(b)])];
-            if (fc < 0) continue;
-            for (int r = 0; r < 3; ++r)
-                for (int c = 0; c < 3; ++c)
-                    m_systemIndex[static_cast<size_t>(9 * b + 3 * r + c)] =
-                        static_cast<int>(&m_system.coeffRef(fr + r, fc + c) - m_system.valuePtr());
-        }
-    }
+    forFreeEntries([&](size_t entry, int row, int col) {
+        m_systemIndex[entry] = static_cast<int>(&m_system.coeffRef(row, col) - m_system.valuePtr());
+    });
     m_systemDiagonal.resize(static_cast<size_t>(nFree));
     for (Eigen::Index d = 0; d < nFree; ++d)
         m_systemDiagonal[static_cast<size_t>(d)] = static_cast<int>(&m_system.coeffRef(d, d) - m_system.valuePtr());

@@ -72,6 +72,8 @@ public:
     /// stiffness and shape gradients.
     RodSettings(TetMesh mesh, const Material& material, Integrator integrator = Integrator::VerletIC,
                 Warping warping = Warping::None);
+    /// Out of line, like the constructor: Eigen's storage is freed where it was allocated.
+    ~RodSettings();
 
     const TetMesh& mesh() const { return m_mesh; }
     const Material& material() const { return m_material; }
@@ -168,6 +170,9 @@ public:
     /// A rod at rest in its mesh's shape, placed by `placement` (turned and moved as a whole,
     /// rest shape included: section 5.1).
     explicit Rod(std::shared_ptr<const RodSettings> settings, const cga::Motor& placement = cga::Motor{});
+    ~Rod();
+    Rod(const Rod&) = delete;
+    Rod& operator=(const Rod&) = delete;
 
     const RodSettings& settings() const { return *m_settings; }
     int nodeCount() const { return static_cast<int>(m_screws.size()); }
