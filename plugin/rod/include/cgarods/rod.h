@@ -123,8 +123,9 @@ struct ContactSettings {
     /// Hardness k in N/m per node, > 0 (eq. 20). The critical time step shrinks with it:
     /// sqrt(k / m_node) adds to the highest frequency.
     double hardness = 1e4;
-    /// Normal and tangential damping in N s/m per node, >= 0.
-    double damping = 10.0;
+    /// Normal and tangential damping in N s/m per node, >= 0. Usually 2 zeta sqrt(k m_node) with
+    /// zeta around 0.5; c / m_node also shortens the critical time step.
+    double damping = 1.0;
     /// Coulomb friction coefficient, >= 0. A node sticks (a tangential spring of stiffness
     /// `hardness` to where it first touched) until the spring force exceeds friction * normal force.
     double friction = 0.5;
