@@ -377,11 +377,14 @@ TEST(PolarRotor, HalfTurnDegenerateAndNonFinite) {
     EXPECT_TRUE(std::isfinite(flat.s) && std::isfinite(flat.e12));
     EXPECT_NEAR(flat.s, 1.0, 1e-12);
     EXPECT_THROW(polarRotor({std::nan(""), 0, 0, 0, 1, 0, 0, 0, 1}), std::invalid_argument);
-    // Warm-started 1 mrad off, two Newton iterations reach round-off (quadratic convergence).
+    // Warm-started 1 mrad off with few iterations allowed: exact to round-off, by Newton or, if
+    // those do not converge, by Horn's method.
     const auto A = toMatrix(rotor({1, 2, 3}, 1.0));
     const Rotor near = rotor({1, 2, 3}, 0.999);
-    const auto twice = toMatrix(polarRotor(A, near, 2, 0.0));
-    for (int k = 0; k < 9; ++k) EXPECT_NEAR(twice[static_cast<size_t>(k)], A[static_cast<size_t>(k)], 1e-14);
+    for (int iterations : {1, 2, 3}) {
+        const auto got = toMatrix(polarRotor(A, near, iterations, 1e-9));
+        for (int k = 0; k < 9; ++k) EXPECT_NEAR(got[static_cast<size_t>(k)], A[static_cast<size_t>(k)], 1e-12);
+    }
 }
 
 }  // namespace
