@@ -382,7 +382,7 @@ TEST(PolarRotor, HalfTurnDegenerateAndNonFinite) {
     const auto A = toMatrix(rotor({1, 2, 3}, 1.0));
     const Rotor near = rotor({1, 2, 3}, 0.999);
     for (int iterations : {1, 2, 3}) {
-        const auto got = toMatrix(polarRotor(A, near, iterations, 1e-9));
+        const auto got = toMatrix(polarRotor(A, near, iterations));
         for (int k = 0; k < 9; ++k) EXPECT_NEAR(got[static_cast<size_t>(k)], A[static_cast<size_t>(k)], 1e-12);
     }
 }
