@@ -178,7 +178,6 @@ TEST(Distances, PlanePointSphere) {
 
 TEST(Elements, OpnsAndIpnsFormsAgree) {
     Random rnd(37);
-    const Multivector einf = Multivector::blade(4);
     for (int i = 0; i < 50; ++i) {
         const Vec3 a = rnd.vec3(2), b = rnd.vec3(2), c = rnd.vec3(2), d = rnd.vec3(2);
         const Point A = point(a), B = point(b), C = point(c), D = point(d);
@@ -213,7 +212,7 @@ TEST(Elements, OpnsAndIpnsFormsAgree) {
         const Plane p2 = plane(cross(b - a, d - a), dot(cross(b - a, d - a), a));
         const Line L2 = line(p1, p2);
         EXPECT_LT(ip(mv(onLine), mv(L2)).maxAbs(), 1e-10);
-        EXPECT_LT(op(op(mv(toOpns(L2)), mv(toIpns(L))), einf).maxAbs(), 1e6);  // finite, defined
+        EXPECT_LT(relDiff(mv(toIpns(toOpns(L2))), mv(L2)), 1e-15);  // the dual's round trip
     }
 }
 

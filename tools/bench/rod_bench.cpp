@@ -10,7 +10,6 @@
 // The floor is the time to stream K (in its 3 x 3 block form) and the vectors u and K u once (a
 // summing loop over the same arrays, fastest of several runs): no product can beat it. Eigen's
 // CSR product is timed beside it for comparison.
-#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -158,36 +157,18 @@ void stepTable(bool full) {
     }
 }
 
-// Static tip deflection error against Timoshenko (as the fem tests compute it).
-double tipError(const RodSettings& s) {
-    const TetMesh& mesh = s.mesh();
+// Static tip deflection error against Timoshenko (as the fem tests compute it): the tip load
+// spread over the tip face's nodes as consistent nodal forces, solved by Rod::solveStatic.
+double tipError(std::shared_ptr<const RodSettings> s) {
+    const TetMesh& mesh = s->mesh();
     const double L = 1.0, b = 0.1, h = 0.1, E = Beam().E, nu = Beam().nu, P = -1.0;
     const double I = b * h * h * h / 12, G = E / (2 * (1 + nu)), kappa = 10 * (1 + nu) / (12 + 11 * nu);
     const double want = P * L * L * L / (3 * E * I) + P * L / (kappa * G * b * h);
-    std::vector<int> dof(static_cast<size_t>(mesh.nodeCount()), -1);
-    int next = 0;
-    for (int i = 0; i < mesh.nodeCount(); ++i)
-        if (mesh.nodes[static_cast<size_t>(i)].x > 1e-9) {
-            dof[static_cast<size_t>(i)] = next;
-            next += 3;
-        }
-    std::vector<Eigen::Triplet<double>> t;
-    const StiffnessMatrix& K = s.stiffness();
-    for (int r = 0; r < K.outerSize(); ++r) {
-        const int fr = dof[static_cast<size_t>(r / 3)];
-        if (fr < 0) continue;
-        for (StiffnessMatrix::InnerIterator it(K, r); it; ++it) {
-            const int fc = dof[static_cast<size_t>(it.col() / 3)];
-            if (fc >= 0) t.emplace_back(fr + r % 3, fc + static_cast<int>(it.col() % 3), it.value());
-        }
-    }
-    Eigen::SparseMatrix<double> Kf(next, next);
-    Kf.setFromTriplets(t.begin(), t.end());
-    // The tip load spread over the tip nodes in proportion to their share of the tip face.
-    Eigen::VectorXd f = Eigen::VectorXd::Zero(next);
+    Rod rod(s);
+    rod.pin(rootNodes(mesh));
     double area = 0;
     std::vector<std::pair<int, double>> shares;
-    for (const FaceNodes& face : s.boundaryFaces()) {
+    for (const FaceNodes& face : s->boundaryFaces()) {
         bool on = true;
         for (int k = 0; k < 3; ++k) on = on && mesh.nodes[static_cast<size_t>(face[static_cast<size_t>(k)])].x > L - 1e-9;
         if (!on) continue;
@@ -198,14 +179,16 @@ double tipError(const RodSettings& s) {
         for (int k = 0; k < 3; ++k)
             shares.emplace_back(face[static_cast<size_t>(mesh.order == ElementOrder::Quadratic ? 3 + k : k)], A / 3);
     }
-    for (const auto& [node, A] : shares) f[dof[static_cast<size_t>(node)] + 2] += P * A / area;
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(Kf);
-    const Eigen::VectorXd u = ldlt.solve(f);
+    std::vector<double> fz(static_cast<size_t>(mesh.nodeCount()), 0.0);
+    for (const auto& [node, A] : shares) fz[static_cast<size_t>(node)] += P * A / area;
+    for (int i = 0; i < mesh.nodeCount(); ++i)
+        if (fz[static_cast<size_t>(i)] != 0) rod.setExternalWrench(i, cga::wrench({0, 0, 0}, {0, 0, fz[static_cast<size_t>(i)]}));
+    rod.solveStatic();  // unwarped: one solve with K
     double sum = 0;
     int count = 0;
     for (int i = 0; i < mesh.nodeCount(); ++i)
         if (mesh.nodes[static_cast<size_t>(i)].x > L - 1e-9) {
-            sum += u[dof[static_cast<size_t>(i)] + 2];
+            sum += rod.position(i).z - rod.restPosition(i).z;
             ++count;
         }
     return sum / count / want - 1.0;
@@ -223,7 +206,7 @@ void accuracyTable() {
     std::printf("|---|---|---|---|---|---|---|---|---|\n");
     for (const Case& c : cases) {
         auto s = std::make_shared<RodSettings>(rodMesh(c.order, c.along, c.across), Beam().material());
-        const double err = tipError(*s);
+        const double err = tipError(s);
         auto rod = sagging(s);
         const double dt = 0.9 * rod->criticalTimeStep();
         const double step = stepCost(*rod, dt, 3, std::max(5, static_cast<int>(2e6 / s->mesh().nodeCount())));

@@ -253,48 +253,41 @@ int BlockMatrix3::blockIndex(int i, int j) const {
     return -1;
 }
 
-void BlockMatrix3::multiply(const double* x, double* y, const double* values) const {
-    const int n = blockRows();
-    const double* v = values ? values : m_values.data();
+namespace {
+
+// y_c = A x_c for N vectors in one pass over A's blocks: three accumulators per vector and row.
+template <int N>
+void multiplyBlocks(int n, const int* rowStart, const int* columns, const double* v, const double* const* x,
+                    double* const* y) {
     for (int i = 0; i < n; ++i) {
-        double a0 = 0, a1 = 0, a2 = 0;
-        for (int k = m_rowStart[static_cast<size_t>(i)]; k < m_rowStart[static_cast<size_t>(i) + 1]; ++k) {
+        double a[N][3] = {};
+        for (int k = rowStart[i]; k < rowStart[i + 1]; ++k) {
             const double* b = v + 9 * k;
-            const double* xj = x + 3 * m_columns[static_cast<size_t>(k)];
-            a0 += b[0] * xj[0] + b[1] * xj[1] + b[2] * xj[2];
-            a1 += b[3] * xj[0] + b[4] * xj[1] + b[5] * xj[2];
-            a2 += b[6] * xj[0] + b[7] * xj[1] + b[8] * xj[2];
+            const int j = 3 * columns[k];
+            for (int c = 0; c < N; ++c) {
+                const double* p = x[c] + j;
+                a[c][0] += b[0] * p[0] + b[1] * p[1] + b[2] * p[2];
+                a[c][1] += b[3] * p[0] + b[4] * p[1] + b[5] * p[2];
+                a[c][2] += b[6] * p[0] + b[7] * p[1] + b[8] * p[2];
+            }
         }
-        y[3 * i] = a0;
-        y[3 * i + 1] = a1;
-        y[3 * i + 2] = a2;
+        for (int c = 0; c < N; ++c)
+            for (int r = 0; r < 3; ++r) y[c][3 * i + r] = a[c][r];
     }
 }
 
+}  // namespace
+
+void BlockMatrix3::multiply(const double* x, double* y, const double* values) const {
+    const double* xs[1] = {x};
+    double* ys[1] = {y};
+    multiplyBlocks<1>(blockRows(), m_rowStart.data(), m_columns.data(), values ? values : m_values.data(), xs, ys);
+}
+
 void BlockMatrix3::multiply2(const double* x1, const double* x2, double* y1, double* y2) const {
-    const int n = blockRows();
-    const double* v = m_values.data();
-    for (int i = 0; i < n; ++i) {
-        double a0 = 0, a1 = 0, a2 = 0, c0 = 0, c1 = 0, c2 = 0;
-        for (int k = m_rowStart[static_cast<size_t>(i)]; k < m_rowStart[static_cast<size_t>(i) + 1]; ++k) {
-            const double* b = v + 9 * k;
-            const int j = 3 * m_columns[static_cast<size_t>(k)];
-            const double* p = x1 + j;
-            const double* q = x2 + j;
-            a0 += b[0] * p[0] + b[1] * p[1] + b[2] * p[2];
-            a1 += b[3] * p[0] + b[4] * p[1] + b[5] * p[2];
-            a2 += b[6] * p[0] + b[7] * p[1] + b[8] * p[2];
-            c0 += b[0] * q[0] + b[1] * q[1] + b[2] * q[2];
-            c1 += b[3] * q[0] + b[4] * q[1] + b[5] * q[2];
-            c2 += b[6] * q[0] + b[7] * q[1] + b[8] * q[2];
-        }
-        y1[3 * i] = a0;
-        y1[3 * i + 1] = a1;
-        y1[3 * i + 2] = a2;
-        y2[3 * i] = c0;
-        y2[3 * i + 1] = c1;
-        y2[3 * i + 2] = c2;
-    }
+    const double* xs[2] = {x1, x2};
+    double* ys[2] = {y1, y2};
+    multiplyBlocks<2>(blockRows(), m_rowStart.data(), m_columns.data(), m_values.data(), xs, ys);
 }
 
 }  // namespace cgarods
