@@ -1,9 +1,9 @@
 add_subdirectory(rod)
 
-# cgarods::plugin: the Bullet side of cgarods. Its ABI depends on Bullet's precision, see
-# include/cgarods/config.h.
+# cgarods::plugin: the Bullet side of cgarods (rod bodies, the rods' collision algorithm, the
+# world and the action). Its ABI depends on Bullet's precision, see include/cgarods/config.h.
 
-cgarods_add_library(plugin src/plugin.cpp)
+cgarods_add_library(plugin src/plugin.cpp src/rod_body.cpp src/rod_world.cpp)
 target_link_libraries(cgarods_plugin PUBLIC cgarods::cga cgarods::rod cgarods::Bullet)
 # PUBLIC: every translation unit that includes a cgarods or Bullet header must agree on
 # btScalar. cgarods::Bullet carries it too; stating it here keeps it visible on the plugin.

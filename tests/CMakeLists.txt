@@ -1,4 +1,5 @@
-# cgarods tests. Labels: cga (algebra unit tests), plugin (Bullet plugin), build (packaging:
+# cgarods tests. Labels: cga (algebra unit tests), plugin (Bullet plugin), fem and warping (the
+# rod), bullet (rods in Bullet worlds), build (packaging:
 # installed-package consumer, precision ABI guard).
 enable_testing()
 
@@ -61,6 +62,17 @@ if(_warping_test_sources)
     cgarods_set_warnings(warping_tests)
     cgarods_set_sanitizers(warping_tests)
     gtest_discover_tests(warping_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS warping)
+endif()
+
+# ---- bullet_tests: tests/plugin/bullet/*.cpp (label bullet) ----------------------------------
+
+file(GLOB _bullet_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plugin/bullet/*.cpp)
+if(_bullet_test_sources)
+    add_executable(bullet_tests ${_bullet_test_sources})
+    target_link_libraries(bullet_tests PRIVATE cgarods::plugin GTest::gtest_main)
+    cgarods_set_warnings(bullet_tests)
+    cgarods_set_sanitizers(bullet_tests)
+    gtest_discover_tests(bullet_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS bullet)
 endif()
 
 # ---- Packaging tests (label build) ------------------------------------------------------------

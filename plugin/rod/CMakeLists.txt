@@ -6,5 +6,6 @@ cgarods_add_library(rod
     src/fem.cpp
     src/material.cpp
     src/mesh.cpp
-    src/rod.cpp)
+    src/rod.cpp
+    src/sphere_tree.cpp)
 target_link_libraries(cgarods_rod PUBLIC cgarods::cga Eigen3::Eigen)

@@ -44,6 +44,39 @@ double maxEigenvalue(const BlockMatrix3& K, const std::vector<double>& masses) {
     return lambda;
 }
 
+// Penalty contact of one node with a surface (eqs. 19, 20): eps > 0 the penetration, n the unit
+// normal, vRel the node's velocity relative to the surface, `anchor` where the node first touched
+// (in the surface's present position). The force is eq. (20) f = n eps k plus damping, never
+// pulling, and friction: a tangential spring to the anchor capped at the Coulomb limit, beyond
+// which the anchor slides along. Adds the springs' energy to `energy`.
+cga::Vec3 penaltyForce(double eps, const cga::Vec3& n, const cga::Vec3& x, const cga::Vec3& vRel, cga::Vec3& anchor,
+                       bool& anchored, double k, double c, double mu, bool updateAnchors, double& energy) {
+    const double vn = cga::dot(vRel, n);
+    const double fn = std::max(0.0, k * eps - c * vn);
+    if (!anchored) anchor = x;
+    cga::Vec3 slip = x - anchor;
+    slip = slip - cga::dot(slip, n) * n;
+    cga::Vec3 ft = -k * slip - c * (vRel - vn * n);
+    const double ftMag = cga::norm(ft), limit = mu * fn;
+    if (ftMag > limit) {
+        ft = (ftMag > 0 ? limit / ftMag : 0.0) * ft;
+        if (updateAnchors) {
+            // Slide: move the anchor so that the spring alone carries the limit.
+            const double slipMag = cga::norm(slip);
+            const double keep = limit / k;
+            if (slipMag > keep) anchor = anchor + ((slipMag - keep) / slipMag) * slip;
+        }
+    }
+    if (updateAnchors) anchored = true;
+    energy += 0.5 * k * (eps * eps + cga::dot(slip, slip));
+    return fn * n + ft;
+}
+
+cga::Vec3 times(const std::array<double, 9>& m, const cga::Vec3& x) {  // m x
+    return {m[0] * x.x + m[1] * x.y + m[2] * x.z, m[3] * x.x + m[4] * x.y + m[5] * x.z,
+            m[6] * x.x + m[7] * x.y + m[8] * x.z};
+}
+
 void requireNode(const Rod& rod, int node, const char* fn) {
     if (node < 0 || node >= rod.nodeCount()) {
         std::ostringstream msg;
@@ -299,20 +332,32 @@ void Rod::markConstraintsChanged() {
 }
 
 double Rod::criticalTimeStep() const {
-    // Central differences with modal damping ratio xi at the highest frequency omega:
-    // dt < 2/omega (sqrt(1 + xi^2) - xi). Contact adds its spring and damper on the lightest node.
+    return stableStep(true, !m_planes.empty() || (m_couplings && !m_couplings->empty()));
+}
+
+double Rod::maxStableTimeStep(bool withContact) const {
+    const bool contact = withContact || !m_planes.empty() || (m_couplings && !m_couplings->empty());
+    if (m_settings->integrator() != Integrator::Implicit) return stableStep(true, contact);
+    return contact ? stableStep(false, true) : INFINITY;
+}
+
+// Central differences with modal damping ratio xi at the highest frequency omega:
+// dt < 2/omega (sqrt(1 + xi^2) - xi). `elastic`: the rod's own frequencies and Rayleigh damping;
+// `contact`: the contact's (or coupling's) spring and damper on the lightest node.
+double Rod::stableStep(bool elastic, bool contact) const {
     const Material& mat = m_settings->material();
-    double omega2 = m_settings->maxAngularFrequency() * m_settings->maxAngularFrequency();
+    double omega2 = elastic ? m_settings->maxAngularFrequency() * m_settings->maxAngularFrequency() : 0.0;
     double contactDamping = 0;  // c / m, 1/s
-    if (!m_planes.empty()) {
+    if (contact) {
         const auto& m = m_settings->masses();
         const double mMin = *std::min_element(m.begin(), m.end());
-        omega2 += m_contact.hardness / mMin;
-        contactDamping = m_contact.damping / mMin;
+        omega2 += std::max(m_contact.hardness, m_couplingHardness) / mMin;
+        contactDamping = std::max(m_contact.damping, m_couplingDamping) / mMin;
     }
     const double omega = std::sqrt(omega2);
     if (!(omega > 0)) return INFINITY;
-    const double xi = 0.5 * (mat.rayleighAlpha() / omega + mat.rayleighBeta() * omega + contactDamping / omega);
+    const double rayleigh = elastic ? mat.rayleighAlpha() / omega + mat.rayleighBeta() * omega : 0.0;
+    const double xi = 0.5 * (rayleigh + contactDamping / omega);
     return 2.0 / omega * (std::sqrt(1.0 + xi * xi) - xi);
 }
 
@@ -343,36 +388,134 @@ void Rod::computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::
                 if (updateAnchors) m_anchored[p][i] = 0;
                 continue;
             }
-            const cga::Vec3 nrm{pl.e1, pl.e2, pl.e3};
-            const double vn = cga::dot(v[i], nrm);
-            // eq. (20) f = n eps k, plus damping; never pulling.
-            const double fn = std::max(0.0, m_contact.hardness * eps - m_contact.damping * vn);
-            // Friction: a tangential spring to the anchor where the node touched down, capped at
-            // the Coulomb limit; beyond it the anchor slides along.
-            cga::Vec3& anchor = m_anchors[p][i];
-            if (!m_anchored[p][i]) anchor = x[i];
-            cga::Vec3 slip = x[i] - anchor;
-            slip = slip - cga::dot(slip, nrm) * nrm;
-            const cga::Vec3 vt = v[i] - vn * nrm;
-            cga::Vec3 ft = -m_contact.hardness * slip - m_contact.damping * vt;
-            const double ftMag = cga::norm(ft), limit = m_contact.friction * fn;
-            if (ftMag > limit) {
-                ft = (ftMag > 0 ? limit / ftMag : 0.0) * ft;
-                if (updateAnchors) {
-                    // Slide: move the anchor so that the spring alone carries the limit.
-                    const double slipMag = cga::norm(slip);
-                    const double keep = m_contact.hardness > 0 ? limit / m_contact.hardness : 0.0;
-                    if (slipMag > keep) anchor = anchor + ((slipMag - keep) / slipMag) * slip;
-                }
-            }
-            if (updateAnchors) m_anchored[p][i] = 1;
-            f = f + fn * nrm + ft;
-            m_contactEnergy += 0.5 * m_contact.hardness * (eps * eps + cga::dot(slip, slip));
+            bool anchored = m_anchored[p][i] != 0;
+            f = f + penaltyForce(eps, {pl.e1, pl.e2, pl.e3}, x[i], v[i], m_anchors[p][i], anchored, m_contact.hardness,
+                                 m_contact.damping, m_contact.friction, updateAnchors, m_contactEnergy);
+            m_anchored[p][i] = anchored ? 1 : 0;
             m_maxPenetration = std::max(m_maxPenetration, eps);
             ++m_contactCount;
         }
         force[i] = f;
     }
+    if (m_couplings) couplingForces(x, v, force, updateAnchors);
+}
+
+// Forces of the batch's couplings at positions x and velocities v, added to `force`: each
+// coupling's point moves with its body (advanced to m_evalAhead past the bodies' state).
+void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
+                         std::vector<cga::Vec3>& force, bool updateAnchors) {
+    m_couplingPower = 0;
+    const double since = m_time + m_evalAhead - m_couplingStart;
+    for (NodeCoupling& c : *m_couplings) {
+        const size_t i = static_cast<size_t>(c.node);
+        cga::Vec3 p = c.point, vp = c.velocity;
+        if (c.body >= 0) {
+            const CouplingBody& b = (*m_couplingBodies)[static_cast<size_t>(c.body)];
+            const cga::Vec3 turn = b.rotation + m_evalAhead * b.angularVelocity;
+            const cga::Vec3 arm = c.point - b.centre;
+            p = c.point + b.displacement + m_evalAhead * b.linearVelocity + cga::cross(turn, arm);
+            vp = b.linearVelocity + cga::cross(b.angularVelocity, p - (b.centre + b.displacement));
+        } else {
+            p = p + since * vp;
+        }
+        const cga::Vec3 shift = p - c.point;  // the body's motion at the point since the batch began
+        cga::Vec3 f{0, 0, 0};
+        if (c.kind == NodeCoupling::Kind::Attachment) {
+            const cga::Vec3 d = p - x[i];
+            f = c.hardness * d + c.damping * (vp - v[i]);
+            m_contactEnergy += 0.5 * c.hardness * cga::dot(d, d);
+            c.penetration = std::max(c.penetration, cga::norm(d));
+        } else {
+            // eq. (19) for the plane through p with normal n: d = pi . x.
+            const cga::Plane plane{c.normal.x, c.normal.y, c.normal.z, cga::dot(c.normal, p)};
+            const double dist = cga::kernels::planePointDistance(plane, cga::kernels::pointFromCoordinates(x[i]));
+            const double eps = c.radius - dist;
+            if (eps <= 0) {
+                if (updateAnchors) c.anchored = false;
+                c.force = f;
+                continue;
+            }
+            cga::Vec3 anchor = c.anchor + shift;
+            f = penaltyForce(eps, c.normal, x[i], v[i] - vp, anchor, c.anchored, c.hardness, c.damping, c.friction,
+                             updateAnchors, m_contactEnergy);
+            if (updateAnchors) c.anchor = anchor - shift;
+            c.penetration = std::max(c.penetration, eps);
+            m_maxPenetration = std::max(m_maxPenetration, eps);
+            ++m_contactCount;
+        }
+        c.force = f;
+        force[i] = force[i] + f;
+        m_couplingPower += cga::dot(f, vp);
+    }
+}
+
+// The couplings' share of a velocity kick of `weight` seconds: their impulses, and the opposite
+// impulse on their bodies, which changes the bodies' velocities at once.
+void Rod::kickCouplings(double weight) {
+    if (!m_couplings) return;
+    for (NodeCoupling& c : *m_couplings) {
+        const cga::Vec3 J = weight * c.force;
+        c.impulse = c.impulse + J;
+        if (c.body < 0) continue;
+        CouplingBody& b = (*m_couplingBodies)[static_cast<size_t>(c.body)];
+        // On the line of the node's force, so that linear and angular momentum pass exactly.
+        const cga::Vec3 L = cga::cross(m_positions[static_cast<size_t>(c.node)] - (b.centre + b.displacement), J);
+        b.impulse = b.impulse - J;
+        b.angularImpulse = b.angularImpulse - L;
+        b.linearVelocity = b.linearVelocity - b.inverseMass * J;
+        b.angularVelocity = b.angularVelocity - times(b.inverseInertia, L);
+    }
+}
+
+void Rod::advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt) {
+    for (CouplingBody& b : bodies) {
+        b.displacement = b.displacement + dt * b.linearVelocity;
+        b.rotation = b.rotation + dt * b.angularVelocity;
+    }
+}
+
+void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupling>* couplings) {
+    if (couplings) {
+        const size_t nBodies = bodies ? bodies->size() : 0;
+        for (size_t k = 0; k < couplings->size(); ++k) {
+            const NodeCoupling& c = (*couplings)[k];
+            std::ostringstream msg;
+            if (c.node < 0 || c.node >= nodeCount())
+                msg << "node " << c.node << " out of range [0, " << nodeCount() - 1 << "]";
+            else if (c.body < -1 || c.body >= static_cast<int>(nBodies))
+                msg << "body " << c.body << " out of range [-1, " << static_cast<int>(nBodies) - 1 << "]";
+            else if (!std::isfinite(c.hardness) || !(c.hardness > 0) || !std::isfinite(c.damping) || c.damping < 0 ||
+                     !std::isfinite(c.friction) || c.friction < 0 || !std::isfinite(c.radius) || c.radius < 0)
+                msg << "hardness must be > 0 and damping, friction and radius >= 0, all finite";
+            else if (!cga::isFinite(c.point) || !cga::isFinite(c.velocity) || !cga::isFinite(c.anchor) ||
+                     (c.kind == NodeCoupling::Kind::Contact && std::abs(cga::norm(c.normal) - 1.0) > 1e-6))
+                msg << "point, velocity and anchor must be finite and a contact's normal of unit length";
+            if (!msg.str().empty())
+                throw std::invalid_argument("Rod::setCouplings: coupling " + std::to_string(k) + ": " + msg.str());
+        }
+    }
+    m_couplingBodies = couplings ? bodies : nullptr;
+    m_couplings = couplings;
+    m_couplingStart = m_time;
+    m_couplingHardness = m_couplingDamping = m_couplingPower = 0;
+    if (couplings)
+        for (NodeCoupling& c : *couplings) {
+            m_couplingHardness = std::max(m_couplingHardness, c.hardness);
+            m_couplingDamping = std::max(m_couplingDamping, c.damping);
+            c.impulse = c.force = cga::Vec3{0, 0, 0};
+            c.penetration = 0;
+        }
+    // The forces change with the couplings; so does the contact energy, by what the new
+    // couplings hold at once (not work done by the rod), which the energy budget takes in.
+    const double before = m_diagnostics.totalEnergy();
+    m_evalAhead = 0;
+    computeForces(m_positions, m_velocities, m_forces, false);
+    for (int i : m_freeNodes)
+        bodyAcceleration(i, m_forces[static_cast<size_t>(i)], m_twists[static_cast<size_t>(i)],
+                         m_accelerations[static_cast<size_t>(i)]);
+    m_accelerationsValid = true;
+    updateDiagnostics(0.0);
+    m_diagnostics.energyBudget += m_diagnostics.totalEnergy() - before;
 }
 
 // Elastic (and stiffness-proportional damping) forces at x, v into m_elastic, world frame, and
@@ -418,11 +561,6 @@ namespace {
 cga::Vec3 timesTransposed(const std::array<double, 9>& m, const cga::Vec3& x) {  // m^T x
     return {m[0] * x.x + m[3] * x.y + m[6] * x.z, m[1] * x.x + m[4] * x.y + m[7] * x.z,
             m[2] * x.x + m[5] * x.y + m[8] * x.z};
-}
-
-cga::Vec3 times(const std::array<double, 9>& m, const cga::Vec3& x) {  // m x
-    return {m[0] * x.x + m[1] * x.y + m[2] * x.z, m[3] * x.x + m[4] * x.y + m[5] * x.z,
-            m[6] * x.x + m[7] * x.y + m[8] * x.z};
 }
 
 // The rotation extraction of one step: warm-started, so a few Newton iterations at most.
@@ -680,6 +818,7 @@ void Rod::refreshVelocities() {
 
 void Rod::stepExplicit(double dt, bool verlet) {
     if (!m_accelerationsValid) {
+        m_evalAhead = 0;
         computeForces(m_positions, m_velocities, m_forces, false);
         for (int i : m_freeNodes)
             bodyAcceleration(i, m_forces[static_cast<size_t>(i)], m_twists[static_cast<size_t>(i)],
@@ -688,6 +827,7 @@ void Rod::stepExplicit(double dt, bool verlet) {
     }
     // Verlet: eq. (16) half step of the twist; explicit IC: eq. (10), the full step.
     const double kick = verlet ? 0.5 * dt : dt;
+    kickCouplings(kick);
     for (int i : m_freeNodes) {
         const size_t k = static_cast<size_t>(i);
         m_twists[k] = m_twists[k] + kick * m_accelerations[k];
@@ -695,11 +835,14 @@ void Rod::stepExplicit(double dt, bool verlet) {
     }
     advanceDrives(m_time + dt, dt);
     refreshPositions();
+    m_evalAhead = dt;  // the coupled bodies advance after this step
     computeForces(m_positions, m_velocities, m_forces, true);
+    m_evalAhead = 0;
     for (int i : m_freeNodes)
         bodyAcceleration(i, m_forces[static_cast<size_t>(i)], m_twists[static_cast<size_t>(i)],
                          m_accelerations[static_cast<size_t>(i)]);
     if (verlet) {
+        kickCouplings(0.5 * dt);
         for (int i : m_freeNodes) {  // eq. (18)
             const size_t k = static_cast<size_t>(i);
             m_twists[k] = m_twists[k] + (0.5 * dt) * m_accelerations[k];
@@ -772,7 +915,9 @@ void Rod::stepImplicit(double dt) {
     const Eigen::Index nFree = static_cast<Eigen::Index>(3 * m_freeNodes.size());
 
     const std::vector<cga::Vec3> x0 = m_positions, v0 = m_velocities;
+    m_evalAhead = 0;
     computeForces(x0, v0, m_forces, true, false);  // and this state's rotations
+    kickCouplings(dt);
     if (warped) assembleWarpedStiffness();
 
     // The solve's frame: K's rest frame for the unwarped model (turned by the placement), the
@@ -853,7 +998,9 @@ void Rod::stepImplicit(double dt) {
         m_screws[k] = m_screws[k] * cga::exp(0.5 * dt * m_twists[k]);  // eq. (11) with T(t + dt)
     }
     refreshPositions();
+    m_evalAhead = dt;
     computeForces(m_positions, m_velocities, m_forces, false);  // energies of the new state
+    m_evalAhead = 0;
 }
 
 StaticReport Rod::solveStatic(int maxIterations, double tolerance) {
@@ -1064,6 +1211,7 @@ void Rod::updateDiagnostics(double dt) {
     // Energy budget: what the loads and drives put in (rectangle rule over the step), and the
     // kinetic energy the drives gave their own nodes.
     m_diagnostics.energyBudget += dt * (0.5 * (drivePower + m_drivePower) + 0.5 * (loadPower + m_loadPower));
+    loadPower += m_couplingPower;  // what moving bodies do on the rod
     m_drivePower = drivePower;
     m_loadPower = loadPower;
     m_diagnostics.energyBudget += fixedKinetic - m_fixedKinetic;

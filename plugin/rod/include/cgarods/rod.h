@@ -133,6 +133,49 @@ struct ContactSettings {
     double threshold = 0.0;
 };
 
+/// A body that a rod's couplings push during a batch of steps (the Bullet plugin's rigid bodies).
+/// The rod changes the body's velocities by the couplings' impulses at every one of its own steps,
+/// so a stiff contact or attachment stays stable at the rod's step however long the rigid
+/// solver's step is; the owner advances `displacement` and `rotation` between steps
+/// (Rod::advanceCouplingBodies) and applies `impulse` and `angularImpulse` to the body after.
+struct CouplingBody {
+    double inverseMass = 0;                  ///< 1/kg; 0 for a static or kinematic body
+    std::array<double, 9> inverseInertia{};  ///< world frame, row-major, 1/(kg m^2)
+    cga::Vec3 centre{0, 0, 0};               ///< centre of mass at the batch start, m
+    cga::Vec3 linearVelocity{0, 0, 0};       ///< m/s, updated by the couplings' impulses
+    cga::Vec3 angularVelocity{0, 0, 0};      ///< rad/s, updated likewise
+    cga::Vec3 displacement{0, 0, 0};         ///< of the centre since the batch start, m
+    cga::Vec3 rotation{0, 0, 0};             ///< since the batch start, small-angle vector, rad
+    cga::Vec3 impulse{0, 0, 0};              ///< the rods' impulse on the body in this batch, N s
+    cga::Vec3 angularImpulse{0, 0, 0};       ///< about the centre, N m s
+};
+
+/// A node coupled to a body for a batch of steps: a contact (penalty, eq. 20, against the plane
+/// through `point` with normal `normal`, moving with the body) or an attachment (a spring that
+/// holds the node at `point`, moving with the body).
+struct NodeCoupling {
+    enum class Kind { Contact, Attachment };
+    Kind kind = Kind::Contact;
+    int node = -1;
+    /// Index into the batch's CouplingBody list, or -1: the point moves with `velocity`.
+    int body = -1;
+    cga::Vec3 point{0, 0, 0};     ///< world, at the batch start, m
+    cga::Vec3 normal{0, 0, 0};    ///< Contact: unit, from the body towards the node
+    cga::Vec3 velocity{0, 0, 0};  ///< body < 0: the point's velocity, m/s
+    /// Contact: the node's contact sphere; it touches while closer than this to the plane, m.
+    double radius = 0;
+    double hardness = 0;  ///< N/m, > 0
+    double damping = 0;   ///< N s/m, >= 0
+    double friction = 0;  ///< Contact: Coulomb coefficient, >= 0
+    /// Contact: friction anchor (world, at the batch start; it moves with the body).
+    cga::Vec3 anchor{0, 0, 0};
+    bool anchored = false;
+    // Results over the batch.
+    cga::Vec3 impulse{0, 0, 0};  ///< on the node, N s (the body gets the opposite)
+    cga::Vec3 force{0, 0, 0};    ///< at the last evaluation, N
+    double penetration = 0;      ///< deepest, m (Contact); stretch (Attachment)
+};
+
 /// Per-step figures of a rod.
 struct RodDiagnostics {
     double time = 0;              ///< simulated time in s
@@ -211,6 +254,7 @@ public:
 
     /// Gravity in m/s^2 (world). Usually (0, 0, -9.81); zero by default.
     void setGravity(const cga::Vec3& g);
+    const cga::Vec3& gravity() const { return m_gravity; }
     /// Fixes nodes where they are now.
     void pin(const std::vector<int>& nodes);
     /// Drives nodes kinematically: their screws follow S(t) = motion(t) S(t0), with t the time
@@ -234,8 +278,18 @@ public:
 
     /// Adds a plane the rod collides with (normalised, IPNS n + d einf). Returns its index.
     int addPlane(const cga::Plane& plane);
-    /// Contact settings for all planes. Throws std::invalid_argument naming a bad field.
+    /// Contact settings for all planes (and the hardness the Bullet plugin gives contacts with
+    /// bodies). Throws std::invalid_argument naming a bad field.
     void setContact(const ContactSettings& contact);
+    const ContactSettings& contact() const { return m_contact; }
+    /// Couples nodes to bodies for the following steps (a batch; the Bullet plugin's substep).
+    /// The rod keeps the pointers until the next call (nullptr ends the batch); it writes the
+    /// couplings' results and the bodies' velocities and impulses. Throws std::invalid_argument
+    /// on a bad node, body index or value.
+    void setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupling>* couplings);
+    /// Advances the batch's bodies by their velocities over dt (once per step, after every rod
+    /// that shares them has stepped).
+    static void advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt);
 
     // --- Stepping -------------------------------------------------------------------------
 
@@ -243,6 +297,10 @@ public:
     /// and by the contact hardness when planes are present), in s. Stepping an explicit rod
     /// past it is reported in StepReport::exceededCriticalStep.
     double criticalTimeStep() const;
+    /// The largest step this rod's integrator is stable at: criticalTimeStep() for the explicit
+    /// schemes, the contact's own limit for the implicit one (it treats contact explicitly).
+    /// `withContact` counts contact even with no plane or coupling present.
+    double maxStableTimeStep(bool withContact) const;
     /// Advances the rod by dt (s, > 0 and finite, else std::invalid_argument).
     StepReport step(double dt);
     /// Moves the free nodes to static equilibrium under the present loads (gravity, wrenches,
@@ -271,6 +329,10 @@ private:
         double startTime;
     };
 
+    double stableStep(bool elastic, bool contact) const;
+    void couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
+                        std::vector<cga::Vec3>& force, bool updateAnchors);
+    void kickCouplings(double weight);
     void computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                        std::vector<cga::Vec3>& force, bool updateAnchors, bool damping = true);
     void elasticForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
@@ -318,6 +380,12 @@ private:
     std::vector<std::vector<char>> m_anchored;
     double m_contactEnergy = 0, m_maxPenetration = 0;
     int m_contactCount = 0;
+
+    // Couplings of the present batch (owned by the caller) and when it began.
+    std::vector<CouplingBody>* m_couplingBodies = nullptr;
+    std::vector<NodeCoupling>* m_couplings = nullptr;
+    double m_couplingStart = 0, m_couplingHardness = 0, m_couplingDamping = 0, m_couplingPower = 0;
+    double m_evalAhead = 0;  // how far past the bodies' present state a force evaluation is, s
 
     // Work buffers, kept to avoid allocation in step().
     Eigen::VectorXd m_u, m_Ku, m_v, m_Kv;

@@ -1,0 +1,180 @@
+// A rod as a Bullet body: a btCollisionObject of its own internal type (CO_USER_TYPE, with its
+// own upcast, as btSoftBody and btRigidBody have), carrying a cgarods::Rod, a bounding-sphere tree
+// over its surface and a collision shape whose AABB follows the rod.
+//
+// Add it to a RodDynamicsWorld (or a RodAction) like a soft body to a btSoftRigidDynamicsWorld:
+//
+//     auto settings = std::make_shared<cgarods::RodSettings>(mesh, material);
+//     cgarods::RodBody rod(settings, placement);
+//     world.addRod(&rod);
+//
+// The body owns its rod and its shape; the app owns the body and removes it from the world
+// before deleting it (removeCollisionObject or removeRod), as with any Bullet object.
+//
+// Contact geometry: every surface node carries a contact sphere of contactRadius() (Bullet's
+// collision margin, in the rod's terms). The rod's surface touches other objects through these
+// spheres, so it sits contactRadius() away from what it rests on. A sharp feature narrower
+// than the node spacing can pass between the spheres (stated limitation).
+#pragma once
+
+#include <btBulletDynamicsCommon.h>
+
+#include <memory>
+#include <string>
+#include <map>
+#include <utility>
+#include <vector>
+
+#include "cgarods/config.h"
+#include "cgarods/rod.h"
+#include "cgarods/sphere_tree.h"
+
+namespace cgarods {
+inline namespace CGAROD_ABI_NAMESPACE {
+
+class RodBody;
+
+/// The collision shape of a rod body: concave (CUSTOM_CONCAVE_SHAPE_TYPE), its AABB the rod's
+/// present bounds (grown by the contact radius and the substep's look-ahead), its triangles the
+/// rod's surface. Bullet's rayTest, convexSweepTest (so CCD) and debug drawing go through
+/// processAllTriangles; contact goes through the rod's collision algorithm (RodDynamicsWorld).
+class RodShape : public btConcaveShape {
+public:
+    explicit RodShape(const RodBody& body);
+    /// The rod's bounds, in world coordinates: a rod body's transform is always the identity.
+    void getAabb(const btTransform& t, btVector3& aabbMin, btVector3& aabbMax) const override;
+    /// The surface triangles whose tree leaves overlap the box (world coordinates).
+    void processAllTriangles(btTriangleCallback* callback, const btVector3& aabbMin,
+                             const btVector3& aabbMax) const override;
+    /// Only (1, 1, 1): a rod is scaled through its mesh.
+    void setLocalScaling(const btVector3& scaling) override;
+    const btVector3& getLocalScaling() const override { return m_scaling; }
+    /// A rod's mass lives in its nodes; the shape has none.
+    void calculateLocalInertia(btScalar mass, btVector3& inertia) const override;
+    const char* getName() const override { return "cgarods::RodShape"; }
+
+private:
+    const RodBody& m_body;
+    btVector3 m_scaling{1, 1, 1};
+};
+
+/// A node set held to a rigid body (two-way: the body feels the rod) or to fixed points, by
+/// stiff springs evaluated at the rod's own step.
+struct RodAttachment {
+    std::vector<int> nodes;
+    btRigidBody* body = nullptr;        ///< null: held at fixed world points
+    std::vector<btVector3> localPoints; ///< in the body's frame (world when body is null)
+    double stiffness = 0;               ///< N/m per node
+    double damping = 0;                 ///< N s/m per node
+};
+
+/// A contact of a rod node found in the last substep (world frame). Transient: do not store.
+struct RodContact {
+    const btCollisionObject* object = nullptr;  ///< what the node touched (a RodBody for rod-rod)
+    int node = -1;
+    btVector3 pointOnObject{0, 0, 0};  ///< at the substep start
+    btVector3 normal{0, 0, 0};         ///< unit, from the object towards the node
+    double penetration = 0;            ///< deepest during the substep, m (> 0: touching)
+    btVector3 impulse{0, 0, 0};        ///< on the node over the substep, N s (the object gets -impulse)
+};
+
+class RodBody : public btCollisionObject {
+public:
+    /// A rod at rest in its mesh's shape placed by `placement` (its rest shape too). Throws
+    /// std::invalid_argument on null settings or a non-finite placement.
+    explicit RodBody(std::shared_ptr<const RodSettings> settings,
+                     const btTransform& placement = btTransform::getIdentity());
+    ~RodBody() override;
+    RodBody(const RodBody&) = delete;
+    RodBody& operator=(const RodBody&) = delete;
+
+    /// The rod body of a collision object, or null (like btRigidBody::upcast).
+    static const RodBody* upcast(const btCollisionObject* object);
+    static RodBody* upcast(btCollisionObject* object);
+
+    /// The simulated rod: positions, loads, pins, drives, diagnostics.
+    Rod& rod() { return *m_rod; }
+    const Rod& rod() const { return *m_rod; }
+
+    // --- Contact -----------------------------------------------------------------------------
+
+    /// Radius of each surface node's contact sphere, m, > 0. Usually a tenth of the section;
+    /// that is the default.
+    void setContactRadius(double radius);
+    double contactRadius() const { return m_contactRadius; }
+    /// Contact with the rod itself (surface nodes whose rest distance exceeds
+    /// selfContactExclusion()). Off by default.
+    void setSelfCollision(bool on) { m_selfCollision = on; }
+    bool selfCollision() const { return m_selfCollision; }
+    /// Rest distance below which two nodes of this rod never touch each other, m.
+    double selfContactExclusion() const { return m_selfExclusion; }
+    /// Contacts of the last substep (all colliders, the rod itself included). Transient.
+    const std::vector<RodContact>& contacts() const { return m_contacts; }
+
+    // --- Attachments --------------------------------------------------------------------------
+
+    /// Holds nodes to a rigid body where they are now relative to it (two-way), or with a null
+    /// body to where they are now in the world. stiffness in N/m per node (0: the rod's contact
+    /// hardness), damping in N s/m per node (< 0: the rod's contact damping). With
+    /// disableCollision (usually), the rod and the body do not collide, as with Bullet's
+    /// disableCollisionsBetweenLinkedBodies. Returns the attachment's index. Throws
+    /// std::invalid_argument on a bad node or value, naming it.
+    int attach(const std::vector<int>& nodes, btRigidBody* body, double stiffness = 0, double damping = -1,
+               bool disableCollision = true);
+    /// Removes an attachment (its index stays taken).
+    void detach(int attachment);
+    /// Detaches everything from `body` (called when a body leaves the world).
+    void detachAll(const btCollisionObject* body);
+    const std::vector<RodAttachment>& attachments() const { return m_attachments; }
+
+    // --- Sleeping -----------------------------------------------------------------------------
+
+    /// The rod wants to sleep after Bullet's deactivation time (gDeactivationTime, 2 s) with no
+    /// node faster than this, m/s, >= 0. Usually 0.01; that is the default.
+    void setSleepingThreshold(double speed);
+    double sleepingThreshold() const { return m_sleepingThreshold; }
+
+    // --- What the world uses --------------------------------------------------------------
+
+    /// The sphere tree over the surface, refit by refit().
+    const SphereTree& sphereTree() const { return m_tree; }
+    /// Refits the sphere tree and the AABB to the nodes; the AABB is grown by the contact radius
+    /// and by what the rod's fastest node and a body at `otherSpeed` (m/s) cover in dt (s).
+    void refit(double dt = 0, double otherSpeed = 0);
+    const btVector3& aabbMin() const { return m_aabbMin; }
+    const btVector3& aabbMax() const { return m_aabbMax; }
+    /// Largest node speed at the last refit, m/s.
+    double maxNodeSpeed() const { return m_maxSpeed; }
+
+    /// A contact found by collision detection, waiting for the next rod step: point and normal
+    /// in the object's frame at detection (so a body that moves before the rods step, as with
+    /// RodAction, keeps it attached).
+    struct PendingContact {
+        const btCollisionObject* object;
+        int node;
+        btVector3 localPoint, localNormal;  // normal towards the node
+        const RodBody* otherRod;            // rod-rod: the other rod's node is `otherNode`
+        int otherNode;
+    };
+    std::vector<PendingContact>& pendingContacts() { return m_pending; }
+    std::vector<RodContact>& contactsForUpdate() { return m_contacts; }
+    /// Friction anchors kept from one substep to the next, in the object's frame.
+    std::map<std::pair<const btCollisionObject*, int>, btVector3>& anchors() { return m_anchors; }
+    /// The world's record of the last error of this rod (empty when fine).
+    const std::string& error() const { return m_rod->error(); }
+
+private:
+    std::unique_ptr<Rod> m_rod;
+    RodShape m_shape;
+    SphereTree m_tree;
+    btVector3 m_aabbMin{0, 0, 0}, m_aabbMax{0, 0, 0};
+    double m_contactRadius = 0, m_selfExclusion = 0, m_sleepingThreshold = 0.01, m_maxSpeed = 0;
+    bool m_selfCollision = false;
+    std::vector<RodAttachment> m_attachments;
+    std::vector<PendingContact> m_pending;
+    std::vector<RodContact> m_contacts;
+    std::map<std::pair<const btCollisionObject*, int>, btVector3> m_anchors;
+};
+
+}  // namespace CGAROD_ABI_NAMESPACE
+}  // namespace cgarods

@@ -1,0 +1,159 @@
+// Rods in a Bullet world.
+//
+// RodDynamicsWorld is a btDiscreteDynamicsWorld, as Bullet's btSoftRigidDynamicsWorld is: make it
+// with the usual dispatcher, broadphase, solver and configuration, add rigid bodies and rods, call
+// stepSimulation(dt, maxSubSteps, fixedTimeStep). In every fixed internal substep:
+//   1. Bullet integrates the rigid bodies' velocities (gravity, forces);
+//   2. collision detection: the broadphase pairs each rod's AABB with other objects; the rod's
+//      collision algorithm (registered on the dispatcher for CUSTOM_CONCAVE_SHAPE_TYPE) descends
+//      the rod's sphere tree against each object and asks Bullet's own closest-point algorithms
+//      (sphere against plane, box, convex hull, compound, triangle mesh, heightfield, ...) for
+//      every candidate node's contact sphere; rod-rod pairs descend both trees;
+//   3. the rods step (several rod steps per substep when their stable step is shorter), their
+//      contacts and attachments acting as penalty springs (eq. 20) whose opposite impulse changes
+//      the touched rigid bodies' velocities at every rod step;
+//   4. Bullet's rigid solve runs with those velocities (the same substep), then integrates.
+// Linear and angular momentum pass between a rod and a rigid body exactly (the impulse acts on
+// the body along the line of the node's force).
+//
+// RodAction is the same coupling for an app that keeps its own world class: a btActionInterface
+// that steps the rods in updateActions, after that substep's rigid solve and integration. The
+// coupling is then staggered: the rods' impulses reach the rigid bodies' solve one substep late.
+// Contact points are held in each body's frame, so a body that moved since detection keeps them.
+//
+// Fast bodies: a contact is found when the node's sphere is within the substep's look-ahead
+// (relative speed times the substep) of an object, so a body at speed v against a rod of
+// thickness t needs a substep below about t / v, i.e. maxSubSteps and fixedTimeStep chosen so
+// (20 m/s against a 2 cm rod: fixedTimeStep 1/1000 s). Bullet's CCD (setCcdMotionThreshold)
+// also sweeps against a rod's surface triangles, stopping a body at the rod's surface.
+#pragma once
+
+#include <btBulletDynamicsCommon.h>
+
+#include <vector>
+
+#include "cgarods/config.h"
+#include "cgarods/rod_body.h"
+
+namespace cgarods {
+inline namespace CGAROD_ABI_NAMESPACE {
+
+/// The rods of one Bullet world and their coupling with it (used by RodDynamicsWorld and
+/// RodAction; an app rarely needs it directly).
+class RodSystem {
+public:
+    /// Registers the rods' collision algorithm on the world's dispatcher (which must be a
+    /// btCollisionDispatcher; std::invalid_argument otherwise).
+    explicit RodSystem(btCollisionWorld* world);
+    ~RodSystem();
+    RodSystem(const RodSystem&) = delete;
+    RodSystem& operator=(const RodSystem&) = delete;
+
+    /// Adds a rod (it must also be in the collision world).
+    void addRod(RodBody* rod);
+    void removeRod(RodBody* rod);
+    /// Forgets everything that refers to an object leaving the world (attachments, anchors).
+    void objectRemoved(const btCollisionObject* object);
+    const std::vector<RodBody*>& rods() const { return m_rods; }
+
+    /// Steps every awake rod over dt with its contacts and attachments, and gives the touched
+    /// rigid bodies their impulses. Gravity: the world's.
+    void step(btScalar dt, const btVector3& gravity);
+    /// Sleeping as Bullet's rigid bodies do (after the world's own update).
+    void updateActivation(btScalar dt);
+    /// Refits every active rod's sphere tree and AABB for the next collision detection.
+    void refit(btScalar dt);
+
+    /// Called by the rods' collision algorithm: finds the contacts of a rod with an object.
+    void collide(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info);
+    /// Called by the rods' collision algorithm: contacts between two rods.
+    void collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info);
+
+    /// The most rod steps one substep may take (then a rod may step past its stable step,
+    /// reported by its StepReport). Usually 1000; that is the default.
+    void setMaxRodSteps(int steps);
+    int maxRodSteps() const { return m_maxRodSteps; }
+    /// The rod steps of the last substep (the largest over all rods).
+    int lastRodSteps() const { return m_lastRodSteps; }
+    /// Messages of rods that stopped unstable during the last step (also in Rod::error()).
+    const std::vector<std::string>& errors() const { return m_errors; }
+
+    btCollisionWorld* world() const { return m_world; }
+
+private:
+    void selfCollide(RodBody& rod, btScalar dt);
+    double lookahead(const RodBody& rod, const btCollisionObject* other, btScalar dt) const;
+
+    btCollisionWorld* m_world;
+    btCollisionDispatcher* m_dispatcher;
+    struct CreateFunc;
+    CreateFunc* m_createFunc;
+    std::vector<RodBody*> m_rods;
+    std::vector<int> m_stamp;  // per node, for de-duplicating candidates
+    int m_stampValue = 0;
+    int m_maxRodSteps = 1000, m_lastRodSteps = 0;
+    double m_maxRigidSpeed = 0;
+    std::vector<std::string> m_errors;
+    // Per step, kept to avoid allocation.
+    std::vector<CouplingBody> m_bodies;
+    std::vector<btRigidBody*> m_bodyObjects;
+    std::vector<std::vector<NodeCoupling>> m_couplings;
+    std::vector<std::vector<int>> m_sources;  // per rod: the pending contact of each contact coupling
+};
+
+/// A btDiscreteDynamicsWorld that steps rods inside every fixed substep (see the top of this file).
+class RodDynamicsWorld : public btDiscreteDynamicsWorld {
+public:
+    RodDynamicsWorld(btDispatcher* dispatcher, btBroadphaseInterface* pairCache, btConstraintSolver* constraintSolver,
+                     btCollisionConfiguration* collisionConfiguration);
+    ~RodDynamicsWorld() override;
+
+    /// Adds a rod; group and mask as for addRigidBody (Bullet's filtering honours them).
+    void addRod(RodBody* rod, int group = btBroadphaseProxy::DefaultFilter, int mask = btBroadphaseProxy::AllFilter);
+    /// Removes a rod (also done by removeCollisionObject).
+    void removeRod(RodBody* rod);
+    /// Removes any object; a rod or a body that rods are attached to is removed cleanly.
+    void removeCollisionObject(btCollisionObject* object) override;
+    void removeRigidBody(btRigidBody* body) override;
+
+    int getNumRods() const { return static_cast<int>(m_rods.rods().size()); }
+    RodBody* getRod(int index) { return m_rods.rods()[static_cast<size_t>(index)]; }
+    RodSystem& rodSystem() { return m_rods; }
+    const RodSystem& rodSystem() const { return m_rods; }
+
+protected:
+    /// Steps the rods (their impulses into the rigid bodies), then Bullet's rigid solve.
+    void solveConstraints(btContactSolverInfo& solverInfo) override;
+    void updateActivationState(btScalar timeStep) override;
+    void internalSingleStepSimulation(btScalar timeStep) override;
+
+private:
+    RodSystem m_rods;
+};
+
+/// Rods for an app with its own world class: add it with world->addAction(&action). Staggered
+/// coupling (see the top of this file). Call removeObject before deleting a rigid body that a
+/// rod is attached to or touches.
+class RodAction : public btActionInterface {
+public:
+    explicit RodAction(btDiscreteDynamicsWorld* world);
+    ~RodAction() override;
+
+    /// Adds a rod to the world (as a collision object with group and mask) and to this action.
+    void addRod(RodBody* rod, int group = btBroadphaseProxy::DefaultFilter, int mask = btBroadphaseProxy::AllFilter);
+    /// Removes a rod from this action and from the world.
+    void removeRod(RodBody* rod);
+    /// Forgets an object leaving the world (attachments to it, friction anchors).
+    void removeObject(const btCollisionObject* object) { m_rods.objectRemoved(object); }
+    RodSystem& rodSystem() { return m_rods; }
+
+    void updateAction(btCollisionWorld* world, btScalar deltaTimeStep) override;
+    void debugDraw(btIDebugDraw*) override {}
+
+private:
+    btDiscreteDynamicsWorld* m_world;
+    RodSystem m_rods;
+};
+
+}  // namespace CGAROD_ABI_NAMESPACE
+}  // namespace cgarods

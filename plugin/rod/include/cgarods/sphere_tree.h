@@ -1,0 +1,109 @@
+// A bounding-sphere hierarchy of CGA spheres over a rod's surface (paper, section 4.2): the
+// leaves bound a few surface triangles each, an inner sphere bounds its two children. Built once
+// from the rest shape (the topology never changes); refit from the nodes' present positions in
+// linear time, bottom-up. Overlap is tested by the CGA sphere inner product (eq. 19 for spheres):
+// two spheres S1, S2 overlap when the distance of their surfaces from S1 . S2 is below a margin.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "cga/elements.h"
+#include "cgarods/mesh.h"
+
+namespace cgarods {
+
+/// A surface triangle: three node indices, outward (right hand) normal.
+using SurfaceTriangle = std::array<int, 3>;
+
+/// The surface triangles of a mesh: its boundary faces, each quadratic face split into four at
+/// its midside nodes.
+std::vector<SurfaceTriangle> surfaceTriangles(const TetMesh& mesh);
+
+class SphereTree {
+public:
+    /// A tree node: its sphere, its children (inner) or its triangles (leaf: first, count).
+    struct Node {
+        cga::Sphere sphere;
+        cga::Vec3 centre{0, 0, 0};
+        double radius = 0;
+        int left = -1, right = -1;  // inner nodes; both > this node's index
+        int first = 0, count = 0;   // leaves: triangles [first, first + count) in triangles()
+        bool leaf() const { return left < 0; }
+    };
+
+    SphereTree() = default;
+    /// Builds over `triangles` with `positions` (top-down, median split of the triangles'
+    /// centroids along the widest axis, at most `leafSize` triangles a leaf) and refits.
+    SphereTree(std::vector<SurfaceTriangle> triangles, const std::vector<cga::Vec3>& positions, int leafSize = 2);
+
+    /// Refits every sphere to `positions`, each leaf grown by `padding` (m, >= 0): O(nodes).
+    void refit(const std::vector<cga::Vec3>& positions, double padding);
+
+    bool empty() const { return m_nodes.empty(); }
+    const Node& root() const { return m_nodes.front(); }
+    const std::vector<Node>& nodes() const { return m_nodes; }
+    /// The triangles in leaf order.
+    const std::vector<SurfaceTriangle>& triangles() const { return m_triangles; }
+    /// Every node that some triangle uses, sorted.
+    const std::vector<int>& surfaceNodes() const { return m_surfaceNodes; }
+
+    /// Calls leaf(node) for every leaf whose sphere `overlaps(centre, radius)` says may touch,
+    /// descending only into inner spheres it accepts.
+    template <class Overlaps, class Leaf>
+    void query(const Overlaps& overlaps, const Leaf& leaf) const {
+        if (m_nodes.empty()) return;
+        int stack[64];
+        int top = 0;
+        stack[top++] = 0;
+        while (top > 0) {
+            const Node& n = m_nodes[static_cast<size_t>(stack[--top])];
+            if (!overlaps(n.centre, n.radius)) continue;
+            if (n.leaf()) {
+                leaf(n);
+            } else {
+                stack[top++] = n.left;
+                stack[top++] = n.right;
+            }
+        }
+    }
+
+    /// Calls leafPair(na, nb) for every pair of leaves of `a` and `b` whose spheres are closer
+    /// than `margin` (CGA sphere-sphere distance), descending the larger sphere first. With
+    /// a == b (self-contact) each unordered pair comes once, a leaf with itself too.
+    template <class LeafPair>
+    static void queryPair(const SphereTree& a, const SphereTree& b, double margin, const LeafPair& leafPair) {
+        if (a.empty() || b.empty()) return;
+        const bool self = &a == &b;
+        std::vector<std::array<int, 2>> stack{{0, 0}};
+        while (!stack.empty()) {
+            const auto [ia, ib] = stack.back();
+            stack.pop_back();
+            const Node& na = a.m_nodes[static_cast<size_t>(ia)];
+            const Node& nb = b.m_nodes[static_cast<size_t>(ib)];
+            if (cga::signedDistance(na.sphere, nb.sphere) > margin) continue;
+            if (na.leaf() && nb.leaf()) {
+                leafPair(na, nb);
+            } else if (self && ia == ib) {
+                stack.push_back({na.left, na.left});
+                stack.push_back({na.left, na.right});
+                stack.push_back({na.right, na.right});
+            } else if (nb.leaf() || (!na.leaf() && na.radius >= nb.radius)) {
+                stack.push_back({na.left, ib});
+                stack.push_back({na.right, ib});
+            } else {
+                stack.push_back({ia, nb.left});
+                stack.push_back({ia, nb.right});
+            }
+        }
+    }
+
+private:
+    int build(std::vector<int>& order, int begin, int end, const std::vector<cga::Vec3>& centroids, int leafSize);
+
+    std::vector<Node> m_nodes;
+    std::vector<SurfaceTriangle> m_triangles;
+    std::vector<int> m_surfaceNodes;
+};
+
+}  // namespace cgarods

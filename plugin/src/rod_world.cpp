@@ -1,0 +1,541 @@
+// Rods in a Bullet world: the rods' collision algorithm, their coupling with rigid bodies, the
+// world and the action (see rod_world.h for the order of a substep).
+#include "cgarods/rod_world.h"
+
+#include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
+#include <BulletCollision/CollisionDispatch/btManifoldResult.h>
+
+#include <algorithm>
+#include <cmath>
+#include <new>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+
+#include "convert.h"
+
+namespace cgarods {
+inline namespace CGAROD_ABI_NAMESPACE {
+
+namespace {
+
+// Bullet's combined friction of two objects (btManifoldResult::calculateCombinedFriction).
+double combinedFriction(const btCollisionObject* a, const btCollisionObject* b) {
+    return std::clamp(double(a->getFriction()) * double(b->getFriction()), -10.0, 10.0);
+}
+
+// The closest points of one node's contact sphere (body 0) and an object (body 1), as Bullet's
+// closest-point algorithms report them: up to four, one per distinct normal (a node in a concave
+// corner touches several faces; neighbouring triangles report the same face twice).
+class NodeQueryResult : public btManifoldResult {
+public:
+    struct Hit {
+        btVector3 pointOnObject, normal;  // normal: from the object towards the node
+        btScalar distance;
+    };
+
+    NodeQueryResult(const btCollisionObjectWrapper* sphere, const btCollisionObjectWrapper* object, btScalar threshold)
+        : btManifoldResult(sphere, object), m_threshold(threshold) {
+        m_closestPointDistanceThreshold = threshold;
+    }
+
+    void addContactPoint(const btVector3& normalOnBInWorld, const btVector3& pointInWorld, btScalar depth) override {
+        if (depth > m_threshold) return;
+        // Bullet reports the point on its body B and the normal from B towards A; an algorithm
+        // that runs swapped (the object first) has the sphere as B.
+        const bool swapped = m_manifoldPtr && m_manifoldPtr->getBody0() != m_body0Wrap->getCollisionObject();
+        const btVector3 n = swapped ? -normalOnBInWorld : normalOnBInWorld;
+        const btVector3 p = swapped ? pointInWorld + normalOnBInWorld * depth : pointInWorld;
+        if (!(n.length2() > btScalar(0.25))) return;  // no usable normal
+        for (int k = 0; k < m_count; ++k)
+            if (m_hits[k].normal.dot(n) > btScalar(0.95)) {
+                if (depth < m_hits[k].distance) m_hits[k] = {p, n.normalized(), depth};
+                return;
+            }
+        if (m_count < 4) m_hits[m_count++] = {p, n.normalized(), depth};
+    }
+
+    int count() const { return m_count; }
+    const Hit& hit(int k) const { return m_hits[k]; }
+
+private:
+    btScalar m_threshold;
+    Hit m_hits[4];
+    int m_count = 0;
+};
+
+// The algorithm Bullet's dispatcher runs for a pair with a rod: it records contacts for the rods'
+// step instead of filling a manifold (rods are not solved by the rigid solver).
+class RodCollisionAlgorithm : public btCollisionAlgorithm {
+public:
+    RodCollisionAlgorithm(const btCollisionAlgorithmConstructionInfo& ci, RodSystem* system)
+        : btCollisionAlgorithm(ci), m_system(system) {}
+
+    void processCollision(const btCollisionObjectWrapper* body0, const btCollisionObjectWrapper* body1,
+                          const btDispatcherInfo& info, btManifoldResult*) override {
+        RodBody* a = RodBody::upcast(const_cast<btCollisionObject*>(body0->getCollisionObject()));
+        RodBody* b = RodBody::upcast(const_cast<btCollisionObject*>(body1->getCollisionObject()));
+        if (a && b)
+            m_system->collideRods(*a, *b, info);
+        else if (a)
+            m_system->collide(*a, body1, info);
+        else if (b)
+            m_system->collide(*b, body0, info);
+    }
+    btScalar calculateTimeOfImpact(btCollisionObject*, btCollisionObject*, const btDispatcherInfo&,
+                                   btManifoldResult*) override {
+        return 1;
+    }
+    void getAllContactManifolds(btManifoldArray&) override {}
+
+private:
+    RodSystem* m_system;
+};
+
+// Fastest point of a rigid body (linear speed plus spin times its bounding radius), m/s.
+double bodySpeed(const btCollisionObject* object) {
+    const btRigidBody* body = btRigidBody::upcast(object);
+    if (!body || !body->isActive()) return 0;
+    btVector3 centre;
+    btScalar radius;
+    body->getCollisionShape()->getBoundingSphere(centre, radius);
+    return double(body->getLinearVelocity().length()) + double(body->getAngularVelocity().length()) * double(radius);
+}
+
+}  // namespace
+
+// --- RodSystem -------------------------------------------------------------------------------
+
+struct RodSystem::CreateFunc : btCollisionAlgorithmCreateFunc {
+    RodSystem* system = nullptr;
+    btCollisionConfiguration* configuration = nullptr;
+
+    btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
+                                                   const btCollisionObjectWrapper* body0,
+                                                   const btCollisionObjectWrapper* body1) override {
+        if (!RodBody::upcast(body0->getCollisionObject()) && !RodBody::upcast(body1->getCollisionObject())) {
+            // Another custom concave shape: Bullet's own algorithm for it.
+            btCollisionAlgorithmCreateFunc* f = configuration->getCollisionAlgorithmCreateFunc(
+                body0->getCollisionShape()->getShapeType(), body1->getCollisionShape()->getShapeType());
+            return f->CreateCollisionAlgorithm(ci, body0, body1);
+        }
+        void* memory = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(RodCollisionAlgorithm));
+        return new (memory) RodCollisionAlgorithm(ci, system);
+    }
+};
+
+RodSystem::RodSystem(btCollisionWorld* world) : m_world(world) {
+    if (!world) throw std::invalid_argument("RodSystem: the world is null");
+    m_dispatcher = dynamic_cast<btCollisionDispatcher*>(world->getDispatcher());
+    if (!m_dispatcher)
+        throw std::invalid_argument("RodSystem: the world's dispatcher must be a btCollisionDispatcher (it registers "
+                                    "the rods' collision algorithm)");
+    m_createFunc = new CreateFunc;
+    m_createFunc->system = this;
+    m_createFunc->configuration = m_dispatcher->getCollisionConfiguration();
+    for (int t = 0; t < MAX_BROADPHASE_COLLISION_TYPES; ++t) {
+        m_dispatcher->registerCollisionCreateFunc(CUSTOM_CONCAVE_SHAPE_TYPE, t, m_createFunc);
+        m_dispatcher->registerCollisionCreateFunc(t, CUSTOM_CONCAVE_SHAPE_TYPE, m_createFunc);
+    }
+}
+
+RodSystem::~RodSystem() {
+    btCollisionConfiguration* config = m_createFunc->configuration;
+    for (int t = 0; t < MAX_BROADPHASE_COLLISION_TYPES; ++t) {
+        m_dispatcher->registerCollisionCreateFunc(CUSTOM_CONCAVE_SHAPE_TYPE, t,
+                                                  config->getCollisionAlgorithmCreateFunc(CUSTOM_CONCAVE_SHAPE_TYPE, t));
+        m_dispatcher->registerCollisionCreateFunc(t, CUSTOM_CONCAVE_SHAPE_TYPE,
+                                                  config->getCollisionAlgorithmCreateFunc(t, CUSTOM_CONCAVE_SHAPE_TYPE));
+    }
+    delete m_createFunc;
+}
+
+void RodSystem::addRod(RodBody* rod) {
+    if (!rod) throw std::invalid_argument("RodSystem::addRod: the rod is null");
+    if (std::find(m_rods.begin(), m_rods.end(), rod) != m_rods.end()) return;
+    m_rods.push_back(rod);
+    rod->refit();
+}
+
+void RodSystem::removeRod(RodBody* rod) {
+    m_rods.erase(std::remove(m_rods.begin(), m_rods.end(), rod), m_rods.end());
+    objectRemoved(rod);
+}
+
+void RodSystem::objectRemoved(const btCollisionObject* object) {
+    for (RodBody* rod : m_rods) {
+        rod->detachAll(object);
+        auto& pending = rod->pendingContacts();
+        pending.erase(std::remove_if(pending.begin(), pending.end(),
+                                     [&](const RodBody::PendingContact& p) { return p.object == object; }),
+                      pending.end());
+    }
+}
+
+void RodSystem::setMaxRodSteps(int steps) {
+    if (steps < 1) throw std::invalid_argument("RodSystem::setMaxRodSteps: steps must be >= 1");
+    m_maxRodSteps = steps;
+}
+
+double RodSystem::lookahead(const RodBody& rod, const btCollisionObject* other, btScalar dt) const {
+    const RodBody* otherRod = RodBody::upcast(other);
+    const double otherSpeed = otherRod ? otherRod->maxNodeSpeed() : bodySpeed(other);
+    // A little beyond what the two cover in the substep, so a contact exists before it is needed.
+    return 1.5 * std::max(0.0, double(dt)) * (rod.maxNodeSpeed() + otherSpeed) + 0.1 * rod.contactRadius();
+}
+
+void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info) {
+    const btCollisionObject* object = other->getCollisionObject();
+    const double ahead = lookahead(rod, object, info.m_timeStep);
+    const double r = rod.contactRadius();
+    btVector3 lo, hi;
+    other->getCollisionShape()->getAabb(other->getWorldTransform(), lo, hi);
+    const cga::Vec3 grow{r + ahead, r + ahead, r + ahead};
+    const cga::Vec3 boxLo = toVec3(lo) - grow, boxHi = toVec3(hi) + grow;
+
+    // Candidates: the nodes of the tree's leaves that reach into the object's box.
+    const Rod& rodState = rod.rod();
+    if (m_stamp.size() < static_cast<size_t>(rodState.nodeCount())) m_stamp.assign(static_cast<size_t>(rodState.nodeCount()), 0);
+    ++m_stampValue;
+    std::vector<int> candidates;
+    const SphereTree& tree = rod.sphereTree();
+    tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, boxLo, boxHi); },
+               [&](const SphereTree::Node& leaf) {
+                   for (int t = leaf.first; t < leaf.first + leaf.count; ++t)
+                       for (int i : tree.triangles()[static_cast<size_t>(t)]) {
+                           int& stamp = m_stamp[static_cast<size_t>(i)];
+                           if (stamp == m_stampValue) continue;
+                           stamp = m_stampValue;
+                           if (sphereTouchesBox(rodState.position(i), r, boxLo, boxHi)) candidates.push_back(i);
+                       }
+               });
+    if (candidates.empty()) return;
+
+    // Each candidate's contact sphere against the object, by Bullet's closest-point algorithm for
+    // the pair (one algorithm serves all the rod's nodes against this object).
+    btSphereShape sphere{btScalar(r)};
+    btCollisionObject probe;
+    probe.setCollisionShape(&sphere);
+    btCollisionObjectWrapper probeWrap(nullptr, &sphere, &probe, probe.getWorldTransform(), -1, -1);
+    btCollisionAlgorithm* algorithm = m_dispatcher->findAlgorithm(&probeWrap, other, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
+    if (!algorithm) return;
+    const btTransform toLocal = object->getWorldTransform().inverse();
+    for (int i : candidates) {
+        probe.getWorldTransform().setOrigin(toBt(rodState.position(i)));
+        NodeQueryResult result(&probeWrap, other, btScalar(ahead));
+        algorithm->processCollision(&probeWrap, other, info, &result);
+        for (int k = 0; k < result.count(); ++k) {
+            const NodeQueryResult::Hit& h = result.hit(k);
+            rod.pendingContacts().push_back(
+                {object, i, toLocal * h.pointOnObject, toLocal.getBasis() * h.normal, nullptr, -1});
+        }
+    }
+    algorithm->~btCollisionAlgorithm();
+    m_dispatcher->freeCollisionAlgorithm(algorithm);
+}
+
+// Node pairs of two rods (or of one rod with itself) whose contact spheres are within the
+// look-ahead: the two sphere trees descended together, leaves and then nodes compared by the CGA
+// sphere-sphere distance. Each node of a pair gets a contact against the other.
+void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info) {
+    const double ahead = lookahead(a, &b, info.m_timeStep);
+    const bool self = &a == &b;
+    const double ra = a.contactRadius(), rb = b.contactRadius();
+    const double exclusion2 = a.selfContactExclusion() * a.selfContactExclusion();
+    std::vector<std::pair<int, int>> pairs;
+    auto nodesOf = [](const SphereTree& tree, const SphereTree::Node& leaf, std::vector<int>& out) {
+        out.clear();
+        for (int t = leaf.first; t < leaf.first + leaf.count; ++t)
+            for (int i : tree.triangles()[static_cast<size_t>(t)]) out.push_back(i);
+        std::sort(out.begin(), out.end());
+        out.erase(std::unique(out.begin(), out.end()), out.end());
+    };
+    std::vector<int> na, nb;
+    SphereTree::queryPair(a.sphereTree(), b.sphereTree(), ahead, [&](const SphereTree::Node& la, const SphereTree::Node& lb) {
+        nodesOf(a.sphereTree(), la, na);
+        nodesOf(b.sphereTree(), lb, nb);
+        for (int i : na)
+            for (int j : nb) {
+                if (self) {
+                    if (i >= j) continue;
+                    const cga::Vec3 d = a.rod().restPosition(i) - a.rod().restPosition(j);
+                    if (cga::dot(d, d) < exclusion2) continue;
+                }
+                const double gap = cga::signedDistance(cga::sphere(a.rod().position(i), ra), cga::sphere(b.rod().position(j), rb));
+                if (gap < ahead) pairs.emplace_back(i, j);
+            }
+    });
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+    for (const auto& [i, j] : pairs) {
+        a.pendingContacts().push_back({&b, i, btVector3(0, 0, 0), btVector3(0, 0, 0), &b, j});
+        b.pendingContacts().push_back({&a, j, btVector3(0, 0, 0), btVector3(0, 0, 0), &a, i});
+    }
+}
+
+void RodSystem::selfCollide(RodBody& rod, btScalar dt) {
+    btDispatcherInfo info;
+    info.m_timeStep = dt;
+    collideRods(rod, rod, info);
+}
+
+void RodSystem::refit(btScalar dt) {
+    m_maxRigidSpeed = 0;
+    const btCollisionObjectArray& objects = m_world->getCollisionObjectArray();
+    for (int k = 0; k < objects.size(); ++k) m_maxRigidSpeed = std::max(m_maxRigidSpeed, bodySpeed(objects[k]));
+    double fastestRod = 0;
+    for (RodBody* rod : m_rods) fastestRod = std::max(fastestRod, rod->maxNodeSpeed());
+    for (RodBody* rod : m_rods)
+        if (rod->isActive()) rod->refit(double(dt), std::max(m_maxRigidSpeed, fastestRod));
+}
+
+void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
+    const double dt = double(dtScalar);
+    m_errors.clear();
+    m_bodies.clear();
+    m_bodyObjects.clear();
+    m_couplings.resize(m_rods.size());
+    m_sources.resize(m_rods.size());
+    std::unordered_map<const btCollisionObject*, int> bodyIndex;
+    // The coupling body of a dynamic or kinematic rigid body, shared by all rods; -1 otherwise.
+    auto bodyOf = [&](const btCollisionObject* object) -> int {
+        btRigidBody* body = btRigidBody::upcast(const_cast<btCollisionObject*>(object));
+        if (!body || body->isStaticObject()) return -1;
+        auto [it, added] = bodyIndex.emplace(object, static_cast<int>(m_bodies.size()));
+        if (added) {
+            CouplingBody b;
+            b.inverseMass = double(body->getInvMass());
+            b.inverseInertia = toArray(body->getInvInertiaTensorWorld());
+            b.centre = toVec3(body->getCenterOfMassPosition());
+            b.linearVelocity = toVec3(body->getLinearVelocity());
+            b.angularVelocity = toVec3(body->getAngularVelocity());
+            m_bodies.push_back(b);
+            m_bodyObjects.push_back(body);
+        }
+        return it->second;
+    };
+
+    // Couplings of every awake rod: contacts found by collision detection, then attachments.
+    std::vector<RodBody*> awake;
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        RodBody& rod = *m_rods[k];
+        std::vector<NodeCoupling>& couplings = m_couplings[k];
+        std::vector<int>& sources = m_sources[k];
+        couplings.clear();
+        sources.clear();
+        if (!rod.isActive() || rod.rod().failed()) {
+            rod.pendingContacts().clear();
+            if (!rod.isActive() && rod.maxNodeSpeed() > 0) {  // fell asleep: at rest
+                rod.rod().setVelocity(cga::Vec3{0, 0, 0});
+                rod.refit();
+            }
+            continue;
+        }
+        if (rod.selfCollision()) selfCollide(rod, dtScalar);
+        Rod& r = rod.rod();
+        const ContactSettings& contact = r.contact();
+        const auto& pendingContacts = rod.pendingContacts();
+        for (size_t source = 0; source < pendingContacts.size(); ++source) {
+            const RodBody::PendingContact& p = pendingContacts[source];
+            NodeCoupling c;
+            c.node = p.node;
+            c.radius = rod.contactRadius();
+            c.hardness = contact.hardness;
+            c.damping = contact.damping;
+            c.friction = combinedFriction(&rod, p.object);
+            if (p.otherRod) {  // against the other rod's node sphere, moving with that node
+                const cga::Vec3 xa = r.position(p.node), xb = p.otherRod->rod().position(p.otherNode);
+                const double d = cga::norm(xa - xb);
+                if (!(d > 1e-12)) continue;
+                c.normal = (1.0 / d) * (xa - xb);
+                c.point = xb + p.otherRod->contactRadius() * c.normal;
+                c.velocity = p.otherRod->rod().velocity(p.otherNode);
+            } else {
+                const btTransform& T = p.object->getWorldTransform();
+                c.point = toVec3(T * p.localPoint);
+                c.normal = toVec3((T.getBasis() * p.localNormal).normalized());
+                c.body = bodyOf(p.object);
+                auto anchor = rod.anchors().find({p.object, p.node});
+                if (anchor != rod.anchors().end()) {
+                    c.anchor = toVec3(T * anchor->second);
+                    c.anchored = true;
+                }
+            }
+            couplings.push_back(c);
+            sources.push_back(static_cast<int>(source));
+        }
+        for (const RodAttachment& a : rod.attachments()) {
+            const btTransform T = a.body ? a.body->getCenterOfMassTransform() : btTransform::getIdentity();
+            const int body = a.body ? bodyOf(a.body) : -1;
+            for (size_t n = 0; n < a.nodes.size(); ++n) {
+                NodeCoupling c;
+                c.kind = NodeCoupling::Kind::Attachment;
+                c.node = a.nodes[n];
+                c.body = body;
+                c.point = toVec3(T * a.localPoints[n]);
+                c.hardness = a.stiffness;
+                c.damping = a.damping;
+                couplings.push_back(c);
+            }
+        }
+        awake.push_back(&rod);
+    }
+    m_lastRodSteps = 0;
+    if (awake.empty()) return;
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        RodBody& rod = *m_rods[k];
+        if (std::find(awake.begin(), awake.end(), &rod) == awake.end()) continue;
+        const cga::Vec3 g = toVec3(gravity);
+        const cga::Vec3& was = rod.rod().gravity();
+        if (g.x != was.x || g.y != was.y || g.z != was.z) rod.rod().setGravity(g);
+        rod.rod().setCouplings(&m_bodies, &m_couplings[k]);
+    }
+
+    // Rod steps: as many as the least stable rod needs, all rods in lockstep so that the bodies
+    // they share see every rod's impulses at every step.
+    int steps = 1;
+    for (RodBody* rod : awake) {
+        const double stable = 0.9 * rod->rod().maxStableTimeStep(true);
+        if (stable < dt) steps = std::max(steps, static_cast<int>(std::min<double>(m_maxRodSteps, std::ceil(dt / stable))));
+    }
+    m_lastRodSteps = steps;
+    const double h = dt / steps;
+    for (int s = 0; s < steps; ++s) {
+        for (RodBody* rod : awake) {
+            if (rod->rod().failed()) continue;
+            const StepReport report = rod->rod().step(h);
+            if (!report.ok) m_errors.push_back(report.message);
+        }
+        Rod::advanceCouplingBodies(m_bodies, h);
+    }
+
+    // The rods' impulses on the rigid bodies, before Bullet's solve.
+    for (size_t b = 0; b < m_bodies.size(); ++b) {
+        const CouplingBody& cb = m_bodies[b];
+        btRigidBody* body = m_bodyObjects[b];
+        const btVector3 J = toBt(cb.impulse), L = toBt(cb.angularImpulse);
+        if (J.isZero() && L.isZero()) continue;
+        body->applyCentralImpulse(J);
+        body->applyTorqueImpulse(L);
+        if (!body->isStaticOrKinematicObject()) body->activate();
+    }
+
+    // Contacts for the app, friction anchors for the next substep (in each object's frame).
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        RodBody& rod = *m_rods[k];
+        if (std::find(awake.begin(), awake.end(), &rod) == awake.end()) continue;
+        std::vector<RodContact>& contacts = rod.contactsForUpdate();
+        contacts.clear();
+        auto& anchors = rod.anchors();
+        anchors.clear();
+        const auto& pending = rod.pendingContacts();
+        for (size_t n = 0; n < m_sources[k].size(); ++n) {  // the contacts come first, then attachments
+            const NodeCoupling& c = m_couplings[k][n];
+            const RodBody::PendingContact& src = pending[static_cast<size_t>(m_sources[k][n])];
+            if (c.penetration > 0) {
+                contacts.push_back({src.object, c.node, toBt(c.point), toBt(c.normal), c.penetration, toBt(c.impulse)});
+                if (!src.otherRod && c.anchored)
+                    anchors[{src.object, c.node}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
+            }
+        }
+        rod.pendingContacts().clear();
+        rod.rod().setCouplings(nullptr, nullptr);
+    }
+}
+
+void RodSystem::updateActivation(btScalar dt) {
+    for (RodBody* rod : m_rods) {
+        const int state = rod->getActivationState();
+        if (state == ISLAND_SLEEPING || state == DISABLE_DEACTIVATION || state == DISABLE_SIMULATION) continue;
+        // As btRigidBody::updateDeactivation and btDiscreteDynamicsWorld::updateActivationState.
+        if (rod->maxNodeSpeed() < rod->sleepingThreshold() && !rod->rod().failed()) {
+            rod->setDeactivationTime(rod->getDeactivationTime() + dt);
+        } else {
+            rod->setDeactivationTime(0);
+            rod->setActivationState(ACTIVE_TAG);
+        }
+        const bool wantsSleeping = !gDisableDeactivation && gDeactivationTime != btScalar(0) &&
+                                   (rod->getActivationState() == WANTS_DEACTIVATION ||
+                                    rod->getDeactivationTime() > gDeactivationTime);
+        if (wantsSleeping) {
+            if (rod->getActivationState() == ACTIVE_TAG) rod->setActivationState(WANTS_DEACTIVATION);
+        } else {
+            rod->setActivationState(ACTIVE_TAG);
+        }
+    }
+}
+
+// --- RodDynamicsWorld ------------------------------------------------------------------------
+
+RodDynamicsWorld::RodDynamicsWorld(btDispatcher* dispatcher, btBroadphaseInterface* pairCache,
+                                   btConstraintSolver* constraintSolver, btCollisionConfiguration* collisionConfiguration)
+    : btDiscreteDynamicsWorld(dispatcher, pairCache, constraintSolver, collisionConfiguration), m_rods(this) {}
+
+RodDynamicsWorld::~RodDynamicsWorld() = default;
+
+void RodDynamicsWorld::addRod(RodBody* rod, int group, int mask) {
+    if (!rod) throw std::invalid_argument("RodDynamicsWorld::addRod: the rod is null");
+    m_rods.addRod(rod);
+    addCollisionObject(rod, group, mask);
+}
+
+void RodDynamicsWorld::removeRod(RodBody* rod) {
+    m_rods.removeRod(rod);
+    btCollisionWorld::removeCollisionObject(rod);
+}
+
+void RodDynamicsWorld::removeCollisionObject(btCollisionObject* object) {
+    if (RodBody* rod = RodBody::upcast(object)) {
+        removeRod(rod);
+        return;
+    }
+    m_rods.objectRemoved(object);
+    btDiscreteDynamicsWorld::removeCollisionObject(object);
+}
+
+void RodDynamicsWorld::removeRigidBody(btRigidBody* body) {
+    m_rods.objectRemoved(body);
+    btDiscreteDynamicsWorld::removeRigidBody(body);
+}
+
+void RodDynamicsWorld::internalSingleStepSimulation(btScalar timeStep) {
+    m_rods.refit(timeStep);  // the rods' AABBs for this substep's collision detection
+    btDiscreteDynamicsWorld::internalSingleStepSimulation(timeStep);
+}
+
+void RodDynamicsWorld::solveConstraints(btContactSolverInfo& solverInfo) {
+    m_rods.step(solverInfo.m_timeStep, getGravity());
+    btDiscreteDynamicsWorld::solveConstraints(solverInfo);
+}
+
+void RodDynamicsWorld::updateActivationState(btScalar timeStep) {
+    btDiscreteDynamicsWorld::updateActivationState(timeStep);
+    m_rods.updateActivation(timeStep);
+}
+
+// --- RodAction -------------------------------------------------------------------------------
+
+RodAction::RodAction(btDiscreteDynamicsWorld* world)
+    : m_world(world ? world : throw std::invalid_argument("RodAction: the world is null")), m_rods(world) {}
+
+RodAction::~RodAction() = default;
+
+void RodAction::addRod(RodBody* rod, int group, int mask) {
+    if (!rod) throw std::invalid_argument("RodAction::addRod: the rod is null");
+    m_rods.addRod(rod);
+    m_world->addCollisionObject(rod, group, mask);
+}
+
+void RodAction::removeRod(RodBody* rod) {
+    m_rods.removeRod(rod);
+    m_world->removeCollisionObject(rod);
+}
+
+void RodAction::updateAction(btCollisionWorld*, btScalar deltaTimeStep) {
+    m_rods.step(deltaTimeStep, m_world->getGravity());
+    m_rods.updateActivation(deltaTimeStep);
+    m_rods.refit(deltaTimeStep);
+}
+
+}  // namespace CGAROD_ABI_NAMESPACE
+}  // namespace cgarods
