@@ -111,6 +111,15 @@ void RodBody::setContactRadius(double radius) {
     refit();
 }
 
+void RodBody::setContactDampingRatio(double ratio) {
+    if (!std::isfinite(ratio) || ratio < 0) {
+        std::ostringstream msg;
+        msg << "RodBody::setContactDampingRatio: ratio must be finite and >= 0, got " << ratio;
+        throw std::invalid_argument(msg.str());
+    }
+    m_dampingRatio = ratio;
+}
+
 void RodBody::setSleepingThreshold(double speed) {
     if (!std::isfinite(speed) || speed < 0) {
         std::ostringstream msg;
@@ -128,12 +137,12 @@ int RodBody::attach(const std::vector<int>& nodes, btRigidBody* body, double sti
         if (i < 0 || i >= m_rod->nodeCount())
             fail("node " + std::to_string(i) + " out of range [0, " + std::to_string(m_rod->nodeCount() - 1) + "]");
     if (!std::isfinite(stiffness) || stiffness < 0) fail("stiffness must be finite and >= 0 (0: the contact hardness)");
-    if (!std::isfinite(damping)) fail("damping must be finite (< 0: the contact damping)");
+    if (!std::isfinite(damping)) fail("damping must be finite (< 0: critical for each node)");
     RodAttachment a;
     a.nodes = nodes;
     a.body = body;
     a.stiffness = stiffness > 0 ? stiffness : m_rod->contact().hardness;
-    a.damping = damping >= 0 ? damping : m_rod->contact().damping;
+    a.damping = damping;
     const btTransform toLocal = body ? body->getCenterOfMassTransform().inverse() : btTransform::getIdentity();
     for (int i : nodes) a.localPoints.push_back(toLocal * toBt(m_rod->position(i)));
     if (body && disableCollision) {

@@ -92,6 +92,11 @@ private:
     RodSystem* m_system;
 };
 
+// Damping of a node's spring of stiffness k at `ratio` of critical, N s/m.
+double criticalDamping(const RodBody& rod, int node, double k, double ratio) {
+    return 2.0 * ratio * std::sqrt(k * rod.rod().settings().masses()[static_cast<size_t>(node)]);
+}
+
 // Fastest point of a rigid body (linear speed plus spin times its bounding radius), m/s.
 double bodySpeed(const btCollisionObject* object) {
     const btRigidBody* body = btRigidBody::upcast(object);
@@ -341,7 +346,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
             c.node = p.node;
             c.radius = rod.contactRadius();
             c.hardness = contact.hardness;
-            c.damping = contact.damping;
+            c.damping = criticalDamping(rod, p.node, c.hardness, rod.contactDampingRatio());
             c.friction = combinedFriction(&rod, p.object);
             if (p.otherRod) {  // against the other rod's node sphere, moving with that node
                 const cga::Vec3 xa = r.position(p.node), xb = p.otherRod->rod().position(p.otherNode);
@@ -374,7 +379,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                 c.body = body;
                 c.point = toVec3(T * a.localPoints[n]);
                 c.hardness = a.stiffness;
-                c.damping = a.damping;
+                c.damping = a.damping >= 0 ? a.damping : criticalDamping(rod, c.node, c.hardness, 1.0);
                 couplings.push_back(c);
             }
         }

@@ -65,7 +65,7 @@ struct RodAttachment {
     btRigidBody* body = nullptr;        ///< null: held at fixed world points
     std::vector<btVector3> localPoints; ///< in the body's frame (world when body is null)
     double stiffness = 0;               ///< N/m per node
-    double damping = 0;                 ///< N s/m per node
+    double damping = -1;                ///< N s/m per node; < 0: critical for each node
 };
 
 /// A contact of a rod node found in the last substep (world frame). Transient: do not store.
@@ -102,6 +102,11 @@ public:
     /// that is the default.
     void setContactRadius(double radius);
     double contactRadius() const { return m_contactRadius; }
+    /// Damping of each node's contact as a ratio of critical, 2 ratio sqrt(k m_node) with k the
+    /// rod's contact hardness (Rod::contact()), >= 0. Usually 1 (no bounce, like Bullet's
+    /// default restitution 0); that is the default.
+    void setContactDampingRatio(double ratio);
+    double contactDampingRatio() const { return m_dampingRatio; }
     /// Contact with the rod itself (surface nodes whose rest distance exceeds
     /// selfContactExclusion()). Off by default.
     void setSelfCollision(bool on) { m_selfCollision = on; }
@@ -115,7 +120,7 @@ public:
 
     /// Holds nodes to a rigid body where they are now relative to it (two-way), or with a null
     /// body to where they are now in the world. stiffness in N/m per node (0: the rod's contact
-    /// hardness), damping in N s/m per node (< 0: the rod's contact damping). With
+    /// hardness), damping in N s/m per node (< 0: critical for each node's mass). With
     /// disableCollision (usually), the rod and the body do not collide, as with Bullet's
     /// disableCollisionsBetweenLinkedBodies. Returns the attachment's index. Throws
     /// std::invalid_argument on a bad node or value, naming it.
@@ -169,6 +174,7 @@ private:
     SphereTree m_tree;
     btVector3 m_aabbMin{0, 0, 0}, m_aabbMax{0, 0, 0};
     double m_contactRadius = 0, m_selfExclusion = 0, m_sleepingThreshold = 0.01, m_maxSpeed = 0;
+    double m_dampingRatio = 1.0;
     bool m_selfCollision = false;
     std::vector<RodAttachment> m_attachments;
     std::vector<PendingContact> m_pending;

@@ -349,10 +349,11 @@ double Rod::stableStep(bool elastic, bool contact) const {
     double omega2 = elastic ? m_settings->maxAngularFrequency() * m_settings->maxAngularFrequency() : 0.0;
     double contactDamping = 0;  // c / m, 1/s
     if (contact) {
+        // The planes' contact on the lightest node, or the stiffest coupling on its own node.
         const auto& m = m_settings->masses();
         const double mMin = *std::min_element(m.begin(), m.end());
-        omega2 += std::max(m_contact.hardness, m_couplingHardness) / mMin;
-        contactDamping = std::max(m_contact.damping, m_couplingDamping) / mMin;
+        omega2 += std::max(m_contact.hardness / mMin, m_couplingRate2);
+        contactDamping = std::max(m_contact.damping / mMin, m_couplingDampingRate);
     }
     const double omega = std::sqrt(omega2);
     if (!(omega > 0)) return INFINITY;
@@ -497,11 +498,12 @@ void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupli
     m_couplingBodies = couplings ? bodies : nullptr;
     m_couplings = couplings;
     m_couplingStart = m_time;
-    m_couplingHardness = m_couplingDamping = m_couplingPower = 0;
+    m_couplingRate2 = m_couplingDampingRate = m_couplingPower = 0;
     if (couplings)
         for (NodeCoupling& c : *couplings) {
-            m_couplingHardness = std::max(m_couplingHardness, c.hardness);
-            m_couplingDamping = std::max(m_couplingDamping, c.damping);
+            const double mass = m_settings->masses()[static_cast<size_t>(c.node)];
+            m_couplingRate2 = std::max(m_couplingRate2, c.hardness / mass);
+            m_couplingDampingRate = std::max(m_couplingDampingRate, c.damping / mass);
             c.impulse = c.force = cga::Vec3{0, 0, 0};
             c.penetration = 0;
         }

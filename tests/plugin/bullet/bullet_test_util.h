@@ -75,8 +75,8 @@ struct Scene {
     }
 };
 
-/// A soft rod (E = 1e6 Pa, like rubber; rho 1000, some damping) of quadratic elements along +x,
-/// centred on its placement.
+/// A soft rod (E = 1e6 Pa, like rubber; rho 1000; Rayleigh damping alpha 2/s, beta 1e-4 s) of
+/// quadratic elements along +x, centred on its placement.
 inline std::shared_ptr<RodSettings> softRod(double length = 0.6, double thickness = 0.04, int cells = 6,
                                             Integrator integrator = Integrator::VerletIC,
                                             Warping warping = Warping::None, double E = 1e6, double beta = 1e-4) {
@@ -89,7 +89,7 @@ inline std::shared_ptr<RodSettings> softRod(double length = 0.6, double thicknes
     TetMesh mesh = generateRod(m);
     for (cga::Vec3& x : mesh.nodes) x.x -= 0.5 * length;  // centred
     Material mat;
-    mat.setYoungsModulus(E).setPoissonRatio(0.3).setDensity(1000).setRayleighDamping(0, beta);
+    mat.setYoungsModulus(E).setPoissonRatio(0.3).setDensity(1000).setRayleighDamping(2.0, beta);
     return std::make_shared<RodSettings>(std::move(mesh), mat, integrator, warping);
 }
 

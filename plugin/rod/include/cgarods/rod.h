@@ -384,7 +384,8 @@ private:
     // Couplings of the present batch (owned by the caller) and when it began.
     std::vector<CouplingBody>* m_couplingBodies = nullptr;
     std::vector<NodeCoupling>* m_couplings = nullptr;
-    double m_couplingStart = 0, m_couplingHardness = 0, m_couplingDamping = 0, m_couplingPower = 0;
+    double m_couplingStart = 0, m_couplingPower = 0;
+    double m_couplingRate2 = 0, m_couplingDampingRate = 0;  // largest k/m (1/s^2) and c/m (1/s) of a coupling
     double m_evalAhead = 0;  // how far past the bodies' present state a force evaluation is, s
 
     // Work buffers, kept to avoid allocation in step().
