@@ -68,8 +68,17 @@ RodBody::RodBody(std::shared_ptr<const RodSettings> settings, const btTransform&
     setCollisionShape(&m_shape);
     m_worldTransform.setIdentity();  // the rod's nodes are in world coordinates
 
-    const Rod& rod = *m_rod;
+    Rod& rod = *m_rod;
     m_tree = SphereTree(surfaceTriangles(rod.settings().mesh()), rod.positions());
+    // Contact as hard as the rod's own stiffest mode allows: k = m_min omega_max^2 / 4 on the
+    // lightest node raises the highest frequency by sqrt(1.25), so the rod's stable step
+    // shrinks by 11% at most, whatever the step.
+    const auto& masses = rod.settings().masses();
+    const double mMin = *std::min_element(masses.begin(), masses.end());
+    ContactSettings contact = rod.contact();
+    const double omega = rod.settings().maxAngularFrequency();
+    if (omega > 0) contact.hardness = 0.25 * mMin * omega * omega;
+    rod.setContact(contact);
     // Default contact radius: a tenth of the section (the smallest extent of the rest mesh).
     const auto& rest = rod.settings().mesh().nodes;
     cga::Vec3 lo = rest.front(), hi = lo;

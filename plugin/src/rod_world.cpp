@@ -6,6 +6,7 @@
 #include <BulletCollision/CollisionDispatch/btManifoldResult.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <new>
 #include <sstream>
@@ -95,6 +96,57 @@ private:
 // Damping of a node's spring of stiffness k at `ratio` of critical, N s/m.
 double criticalDamping(const RodBody& rod, int node, double k, double ratio) {
     return 2.0 * ratio * std::sqrt(k * rod.rod().settings().masses()[static_cast<size_t>(node)]);
+}
+
+// The point of a rod's surface triangle nearest to x (Ericson, Real-Time Collision Detection
+// 5.1.5), its barycentric weights, the distance, and the contact normal: from the point towards
+// x, or the triangle's outward normal when x is behind it or on it.
+struct SurfacePoint {
+    cga::Vec3 point, normal;
+    std::array<double, 3> weights;
+    double distance;  // negative behind the triangle
+};
+
+SurfacePoint closestOnTriangle(const Rod& rod, const SurfaceTriangle& tri, const cga::Vec3& x) {
+    const cga::Vec3 &a = rod.position(tri[0]), &b = rod.position(tri[1]), &c = rod.position(tri[2]);
+    const cga::Vec3 ab = b - a, ac = c - a, ap = x - a;
+    std::array<double, 3> w{1, 0, 0};
+    const double d1 = cga::dot(ab, ap), d2 = cga::dot(ac, ap);
+    const cga::Vec3 bp = x - b, cp = x - c;
+    const double d3 = cga::dot(ab, bp), d4 = cga::dot(ac, bp), d5 = cga::dot(ab, cp), d6 = cga::dot(ac, cp);
+    const double vc = d1 * d4 - d3 * d2, vb = d5 * d2 - d1 * d6, va = d3 * d6 - d5 * d4;
+    if (d1 <= 0 && d2 <= 0) {
+        w = {1, 0, 0};
+    } else if (d3 >= 0 && d4 <= d3) {
+        w = {0, 1, 0};
+    } else if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+        const double v = d1 / (d1 - d3);
+        w = {1 - v, v, 0};
+    } else if (d6 >= 0 && d5 <= d6) {
+        w = {0, 0, 1};
+    } else if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+        const double v = d2 / (d2 - d6);
+        w = {1 - v, 0, v};
+    } else if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+        const double v = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        w = {0, 1 - v, v};
+    } else {
+        const double denom = 1.0 / (va + vb + vc);
+        const double v = vb * denom, u = vc * denom;
+        w = {1 - v - u, v, u};
+    }
+    SurfacePoint sp;
+    sp.weights = w;
+    sp.point = w[0] * a + w[1] * b + w[2] * c;
+    cga::Vec3 face = cga::cross(ab, ac);
+    const double faceNorm = cga::norm(face);
+    face = faceNorm > 0 ? (1.0 / faceNorm) * face : cga::Vec3{0, 0, 1};
+    const cga::Vec3 d = x - sp.point;
+    const double dist = cga::norm(d);
+    const bool behind = cga::dot(d, face) < 0;
+    sp.distance = behind ? -dist : dist;
+    sp.normal = behind || !(dist > 1e-12) ? face : (1.0 / dist) * d;
+    return sp;
 }
 
 // Fastest point of a rigid body (linear speed plus spin times its bounding radius), m/s.
@@ -232,49 +284,85 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
         for (int k = 0; k < result.count(); ++k) {
             const NodeQueryResult::Hit& h = result.hit(k);
             rod.pendingContacts().push_back(
-                {object, i, toLocal * h.pointOnObject, toLocal.getBasis() * h.normal, nullptr, -1});
+                {object, i, toLocal * h.pointOnObject, toLocal.getBasis() * h.normal, nullptr, -1, -1});
         }
     }
     algorithm->~btCollisionAlgorithm();
     m_dispatcher->freeCollisionAlgorithm(algorithm);
 }
 
-// Node pairs of two rods (or of one rod with itself) whose contact spheres are within the
-// look-ahead: the two sphere trees descended together, leaves and then nodes compared by the CGA
-// sphere-sphere distance. Each node of a pair gets a contact against the other.
+// Contacts between two rods (or a rod and itself): the two sphere trees descended together
+// (leaf spheres compared by the CGA sphere-sphere distance), then each node of one leaf against
+// each triangle of the other, both ways. A node's contact is against the other rod's surface
+// there, moving with it; each rod takes the force on its own nodes (equal and opposite to the
+// other's to first order: rod-rod contact is not exactly momentum-conserving).
 void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info) {
     const double ahead = lookahead(a, &b, info.m_timeStep);
     const bool self = &a == &b;
-    const double ra = a.contactRadius(), rb = b.contactRadius();
     const double exclusion2 = a.selfContactExclusion() * a.selfContactExclusion();
-    std::vector<std::pair<int, int>> pairs;
-    auto nodesOf = [](const SphereTree& tree, const SphereTree::Node& leaf, std::vector<int>& out) {
-        out.clear();
-        for (int t = leaf.first; t < leaf.first + leaf.count; ++t)
-            for (int i : tree.triangles()[static_cast<size_t>(t)]) out.push_back(i);
-        std::sort(out.begin(), out.end());
-        out.erase(std::unique(out.begin(), out.end()), out.end());
+    struct Hit {
+        int node, triangle;
+        double gap;
+        cga::Vec3 normal;
     };
-    std::vector<int> na, nb;
-    SphereTree::queryPair(a.sphereTree(), b.sphereTree(), ahead, [&](const SphereTree::Node& la, const SphereTree::Node& lb) {
-        nodesOf(a.sphereTree(), la, na);
-        nodesOf(b.sphereTree(), lb, nb);
-        for (int i : na)
-            for (int j : nb) {
-                if (self) {
-                    if (i >= j) continue;
-                    const cga::Vec3 d = a.rod().restPosition(i) - a.rod().restPosition(j);
-                    if (cga::dot(d, d) < exclusion2) continue;
+    std::vector<Hit> hits[2];  // nodes of a against b's triangles, nodes of b against a's
+    auto nodesAgainstTriangles = [&](const RodBody& nodesRod, const SphereTree::Node& nodesLeaf, const RodBody& trisRod,
+                                     const SphereTree::Node& trisLeaf, std::vector<Hit>& out) {
+        const SphereTree& nt = nodesRod.sphereTree();
+        const SphereTree& tt = trisRod.sphereTree();
+        const Rod& nr = nodesRod.rod();
+        for (int s = nodesLeaf.first; s < nodesLeaf.first + nodesLeaf.count; ++s)
+            for (int i : nt.triangles()[static_cast<size_t>(s)])
+                for (int t = trisLeaf.first; t < trisLeaf.first + trisLeaf.count; ++t) {
+                    const SurfaceTriangle& tri = tt.triangles()[static_cast<size_t>(t)];
+                    if (self) {
+                        bool near = false;
+                        for (int j : tri) {
+                            const cga::Vec3 d = nr.restPosition(i) - nr.restPosition(j);
+                            near = near || cga::dot(d, d) < exclusion2;
+                        }
+                        if (near) continue;
+                    }
+                    const SurfacePoint sp = closestOnTriangle(trisRod.rod(), tri, nr.position(i));
+                    // Only the side a triangle faces: behind it a node is inside the other rod
+                    // or beside it (at an edge of a section), which the other faces tell apart.
+                    if (sp.distance < 0) continue;
+                    const double gap = sp.distance - nodesRod.contactRadius();
+                    if (gap < ahead) out.push_back({i, t, gap, sp.normal});
                 }
-                const double gap = cga::signedDistance(cga::sphere(a.rod().position(i), ra), cga::sphere(b.rod().position(j), rb));
-                if (gap < ahead) pairs.emplace_back(i, j);
-            }
+    };
+    SphereTree::queryPair(a.sphereTree(), b.sphereTree(), ahead, [&](const SphereTree::Node& la, const SphereTree::Node& lb) {
+        nodesAgainstTriangles(a, la, b, lb, hits[0]);
+        nodesAgainstTriangles(b, lb, a, la, hits[1]);
     });
-    std::sort(pairs.begin(), pairs.end());
-    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-    for (const auto& [i, j] : pairs) {
-        a.pendingContacts().push_back({&b, i, btVector3(0, 0, 0), btVector3(0, 0, 0), &b, j});
-        b.pendingContacts().push_back({&a, j, btVector3(0, 0, 0), btVector3(0, 0, 0), &a, i});
+    RodBody* rods[2] = {&a, &b};
+    for (int side = 0; side < 2; ++side) {
+        // Per node: the nearest triangle of each distinct normal (neighbouring triangles report
+        // the same face or edge).
+        std::vector<Hit>& h = hits[side];
+        std::sort(h.begin(), h.end(), [](const Hit& x, const Hit& y) {
+            return x.node < y.node || (x.node == y.node && (x.gap < y.gap || (x.gap == y.gap && x.triangle < y.triangle)));
+        });
+        RodBody* other = rods[1 - side];
+        size_t begin = 0;
+        while (begin < h.size()) {
+            size_t end = begin;
+            while (end < h.size() && h[end].node == h[begin].node) ++end;
+            std::vector<cga::Vec3> kept;
+            for (size_t k = begin; k < end && kept.size() < 4; ++k) {
+                bool same = false;
+                for (const cga::Vec3& n : kept) same = same || cga::dot(n, h[k].normal) > 0.95;
+                if (same) continue;
+                kept.push_back(h[k].normal);
+                const btVector3 zero(0, 0, 0);
+                rods[side]->pendingContacts().push_back({other, h[k].node, zero, zero, other, h[k].triangle, -1});
+                // Its reaction on the triangle's corners, so that both rods feel the contact.
+                for (int corner : other->sphereTree().triangles()[static_cast<size_t>(h[k].triangle)])
+                    other->pendingContacts().push_back({rods[side], corner, zero, zero, rods[side], h[k].triangle, h[k].node});
+            }
+            begin = end;
+        }
+        if (self) break;  // one pass covers both ways
     }
 }
 
@@ -348,13 +436,35 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
             c.hardness = contact.hardness;
             c.damping = criticalDamping(rod, p.node, c.hardness, rod.contactDampingRatio());
             c.friction = combinedFriction(&rod, p.object);
-            if (p.otherRod) {  // against the other rod's node sphere, moving with that node
-                const cga::Vec3 xa = r.position(p.node), xb = p.otherRod->rod().position(p.otherNode);
-                const double d = cga::norm(xa - xb);
-                if (!(d > 1e-12)) continue;
-                c.normal = (1.0 / d) * (xa - xb);
-                c.point = xb + p.otherRod->contactRadius() * c.normal;
-                c.velocity = p.otherRod->rod().velocity(p.otherNode);
+            if (p.otherRod && p.otherNode < 0) {  // against the other rod's surface triangle, moving with it
+                const Rod& other = p.otherRod->rod();
+                const SurfaceTriangle& tri = p.otherRod->sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
+                const SurfacePoint sp = closestOnTriangle(other, tri, r.position(p.node));
+                c.normal = sp.normal;
+                c.point = sp.point;
+                c.other = &other;
+                c.otherNodes = tri;
+                c.otherWeights = sp.weights;
+            } else if (p.otherRod) {
+                // The reaction of the other rod's node on this rod's triangle, shared by its
+                // corners by their barycentric weights: the plane through the other node's
+                // contact sphere, moving with that node.
+                const Rod& other = p.otherRod->rod();
+                const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
+                const cga::Vec3 xo = other.position(p.otherNode);
+                const SurfacePoint sp = closestOnTriangle(r, tri, xo);
+                const int corner = tri[0] == p.node ? 0 : tri[1] == p.node ? 1 : 2;
+                const double w = sp.weights[static_cast<size_t>(corner)];
+                if (!(w > 1e-3)) continue;
+                c.normal = -1.0 * sp.normal;
+                c.point = xo - p.otherRod->contactRadius() * sp.normal;
+                c.other = &other;
+                c.otherNodes = {p.otherNode, p.otherNode, p.otherNode};
+                c.otherWeights = {1, 0, 0};
+                c.otherOffset = p.otherRod->contactRadius();
+                c.radius = 0;
+                c.hardness = p.otherRod->rod().contact().hardness * w;
+                c.damping = criticalDamping(*p.otherRod, p.otherNode, contact.hardness, rod.contactDampingRatio()) * w;
             } else {
                 const btTransform& T = p.object->getWorldTransform();
                 c.point = toVec3(T * p.localPoint);
@@ -437,11 +547,10 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
         for (size_t n = 0; n < m_sources[k].size(); ++n) {  // the contacts come first, then attachments
             const NodeCoupling& c = m_couplings[k][n];
             const RodBody::PendingContact& src = pending[static_cast<size_t>(m_sources[k][n])];
-            if (c.penetration > 0) {
+            if (c.penetration > 0)
                 contacts.push_back({src.object, c.node, toBt(c.point), toBt(c.normal), c.penetration, toBt(c.impulse)});
-                if (!src.otherRod && c.anchored)
-                    anchors[{src.object, c.node}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
-            }
+            if (!src.otherRod && c.anchored)
+                anchors[{src.object, c.node}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
         }
         rod.pendingContacts().clear();
         rod.rod().setCouplings(nullptr, nullptr);

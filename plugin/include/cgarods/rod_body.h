@@ -11,6 +11,12 @@
 // The body owns its rod and its shape; the app owns the body and removes it from the world
 // before deleting it (removeCollisionObject or removeRod), as with any Bullet object.
 //
+// Contact: the rod's ContactSettings::hardness (N/m per node) is set, when the body is made, to
+// m_min omega_max^2 / 4 (m_min the lightest node, omega_max the rod's highest frequency): as hard
+// as it can be without shortening the rod's stable step by more than 11%. Damping is
+// contactDampingRatio() of critical for each node; friction is Bullet's combined friction of the
+// two objects (the product of their getFriction(), 0.5 each by default).
+//
 // Contact geometry: every surface node carries a contact sphere of contactRadius() (Bullet's
 // collision margin, in the rod's terms). The rod's surface touches other objects through these
 // spheres, so it sits contactRadius() away from what it rests on. A sharp feature narrower
@@ -158,7 +164,11 @@ public:
         const btCollisionObject* object;
         int node;
         btVector3 localPoint, localNormal;  // normal towards the node
-        const RodBody* otherRod;            // rod-rod: the other rod's node is `otherNode`
+        // Rod-rod: `node` against surface triangle `otherTriangle` of `otherRod`; or, with
+        // otherNode >= 0, the reaction of otherRod's node `otherNode` on this rod's triangle
+        // `otherTriangle`, whose corner `node` is.
+        const RodBody* otherRod;
+        int otherTriangle;
         int otherNode;
     };
     std::vector<PendingContact>& pendingContacts() { return m_pending; }

@@ -58,7 +58,9 @@ cga::Vec3 penaltyForce(double eps, const cga::Vec3& n, const cga::Vec3& x, const
     slip = slip - cga::dot(slip, n) * n;
     cga::Vec3 ft = -k * slip - c * (vRel - vn * n);
     const double ftMag = cga::norm(ft), limit = mu * fn;
+    double spring2 = cga::dot(slip, slip);  // the friction spring's squared stretch
     if (ftMag > limit) {
+        spring2 = std::min(spring2, (limit / k) * (limit / k));  // sliding: it holds the limit only
         ft = (ftMag > 0 ? limit / ftMag : 0.0) * ft;
         if (updateAnchors) {
             // Slide: move the anchor so that the spring alone carries the limit.
@@ -68,7 +70,7 @@ cga::Vec3 penaltyForce(double eps, const cga::Vec3& n, const cga::Vec3& x, const
         }
     }
     if (updateAnchors) anchored = true;
-    energy += 0.5 * k * (eps * eps + cga::dot(slip, slip));
+    energy += 0.5 * k * (eps * eps + spring2);
     return fn * n + ft;
 }
 
@@ -410,7 +412,14 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
     for (NodeCoupling& c : *m_couplings) {
         const size_t i = static_cast<size_t>(c.node);
         cga::Vec3 p = c.point, vp = c.velocity;
-        if (c.body >= 0) {
+        if (c.other) {
+            p = c.otherOffset * c.normal;
+            vp = cga::Vec3{0, 0, 0};
+            for (size_t k = 0; k < 3; ++k) {
+                p = p + c.otherWeights[k] * c.other->position(c.otherNodes[k]);
+                vp = vp + c.otherWeights[k] * c.other->velocity(c.otherNodes[k]);
+            }
+        } else if (c.body >= 0) {
             const CouplingBody& b = (*m_couplingBodies)[static_cast<size_t>(c.body)];
             const cga::Vec3 turn = b.rotation + m_evalAhead * b.angularVelocity;
             const cga::Vec3 arm = c.point - b.centre;
@@ -432,7 +441,9 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
             const double dist = cga::kernels::planePointDistance(plane, cga::kernels::pointFromCoordinates(x[i]));
             const double eps = c.radius - dist;
             if (eps <= 0) {
-                if (updateAnchors) c.anchored = false;
+                // A node that chatters on a hard surface keeps its friction anchor until it is
+                // clearly off (a quarter of its radius), so that static friction holds.
+                if (updateAnchors && eps < -0.25 * c.radius) c.anchored = false;
                 c.force = f;
                 continue;
             }
@@ -459,8 +470,10 @@ void Rod::kickCouplings(double weight) {
         c.impulse = c.impulse + J;
         if (c.body < 0) continue;
         CouplingBody& b = (*m_couplingBodies)[static_cast<size_t>(c.body)];
-        // On the line of the node's force, so that linear and angular momentum pass exactly.
-        const cga::Vec3 L = cga::cross(m_positions[static_cast<size_t>(c.node)] - (b.centre + b.displacement), J);
+        // On the line of the node's force, so that linear and angular momentum pass exactly: about
+        // the batch start's centre, where the owner applies the sum (and the body's centre then
+        // moves with its final velocity, which adds no moment).
+        const cga::Vec3 L = cga::cross(m_positions[static_cast<size_t>(c.node)] - b.centre, J);
         b.impulse = b.impulse - J;
         b.angularImpulse = b.angularImpulse - L;
         b.linearVelocity = b.linearVelocity - b.inverseMass * J;
@@ -483,6 +496,10 @@ void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupli
             std::ostringstream msg;
             if (c.node < 0 || c.node >= nodeCount())
                 msg << "node " << c.node << " out of range [0, " << nodeCount() - 1 << "]";
+            else if (c.other && (c.otherNodes[0] < 0 || c.otherNodes[1] < 0 || c.otherNodes[2] < 0 ||
+                                 c.otherNodes[0] >= c.other->nodeCount() || c.otherNodes[1] >= c.other->nodeCount() ||
+                                 c.otherNodes[2] >= c.other->nodeCount()))
+                msg << "a node of the other rod is out of range";
             else if (c.body < -1 || c.body >= static_cast<int>(nBodies))
                 msg << "body " << c.body << " out of range [-1, " << static_cast<int>(nBodies) - 1 << "]";
             else if (!std::isfinite(c.hardness) || !(c.hardness > 0) || !std::isfinite(c.damping) || c.damping < 0 ||
@@ -498,15 +515,23 @@ void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupli
     m_couplingBodies = couplings ? bodies : nullptr;
     m_couplings = couplings;
     m_couplingStart = m_time;
+    // The stable step counts every coupling on a node together: k and c summed per node.
     m_couplingRate2 = m_couplingDampingRate = m_couplingPower = 0;
-    if (couplings)
+    if (couplings) {
+        m_nodeCouplingSums.assign(m_screws.size(), {0.0, 0.0});
         for (NodeCoupling& c : *couplings) {
-            const double mass = m_settings->masses()[static_cast<size_t>(c.node)];
-            m_couplingRate2 = std::max(m_couplingRate2, c.hardness / mass);
-            m_couplingDampingRate = std::max(m_couplingDampingRate, c.damping / mass);
+            auto& sum = m_nodeCouplingSums[static_cast<size_t>(c.node)];
+            sum[0] += c.hardness;
+            sum[1] += c.damping;
             c.impulse = c.force = cga::Vec3{0, 0, 0};
             c.penetration = 0;
         }
+        for (size_t i = 0; i < m_screws.size(); ++i) {
+            const double mass = m_settings->masses()[i];
+            m_couplingRate2 = std::max(m_couplingRate2, m_nodeCouplingSums[i][0] / mass);
+            m_couplingDampingRate = std::max(m_couplingDampingRate, m_nodeCouplingSums[i][1] / mass);
+        }
+    }
     // The forces change with the couplings; so does the contact energy, by what the new
     // couplings hold at once (not work done by the rod), which the energy budget takes in.
     const double before = m_diagnostics.totalEnergy();
@@ -1210,10 +1235,10 @@ void Rod::updateDiagnostics(double dt) {
                          cga::dot(cga::apply(cga::rotorPart(m_screws[i]), w), m_externalTorques[i]);
         }
     }
+    loadPower += m_couplingPower;  // what moving bodies do on the rod
     // Energy budget: what the loads and drives put in (rectangle rule over the step), and the
     // kinetic energy the drives gave their own nodes.
     m_diagnostics.energyBudget += dt * (0.5 * (drivePower + m_drivePower) + 0.5 * (loadPower + m_loadPower));
-    loadPower += m_couplingPower;  // what moving bodies do on the rod
     m_drivePower = drivePower;
     m_loadPower = loadPower;
     m_diagnostics.energyBudget += fixedKinetic - m_fixedKinetic;

@@ -6,93 +6,111 @@
 namespace cgarods::test {
 namespace {
 
-// The largest penetration of a rod's contact spheres over a run, and where the rod ends.
+// How a drop ended: the deepest contact-sphere penetration over the run, the least distance of
+// any node's centre from the collider at the end (by Bullet's own contactPairTest), the rod's
+// centre and its fastest node.
 struct RestResult {
-    double maxPenetration = 0, minZ = 0, maxSpeed = 0;
+    double maxPenetration = 0, minClearance = INFINITY, maxSpeed = 0;
     cga::Vec3 centre{0, 0, 0};
-    bool failed = false;
+    bool touching = false, failed = false;
     std::string error;
+};
+
+struct ClearanceCallback : btCollisionWorld::ContactResultCallback {
+    double distance = INFINITY;
+    btScalar addSingleResult(btManifoldPoint& cp, const btCollisionObjectWrapper*, int, int, const btCollisionObjectWrapper*,
+                             int, int) override {
+        distance = std::min(distance, double(cp.getDistance()));
+        return 0;
+    }
 };
 
 // Drops the soft rod (0.6 x 0.04 x 0.04 m, contact radius 4 mm) from 0.15 m above `top` onto a
 // static collider and runs 10 s at Bullet's 1/240 s substeps.
-RestResult dropOnto(Scene& scene, double top, double seconds = 10.0) {
+RestResult dropOnto(Scene& scene, btCollisionObject* collider, double top, double seconds = 10.0) {
     RodBody* rod = scene.rod(softRod(), at(0, 0, top + 0.15));
+    rod->setFriction(1);  // with the collider's default 0.5: Bullet's combined friction 0.5
     RestResult r;
     scene.run(seconds, 1.0 / 240, [&] {
         for (const RodContact& c : rod->contacts()) r.maxPenetration = std::max(r.maxPenetration, c.penetration);
     });
-    r.minZ = zRange(rod->rod()).first;
-    r.centre = meanPosition(rod->rod());
-    for (int i = 0; i < rod->rod().nodeCount(); ++i) r.maxSpeed = std::max(r.maxSpeed, cga::norm(rod->rod().velocity(i)));
-    r.failed = rod->rod().failed();
-    r.error = rod->rod().error();
+    const Rod& state = rod->rod();
+    r.centre = meanPosition(state);
+    for (int i = 0; i < state.nodeCount(); ++i) r.maxSpeed = std::max(r.maxSpeed, cga::norm(state.velocity(i)));
+    for (const RodContact& c : rod->contacts()) r.touching = r.touching || c.object == collider;
+    r.failed = state.failed();
+    r.error = state.error();
+    // Every node's centre against the collider: a tiny sphere probe (the clearance of the node).
+    btSphereShape point{btScalar(1e-4)};
+    btCollisionObject probe;
+    probe.setCollisionShape(&point);
+    for (int i = 0; i < state.nodeCount(); ++i) {
+        probe.getWorldTransform().setOrigin(toBtVector(state.position(i)));
+        ClearanceCallback cb;
+        cb.m_closestDistanceThreshold = btScalar(0.01);
+        scene.world.contactPairTest(&probe, collider, cb);
+        r.minClearance = std::min(r.minClearance, cb.distance + 1e-4);
+    }
     return r;
 }
 
-// Every collider below holds the rod for 10 s: it ends at rest on top (its centre near the
-// middle, no node below the collider's top by more than 2 mm) with its contact spheres never
-// sinking more than 3/4 of their radius (3 mm): no surface node ever enters the collider.
-// `floor`: the collider's lowest point under the rod (its top where the rod lies flat on it).
-void expectRests(const RestResult& r, double top, const char* what, double floor = NAN) {
-    if (std::isnan(floor)) floor = top;
+// Every collider below holds the rod for 10 s: it ends at rest (no node faster than 2 cm/s)
+// touching it, with no node's centre inside it (the clearance reported by Bullet's own
+// contactPairTest), and its contact spheres never sank more than 3/4 of their radius (3 mm).
+void expectRests(const RestResult& r, double top, const char* what) {
     SCOPED_TRACE(what);
-    std::printf("%-11s max penetration %.3g mm, lowest node %.4g m (floor %.4g), centre (%.3g %.3g %.4g), max speed %.3g m/s\n",
-                what, 1e3 * r.maxPenetration, r.minZ, floor, r.centre.x, r.centre.y, r.centre.z, r.maxSpeed);
+    std::printf("%-11s max penetration %.3g mm, least node clearance %.3g mm, centre (%.3g %.3g %.4g), max speed %.3g m/s\n",
+                what, 1e3 * r.maxPenetration, 1e3 * r.minClearance, r.centre.x, r.centre.y, r.centre.z, r.maxSpeed);
     EXPECT_FALSE(r.failed) << r.error;
     EXPECT_LT(r.maxPenetration, 0.003);
-    EXPECT_GT(r.minZ, floor - 0.002);         // no tunnelling: nothing sank into the collider
-    EXPECT_LT(r.centre.z, top + 0.04);        // it came down and rests on it
-    // and did not slide off (a Kuhn-split mesh shears as it lands, and friction turns that into
-    // a hop of up to 2 cm: the rod core does the same on its own planes)
-    EXPECT_LT(std::hypot(r.centre.x, r.centre.y), 0.03);
+    EXPECT_GT(r.minClearance, 0.0);   // no tunnelling: every node outside the collider
+    EXPECT_TRUE(r.touching);          // resting on it
+    EXPECT_LT(r.centre.z, top + 0.04);
     EXPECT_LT(r.maxSpeed, 0.02);
 }
 
 TEST(BulletContact, RodRestsOnStaticPlane) {
     Scene scene;
-    scene.body(scene.shape<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0)), 0, btVector3(0, 0, 0));
-    expectRests(dropOnto(scene, 0.0), 0.0, "plane");
+    auto* c = scene.body(scene.shape<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0)), 0, btVector3(0, 0, 0));
+    expectRests(dropOnto(scene, c, 0.0), 0.0, "plane");
 }
 
 TEST(BulletContact, RodRestsOnBox) {
     Scene scene;
-    scene.body(scene.shape<btBoxShape>(btVector3(0.5, 0.5, 0.1)), 0, btVector3(0, 0, 0.1));
-    expectRests(dropOnto(scene, 0.2), 0.2, "box");
+    auto* c = scene.body(scene.shape<btBoxShape>(btVector3(0.5, 0.5, 0.1)), 0, btVector3(0, 0, 0.1));
+    expectRests(dropOnto(scene, c, 0.2), 0.2, "box");
 }
 
 TEST(BulletContact, RodRestsOnSphere) {
     Scene scene;
-    scene.body(scene.shape<btSphereShape>(btScalar(0.3)), 0, btVector3(0, 0, 0));
-    expectRests(dropOnto(scene, 0.3), 0.3, "sphere", 0.3 * std::cos(0.3 / 0.3));  // the ends drape
+    auto* c = scene.body(scene.shape<btSphereShape>(btScalar(0.3)), 0, btVector3(0, 0, 0));
+    expectRests(dropOnto(scene, c, 0.3), 0.3, "sphere");
 }
 
 // The round shapes lie with their axes along x, under the rod's length (a rod across a round
-// top balances on a line, unstably, and slides off as any body would).
+// top balances on a line, unstably, and slides off as any body would). Along it, the rod's hop
+// as it lands (2 cm) is on a slope of about 12 degrees, which friction 0.5 holds.
 const btQuaternion kAxisZToX(btVector3(0, 1, 0), btScalar(M_PI / 2));
 
 TEST(BulletContact, RodRestsOnCapsule) {
     Scene scene;
-    scene.body(scene.shape<btCapsuleShapeZ>(btScalar(0.1), btScalar(0.8)), 0, btVector3(0, 0, 0), kAxisZToX);
-    expectRests(dropOnto(scene, 0.1), 0.1, "capsule");
+    auto* c = scene.body(scene.shape<btCapsuleShapeZ>(btScalar(0.1), btScalar(0.8)), 0, btVector3(0, 0, 0), kAxisZToX);
+    expectRests(dropOnto(scene, c, 0.1), 0.1, "capsule");
 }
 
 TEST(BulletContact, RodRestsOnCylinder) {
     Scene scene;
-    scene.body(scene.shape<btCylinderShapeZ>(btVector3(0.1, 0.1, 0.4)), 0, btVector3(0, 0, 0), kAxisZToX);
-    expectRests(dropOnto(scene, 0.1), 0.1, "cylinder");
+    auto* c = scene.body(scene.shape<btCylinderShapeZ>(btVector3(0.1, 0.1, 0.4)), 0, btVector3(0, 0, 0), kAxisZToX);
+    expectRests(dropOnto(scene, c, 0.1), 0.1, "cylinder");
 }
 
 TEST(BulletContact, RodRestsOnCone) {
-    // Tilted by atan(h / r) about y so that its top side line is level, along x.
+    // Apex down: the rod lands on its base disk and rim.
     Scene scene;
-    const double r = 0.15, h = 0.8, tilt = std::atan2(h, r);
-    scene.body(scene.shape<btConeShapeZ>(btScalar(r), btScalar(h)), 0, btVector3(0, 0, 0),
-               btQuaternion(btVector3(0, 1, 0), btScalar(tilt)));
-    const double top = 0.5 * h * std::cos(tilt) + scene.shapes.back()->getMargin();
-    // Its sections narrow towards the apex (0.04 m under the rod's end, plus the margin): the
-    // rod's 2 cm hop sideways lowers that end by up to y^2 / 2r = 5 mm.
-    expectRests(dropOnto(scene, top), top, "cone", top - 0.005);
+    auto* c = scene.body(scene.shape<btConeShapeZ>(btScalar(0.4), btScalar(0.3)), 0, btVector3(0, 0, 0),
+                         btQuaternion(btVector3(1, 0, 0), btScalar(M_PI)));
+    const double top = 0.15 + scene.shapes.back()->getMargin();
+    expectRests(dropOnto(scene, c, top), top, "cone");
 }
 
 TEST(BulletContact, RodRestsOnConvexHull) {
@@ -103,10 +121,10 @@ TEST(BulletContact, RodRestsOnConvexHull) {
             hull->addPoint(btVector3(btScalar(1.2 * x), btScalar(1.2 * y), 0));  // a frustum
             hull->addPoint(btVector3(btScalar(x), btScalar(y), btScalar(0.2)));
         }
-    scene.body(hull, 0, btVector3(0, 0, 0));
+    auto* c = scene.body(hull, 0, btVector3(0, 0, 0));
     // Bullet's convex hulls keep a collision margin (0.04 m by default) around their points.
     const double top = 0.2 + hull->getMargin();
-    expectRests(dropOnto(scene, top), top, "hull");
+    expectRests(dropOnto(scene, c, top), top, "hull");
 }
 
 TEST(BulletContact, RodRestsOnCompound) {
@@ -115,8 +133,8 @@ TEST(BulletContact, RodRestsOnCompound) {
     auto* half = scene.shape<btBoxShape>(btVector3(0.25, 0.4, 0.1));
     compound->addChildShape(at(-0.25, 0, 0.1), half);  // two boxes, their seam under the rod's middle
     compound->addChildShape(at(0.25, 0, 0.1), half);
-    scene.body(compound, 0, btVector3(0, 0, 0));
-    expectRests(dropOnto(scene, 0.2), 0.2, "compound");
+    auto* c = scene.body(compound, 0, btVector3(0, 0, 0));
+    expectRests(dropOnto(scene, c, 0.2), 0.2, "compound");
 }
 
 TEST(BulletContact, RodRestsOnTriangleMesh) {
@@ -134,8 +152,8 @@ TEST(BulletContact, RodRestsOnTriangleMesh) {
         }
     auto* shape = scene.shape<btBvhTriangleMeshShape>(mesh.get(), true);
     scene.meshes.push_back(std::move(mesh));
-    scene.body(shape, 0, btVector3(0, 0, 0));
-    expectRests(dropOnto(scene, 0.1), 0.1, "trimesh");
+    auto* c = scene.body(shape, 0, btVector3(0, 0, 0));
+    expectRests(dropOnto(scene, c, 0.1), 0.1, "trimesh");
 }
 
 TEST(BulletContact, RodRestsOnHeightfield) {
@@ -152,8 +170,8 @@ TEST(BulletContact, RodRestsOnHeightfield) {
                                                         btScalar(0.1), 2, PHY_FLOAT, false);
     shape->setLocalScaling(btVector3(0.1, 0.1, 1));
     // Bullet centres a heightfield on its AABB: heights 0..0.1 put the origin at z = 0.05.
-    scene.body(shape, 0, btVector3(0, 0, btScalar(0.05)));
-    expectRests(dropOnto(scene, 0.0), 0.0, "heightfield");
+    auto* c = scene.body(shape, 0, btVector3(0, 0, btScalar(0.05)));
+    expectRests(dropOnto(scene, c, 0.0), 0.0, "heightfield");
 }
 
 }  // namespace

@@ -1,54 +1,84 @@
 #include "bullet_test_util.h"
 namespace cgarods::test {
-void plane(double friction) {
+TEST(Debug, RodRod) {
     Scene scene;
-    scene.body(scene.shape<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0)), 0, btVector3(0, 0, 0));
-    RodBody* rod = scene.rod(softRod(), at(0, 0, 0.15));
-    rod->setFriction(btScalar(friction));
+    RodBody* lower = scene.rod(softRod(0.6, 0.04, 6, Integrator::VerletIC, Warping::None, 1e7), at(0, 0, 0));
+    lower->rod().pin(restNodesWhere(lower->rod(), [](const cga::Vec3& x) { return std::abs(std::abs(x.x) - 0.3) < 1e-9; }));
+    RodBody* upper = scene.rod(softRod(0.4, 0.04, 4, Integrator::VerletIC, Warping::None, 1e7),
+                               at(0, 0, 0.12, btQuaternion(btVector3(0, 0, 1), btScalar(M_PI / 2))));
     int k = 0;
-    scene.run(1.0, 1.0 / 240, [&] {
-        double pen = 0; int touching = 0;
-        for (const RodContact& c : rod->contacts()) { pen = std::max(pen, c.penetration); ++touching; }
-        cga::Vec3 m = meanPosition(rod->rod());
-        if (k++ % 12 == 0)
-            std::printf("t %.4f centre %.5f %.5f %.5f pen %.3g mm touching %d pending? anchors %zu steps %d vz0 %.3g\n", 0.0 + k / 240.0, m.x, m.y, m.z, 1e3 * pen, touching,
-                        rod->anchors().size(), scene.world.rodSystem().lastRodSteps(), rod->rod().velocity(0).z);
+    scene.run(0.5, 1.0 / 240, [&] {
+        if (k++ % 10) return;
+        std::printf("t %.3f upper z [%.4f %.4f] lower z [%.4f %.4f] contacts %zu %zu pairs %d aabbU %.3f %.3f aabbL %.3f %.3f\n", k / 240.0, zRange(upper->rod()).first, zRange(upper->rod()).second,
+            zRange(lower->rod()).first, zRange(lower->rod()).second, upper->contacts().size(), lower->contacts().size(), scene.world.getPairCache()->getNumOverlappingPairs(),
+            double(upper->aabbMin().z()), double(upper->aabbMax().z()), double(lower->aabbMin().z()), double(lower->aabbMax().z()));
     });
 }
-
-TEST(Debug, Plane0) { plane(0); }
-TEST(Debug, Plane1) { plane(1); }
 }
 namespace cgarods::test {
-TEST(Debug, CorePlane) {
-    auto s = softRod();
-    Rod rod(s, cga::toMotor(cga::translator({0, 0, 0.15})));
-    rod.setGravity({0, 0, -9.81});
-    rod.addPlane(cga::plane({0, 0, 1}, 0.0));
-    ContactSettings c; c.friction = 1.0; c.hardness = 1e4; c.damping = 2 * std::sqrt(1e4 * 0.004); c.threshold = 0.004;
-    rod.setContact(c);
-    double dt = 0.9 * rod.criticalTimeStep();
-    for (int k = 0; k < 20; ++k) {
-        for (int j = 0; j < static_cast<int>(0.05 / dt); ++j) rod.step(dt);
-        cga::Vec3 m = meanPosition(rod);
-        std::printf("core t %.3f centre %.5f %.5f %.5f\n", rod.diagnostics().time, m.x, m.y, m.z);
-    }
-}
-}
-namespace cgarods::test {
-TEST(Debug, Sphere) {
+TEST(Debug, Ball) {
     Scene scene;
-    scene.body(scene.shape<btSphereShape>(btScalar(0.3)), 0, btVector3(0, 0, 0));
-    RodBody* rod = scene.rod(softRod(), at(0, 0, 0.45));
+    auto settings = softRod(0.6, 0.04, 6, Integrator::VerletIC, Warping::None, 1e7, 0.0, 2.0);
+    RodBody* rod = scene.rod(settings, at(0, 0, 0));
+    const auto ends = restNodesWhere(rod->rod(), [](const cga::Vec3& x) { return std::abs(std::abs(x.x) - 0.3) < 1e-9; });
+    rod->rod().pin(ends);
+    btRigidBody* ball = scene.body(scene.shape<btSphereShape>(btScalar(0.05)), 1.0, btVector3(0, 0, 0.12));
     int k = 0;
-    scene.run(6.0, 1.0 / 240, [&] {
-        if (k++ % 60) return;
-        double vmax = 0; int imax = 0;
-        for (int i = 0; i < rod->rod().nodeCount(); ++i) { double v = cga::norm(rod->rod().velocity(i)); if (v > vmax) { vmax = v; imax = i; } }
-        cga::Vec3 m = meanPosition(rod->rod());
-        cga::Vec3 x = rod->rod().position(imax);
+    scene.run(0.5, 1.0 / 240, [&] {
+        if (k++ % 5) return;
         double pen = 0; for (const RodContact& c : rod->contacts()) pen = std::max(pen, c.penetration);
-        std::printf("t %.2f centre %.4f %.4f %.4f vmax %.3g at node %d (%.3f %.3f %.3f) contacts %zu pen %.3g KE %.3g E %.3g\n", k / 240.0, m.x, m.y, m.z, vmax, imax, x.x, x.y, x.z, rod->contacts().size(), pen, rod->rod().diagnostics().kineticEnergy, rod->rod().diagnostics().elasticEnergy);
+        std::printf("t %.3f ball z %.4f vz %.3f rod z [%.4f %.4f] contacts %zu pen %.3g steps %d\n", k / 240.0, double(ball->getCenterOfMassPosition().z()), double(ball->getLinearVelocity().z()),
+            zRange(rod->rod()).first, zRange(rod->rod()).second, rod->contacts().size(), pen, scene.world.rodSystem().lastRodSteps());
+    });
+}
+}
+namespace cgarods::test {
+TEST(Debug, Capsule) {
+    Scene scene;
+    scene.body(scene.shape<btCapsuleShapeZ>(btScalar(0.1), btScalar(0.8)), 0, btVector3(0, 0, 0), btQuaternion(btVector3(0, 1, 0), btScalar(M_PI / 2)));
+    RodBody* rod = scene.rod(softRod(), at(0, 0, 0.25));
+    int k = 0;
+    scene.run(2.0, 1.0 / 240, [&] {
+        if (k++ % 12) return;
+        cga::Vec3 m = meanPosition(rod->rod());
+        double pen = 0; for (const RodContact& c : rod->contacts()) pen = std::max(pen, c.penetration);
+        std::printf("t %.3f centre %.4f %.4f %.4f contacts %zu pen %.3g anchors %zu\n", k / 240.0, m.x, m.y, m.z, rod->contacts().size(), pen, rod->anchors().size());
+    });
+}
+}
+namespace cgarods::test {
+TEST(Debug, Plank) {
+    Scene scene;
+    RodBody* rails[2];
+    for (int k = 0; k < 2; ++k) {
+        rails[k] = scene.rod(softRod(0.6, 0.04, 6, Integrator::VerletIC, Warping::None, 1e7), at(0, k ? 0.15 : -0.15, 0));
+        rails[k]->rod().pin(restNodesWhere(rails[k]->rod(), [](const cga::Vec3& x) { return std::abs(std::abs(x.x) - 0.3) < 1e-9; }));
+    }
+    RodBody* plank = scene.rod(softRod(0.5, 0.04, 5, Integrator::VerletIC, Warping::None, 1e7), at(0, 0, 0.12, btQuaternion(btVector3(0, 0, 1), btScalar(M_PI / 2))));
+    int k = 0;
+    scene.run(1.0, 1.0 / 240, [&] {
+        if (k++ % 12) return;
+        cga::Vec3 c = meanPosition(plank->rod());
+        std::printf("t %.3f plank c %.3f %.3f %.4f z [%.4f %.4f] rails z [%.4f %.4f] [%.4f %.4f] contacts %zu %zu %zu\n", k / 240.0, c.x, c.y, c.z, zRange(plank->rod()).first, zRange(plank->rod()).second,
+            zRange(rails[0]->rod()).first, zRange(rails[0]->rod()).second, zRange(rails[1]->rod()).first, zRange(rails[1]->rod()).second, plank->contacts().size(), rails[0]->contacts().size(), rails[1]->contacts().size());
+    });
+}
+}
+namespace cgarods::test {
+TEST(Debug, Stack) {
+    Scene scene;
+    auto s0 = softRod(0.6, 0.03, 6, Integrator::VerletIC, Warping::None, 1e7, 0.0, 2.0);
+    TetMesh mesh = s0->mesh(); for (cga::Vec3& x : mesh.nodes) x.y *= 4;
+    auto settings = std::make_shared<RodSettings>(std::move(mesh), s0->material(), s0->integrator());
+    RodBody* lower = scene.rod(settings, at(0, 0, 0));
+    lower->rod().pin(restNodesWhere(lower->rod(), [](const cga::Vec3& x) { return std::abs(std::abs(x.x) - 0.3) < 1e-9; }));
+    RodBody* upper = scene.rod(softRod(0.5, 0.04, 5, Integrator::VerletIC, Warping::None, 1e7), at(0, 0, 0.1));
+    int k = 0;
+    scene.run(1.5, 1.0 / 240, [&] {
+        if (k++ % 12) return;
+        cga::Vec3 c = meanPosition(upper->rod());
+        std::printf("t %.3f upper c %.4f %.4f %.4f z [%.4f %.4f] lower z [%.4f %.4f] contacts %zu %zu pend\n", k / 240.0, c.x, c.y, c.z, zRange(upper->rod()).first, zRange(upper->rod()).second,
+            zRange(lower->rod()).first, zRange(lower->rod()).second, upper->contacts().size(), lower->contacts().size());
     });
 }
 }

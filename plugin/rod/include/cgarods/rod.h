@@ -133,6 +133,8 @@ struct ContactSettings {
     double threshold = 0.0;
 };
 
+class Rod;
+
 /// A body that a rod's couplings push during a batch of steps (the Bullet plugin's rigid bodies).
 /// The rod changes the body's velocities by the couplings' impulses at every one of its own steps,
 /// so a stiff contact or attachment stays stable at the rod's step however long the rigid
@@ -162,6 +164,12 @@ struct NodeCoupling {
     cga::Vec3 point{0, 0, 0};     ///< world, at the batch start, m
     cga::Vec3 normal{0, 0, 0};    ///< Contact: unit, from the body towards the node
     cga::Vec3 velocity{0, 0, 0};  ///< body < 0: the point's velocity, m/s
+    /// Rod-rod: the point is carried by another rod's nodes, read live at every evaluation
+    /// (rods step in lockstep): point = sum w_k x_k + offset normal, velocity = sum w_k v_k.
+    const Rod* other = nullptr;
+    std::array<int, 3> otherNodes{0, 0, 0};
+    std::array<double, 3> otherWeights{0, 0, 0};
+    double otherOffset = 0;
     /// Contact: the node's contact sphere; it touches while closer than this to the plane, m.
     double radius = 0;
     double hardness = 0;  ///< N/m, > 0
@@ -385,7 +393,8 @@ private:
     std::vector<CouplingBody>* m_couplingBodies = nullptr;
     std::vector<NodeCoupling>* m_couplings = nullptr;
     double m_couplingStart = 0, m_couplingPower = 0;
-    double m_couplingRate2 = 0, m_couplingDampingRate = 0;  // largest k/m (1/s^2) and c/m (1/s) of a coupling
+    double m_couplingRate2 = 0, m_couplingDampingRate = 0;  // largest k/m (1/s^2) and c/m (1/s) on a node
+    std::vector<std::array<double, 2>> m_nodeCouplingSums;  // per node: sum of k and of c
     double m_evalAhead = 0;  // how far past the bodies' present state a force evaluation is, s
 
     // Work buffers, kept to avoid allocation in step().

@@ -1,0 +1,184 @@
+// Two-way coupling of rods and rigid bodies: momentum, a ball at rest on a rod against the static
+// solution, fast bodies, rod-rod contact, attachments.
+#include "bullet_test_util.h"
+
+namespace cgarods::test {
+namespace {
+
+// A strip 0.6 x 0.12 x 0.03 m (E = 1e7 Pa), to be pinned at both ends; `across` cells over its
+// width and thickness.
+std::shared_ptr<RodSettings> strip(int along = 6, int across = 1) {
+    auto settings = softRod(0.6, 0.03, along, Integrator::VerletIC, Warping::None, 1e7, 0.0, 2.0,
+                            ElementOrder::Quadratic, across);
+    TetMesh mesh = settings->mesh();
+    for (cga::Vec3& x : mesh.nodes) x.y *= 4;
+    return std::make_shared<RodSettings>(std::move(mesh), settings->material(), settings->integrator());
+}
+
+std::vector<int> ends(const Rod& rod) {
+    return restNodesWhere(rod, [](const cga::Vec3& x) { return std::abs(std::abs(x.x) - 0.3) < 1e-9; });
+}
+
+// Zero gravity: a free ball hits a free rod off its middle, with friction. The contact passes
+// linear and angular momentum exactly (the impulse acts on the ball along the node's line of
+// force), so what is left is the rod's own error: linear corotational tetrahedra conserve both
+// (quadratic ones turn each element by its centroid's rotation, which does not conserve angular
+// momentum exactly: 7% in this impact).
+TEST(BulletCoupling, MomentumIsConservedWhenABallHitsAFreeRod) {
+    Scene scene(0.0);
+    RodBody* rod = scene.rod(softRod(0.6, 0.04, 24, Integrator::VerletIC, Warping::PerElement, 1e6, 1e-4, 0.0,
+                                     ElementOrder::Linear, 2),
+                             at(0, 0, 0));
+    btRigidBody* ball = scene.body(scene.shape<btSphereShape>(btScalar(0.05)), 0.5, btVector3(0.15, 0.01, 0.2));
+    ball->setLinearVelocity(btVector3(0, 0, -2));
+    ball->setActivationState(DISABLE_DEACTIVATION);
+    Momentum before;
+    before.add(rod->rod());
+    before.add(*ball);
+    bool touched = false;
+    scene.run(0.5, 1.0 / 240, [&] { touched = touched || !rod->contacts().empty(); });
+    ASSERT_TRUE(touched);
+    ASSERT_FALSE(rod->rod().failed()) << rod->rod().error();
+    Momentum after;
+    after.add(rod->rod());
+    after.add(*ball);
+    const double p0 = cga::norm(before.linear), L0 = cga::norm(before.angular);
+    std::printf("linear %.6g -> (%.4g %.4g %.6g), angular %.6g -> (%.4g %.6g %.4g); ball v %.4g\n", p0, after.linear.x,
+                after.linear.y, after.linear.z, L0, after.angular.x, after.angular.y, after.angular.z,
+                double(ball->getLinearVelocity().z()));
+    EXPECT_GT(double(ball->getLinearVelocity().z()), -1.9);  // the ball gave the rod momentum
+    EXPECT_LT(cga::norm(after.linear - before.linear), 0.01 * p0);
+    EXPECT_LT(cga::norm(after.angular - before.angular), 0.01 * L0);
+}
+
+// A ball dropped on a rod pinned at both ends comes to rest on it; the rod's sag under the ball
+// matches the static solution of the same rod under its own weight and the ball's, spread over
+// the nodes the ball rests on in proportion to their contact forces. The rod is a strip (12 x 3 cm)
+// so that the ball's dent holds it (on a narrow rod a ball balances on a line and rolls off).
+TEST(BulletCoupling, BallRestsOnPinnedRodWithTheStaticSag) {
+    Scene scene;
+    auto settings = strip(12, 2);  // nodes 2.5 cm apart along and 3 cm across: the ball rests on several
+    RodBody* rod = scene.rod(settings, at(0, 0, 0));
+    rod->rod().pin(ends(rod->rod()));
+    const double mass = 1.0;
+    btRigidBody* ball = scene.body(scene.shape<btSphereShape>(btScalar(0.05)), mass, btVector3(0, 0, 0.08));
+    scene.run(3.0, 1.0 / 240);
+    ASSERT_FALSE(rod->rod().failed()) << rod->rod().error();
+    EXPECT_LT(ball->getLinearVelocity().length(), 1e-2);  // at rest, but for a lightly damped sway
+
+    // The static reference: the ball's weight on the touched nodes, by their last impulses.
+    std::vector<int> nodes;
+    std::vector<double> share;
+    double total = 0;
+    for (const RodContact& c : rod->contacts())
+        if (c.object == ball) {
+            nodes.push_back(c.node);
+            share.push_back(double(c.impulse.z()));
+            total += double(c.impulse.z());
+        }
+    ASSERT_FALSE(nodes.empty());
+    Rod reference(settings, cga::Motor{});
+    reference.pin(ends(reference));
+    reference.setGravity({0, 0, -9.81});
+    for (size_t k = 0; k < nodes.size(); ++k)
+        reference.setExternalWrench(nodes[k], cga::wrench({0, 0, 0}, {0, 0, -mass * 9.81 * share[k] / total}));
+    ASSERT_TRUE(reference.solveStatic().converged);
+    Rod ownWeight(settings, cga::Motor{});
+    ownWeight.pin(ends(ownWeight));
+    ownWeight.setGravity({0, 0, -9.81});
+    ASSERT_TRUE(ownWeight.solveStatic().converged);
+
+    const int mid = restNodesWhere(rod->rod(), [](const cga::Vec3& x) {
+        return std::abs(x.x) < 1e-9 && std::abs(x.y) < 1e-9 && x.z < -0.0149;
+    })[0];
+    const double simulated = rod->rod().position(mid).z, expected = reference.position(mid).z;
+    const double ballPart = expected - ownWeight.position(mid).z;
+    std::printf("mid sag: simulated %.5g m, static %.5g m (ball's part %.5g m, %zu nodes), error %.2f%% of the ball's part\n",
+                simulated, expected, ballPart, nodes.size(), 100 * std::abs(simulated - expected) / std::abs(ballPart));
+    EXPECT_LT(std::abs(simulated - expected), 0.05 * std::abs(ballPart));
+    // It rests on the nodes' contact spheres, none inside it (it dips between the nodes).
+    for (const RodContact& c : rod->contacts()) {
+        const double d = cga::norm(v3(ball->getCenterOfMassPosition()) - rod->rod().position(c.node));
+        EXPECT_GT(d, 0.05);
+        EXPECT_LT(d, 0.05 + rod->contactRadius() + 0.001);
+    }
+}
+
+// A ball at 20 m/s against a thin stiff rod does not pass through: a substep of 1/2000 s keeps its
+// travel per substep (1 cm) below the rod's thickness (2 cm), as rod_world.h says.
+TEST(BulletCoupling, FastBallDoesNotPassThroughThinRod) {
+    Scene scene(0.0);
+    auto settings = softRod(0.6, 0.02, 12, Integrator::VerletIC, Warping::None, 1e9, 0.0, 0.0);
+    RodBody* rod = scene.rod(settings, at(0, 0, 0));
+    rod->rod().pin(ends(rod->rod()));
+    ContactSettings hard = rod->rod().contact();
+    hard.hardness = 1e5;
+    rod->rod().setContact(hard);
+    btRigidBody* ball = scene.body(scene.shape<btSphereShape>(btScalar(0.02)), 0.1, btVector3(0.02, 0, 0.1));
+    ball->setLinearVelocity(btVector3(0, 0, -20));
+    const int mid = restNodesWhere(rod->rod(), [](const cga::Vec3& x) { return std::abs(x.x) < 1e-9 && x.z > 0.009; })[0];
+    double lowestGap = INFINITY;
+    scene.run(0.1, 1.0 / 2000, [&] {
+        lowestGap = std::min(lowestGap, double(ball->getCenterOfMassPosition().z()) - rod->rod().position(mid).z);
+    });
+    ASSERT_FALSE(rod->rod().failed()) << rod->rod().error();
+    std::printf("fast ball: closest centre-to-rod-top gap %.4g m (ball radius 0.02), ball vz after %.3g m/s, rod steps %d\n",
+                lowestGap, double(ball->getLinearVelocity().z()), scene.world.rodSystem().lastRodSteps());
+    EXPECT_GT(lowestGap, 0.0);                                // never past the rod's top surface
+    EXPECT_GT(double(ball->getLinearVelocity().z()), 0.0);    // it came back
+}
+
+// A rod dropped onto a pinned strip rests along it: contact through both sphere trees, each
+// rod's nodes against the other's surface triangles; the strip carries the rod's weight.
+TEST(BulletCoupling, RodRestsOnAnotherRod) {
+    Scene scene;
+    auto settings = strip();
+    RodBody* lower = scene.rod(settings, at(0, 0, 0));
+    lower->rod().pin(ends(lower->rod()));
+    // Laid on it from 1 cm (a stiff pinned strip is a trampoline: from higher, it throws the rod).
+    RodBody* upper = scene.rod(softRod(0.5, 0.04, 5, Integrator::VerletIC, Warping::None, 1e7), at(0, 0, 0.045));
+    scene.run(3.0, 1.0 / 240);
+    ASSERT_FALSE(lower->rod().failed()) << lower->rod().error();
+    ASSERT_FALSE(upper->rod().failed()) << upper->rod().error();
+    // Gap between the upper rod's bottom and the lower rod's top at the middle.
+    auto at0 = [](const Rod& r, double z) {
+        return restNodesWhere(r, [&](const cga::Vec3& x) { return std::abs(x.x) < 1e-9 && std::abs(x.y) < 1e-9 && std::abs(x.z - z) < 1e-9; })[0];
+    };
+    const double gap = upper->rod().position(at0(upper->rod(), 0.045 - 0.02)).z - lower->rod().position(at0(lower->rod(), 0.015)).z;
+    const cga::Vec3 c = meanPosition(upper->rod());
+    int touching = 0;
+    for (const RodContact& contact : upper->contacts()) touching += contact.object == lower ? 1 : 0;
+    // The lower rod carries the upper one: the contact forces on the two are equal and opposite
+    // and add up to the upper rod's weight, and the lower rod's sag is the static solution under
+    // its own weight and those forces.
+    double onUpper = 0, onLower = 0;
+    Rod reference(settings, cga::Motor{});
+    reference.pin(ends(reference));
+    reference.setGravity({0, 0, -9.81});
+    std::vector<cga::Vec3> loads(static_cast<size_t>(reference.nodeCount()), cga::Vec3{0, 0, 0});
+    for (const RodContact& contact : upper->contacts()) onUpper += double(contact.impulse.z()) * 240;
+    for (const RodContact& contact : lower->contacts()) {
+        onLower += double(contact.impulse.z()) * 240;
+        loads[static_cast<size_t>(contact.node)] = loads[static_cast<size_t>(contact.node)] + 240.0 * v3(contact.impulse);
+    }
+    for (int i = 0; i < reference.nodeCount(); ++i)
+        if (cga::norm(loads[static_cast<size_t>(i)]) > 0)
+            reference.setExternalWrench(i, cga::wrench({0, 0, 0}, loads[static_cast<size_t>(i)]));
+    ASSERT_TRUE(reference.solveStatic().converged);
+    const double weight = upper->rod().settings().totalMass() * 9.81;
+    const int mid = at0(lower->rod(), -0.015);
+    const double sag = lower->rod().position(mid).z, expected = reference.position(mid).z;
+    std::printf("rod on rod: gap %.3g mm (contact radius %.3g mm), centre (%.3g %.3g), %d nodes touching; contact force on "
+                "the upper %.4g N, on the lower %.4g N (weight %.4g N); lower sag %.5g m, static %.5g m\n",
+                1e3 * gap, 1e3 * upper->contactRadius(), c.x, c.y, touching, onUpper, onLower, weight, sag, expected);
+    EXPECT_GT(gap, 0.0);
+    EXPECT_LT(gap, upper->contactRadius() + 0.002);
+    EXPECT_GT(touching, 5);
+    EXPECT_LT(std::hypot(c.x, c.y), 0.06);
+    EXPECT_NEAR(onUpper, weight, 0.01 * weight);
+    EXPECT_NEAR(onLower, -weight, 0.01 * weight);
+    EXPECT_NEAR(sag, expected, 0.02 * std::abs(expected));
+}
+
+}  // namespace
+}  // namespace cgarods::test
