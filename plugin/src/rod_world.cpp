@@ -20,6 +20,9 @@ inline namespace CGAROD_ABI_NAMESPACE {
 
 namespace {
 
+// Static and not kinematic (Bullet keeps CF_STATIC_OBJECT on a mass-0 body made kinematic).
+bool isFixed(const btCollisionObject* object) { return object->isStaticObject() && !object->isKinematicObject(); }
+
 // Bullet's combined friction of two objects (btManifoldResult::calculateCombinedFriction).
 double combinedFriction(const btCollisionObject* a, const btCollisionObject* b) {
     return std::clamp(double(a->getFriction()) * double(b->getFriction()), -10.0, 10.0);
@@ -283,6 +286,9 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
         algorithm->processCollision(&probeWrap, other, info, &result);
         for (int k = 0; k < result.count(); ++k) {
             const NodeQueryResult::Hit& h = result.hit(k);
+            // A moving body that touches a sleeping rod wakes it (Bullet wakes a sleeping body
+            // that a kinematic one touches in the same way).
+            if (h.distance <= 0 && !rod.isActive() && object->isActive() && !isFixed(object)) rod.activate();
             rod.pendingContacts().push_back(
                 {object, i, toLocal * h.pointOnObject, toLocal.getBasis() * h.normal, nullptr, -1, -1});
         }
@@ -393,7 +399,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
     // The coupling body of a dynamic or kinematic rigid body, shared by all rods; -1 otherwise.
     auto bodyOf = [&](const btCollisionObject* object) -> int {
         btRigidBody* body = btRigidBody::upcast(const_cast<btCollisionObject*>(object));
-        if (!body || body->isStaticObject()) return -1;
+        if (!body || isFixed(body)) return -1;
         auto [it, added] = bodyIndex.emplace(object, static_cast<int>(m_bodies.size()));
         if (added) {
             CouplingBody b;

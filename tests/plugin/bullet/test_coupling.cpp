@@ -62,7 +62,7 @@ TEST(BulletCoupling, BallRestsOnPinnedRodWithTheStaticSag) {
     rod->rod().pin(ends(rod->rod()));
     const double mass = 1.0;
     btRigidBody* ball = scene.body(scene.shape<btSphereShape>(btScalar(0.05)), mass, btVector3(0, 0, 0.08));
-    scene.run(3.0, 1.0 / 240);
+    scene.run(6.0, 1.0 / 240);
     ASSERT_FALSE(rod->rod().failed()) << rod->rod().error();
     EXPECT_LT(ball->getLinearVelocity().length(), 1e-2);  // at rest, but for a lightly damped sway
 
