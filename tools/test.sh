@@ -1,27 +1,40 @@
 #!/usr/bin/env bash
 # Installs dependencies, configures, builds and runs every test.
 #
-# Usage: tools/test.sh [--sanitize] [CMAKE_ARGS...]
+# Usage: tools/test.sh [--sanitize | --float] [CMAKE_ARGS...]
 #   default      build dir $CGAROD_BUILD_DIR (default build), Release
 #   --sanitize   build dir $CGAROD_ASAN_BUILD_DIR (default build-asan), RelWithDebInfo,
 #                CGAROD_SANITIZE=ON (ASan + UBSan, halt on first error)
+#   --float      build dir $CGAROD_FLOAT_BUILD_DIR (default build-float), Release, against
+#                Bullet's float libraries (CGAROD_BULLET_DOUBLE=OFF); runs the tests that touch
+#                Bullet (labels plugin and bullet)
 # Extra configure arguments: CGAROD_CMAKE_ARGS, then the command line (later wins), e.g.
 #   tools/test.sh -DCGAROD_BULLET_DOUBLE=OFF
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 sanitize=0
+float=0
 user_args=()
 for arg in "$@"; do
     case "$arg" in
     --sanitize) sanitize=1 ;;
+    --float) float=1 ;;
     *) user_args+=("$arg") ;;
     esac
 done
 
 cgarods_setup
 
-if ((sanitize)); then
+labels=()
+if ((sanitize && float)); then
+    echo "tools/test.sh: --sanitize and --float are separate passes" >&2
+    exit 2
+elif ((float)); then
+    build_dir=${CGAROD_FLOAT_BUILD_DIR:-build-float}
+    defaults=(-DCMAKE_BUILD_TYPE=Release -DCGAROD_BULLET_DOUBLE=OFF)
+    labels=(-L "plugin|bullet")
+elif ((sanitize)); then
     build_dir=${CGAROD_ASAN_BUILD_DIR:-build-asan}
     defaults=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DCGAROD_SANITIZE=ON)
     cgarods_sanitizer_env
@@ -33,4 +46,4 @@ fi
 cgarods_configure_build "$build_dir" "${defaults[@]}" "${user_args[@]}"
 
 echo "== test $build_dir"
-ctest --test-dir "$build_dir" --output-on-failure -j2
+ctest --test-dir "$build_dir" --output-on-failure -j2 "${labels[@]}"

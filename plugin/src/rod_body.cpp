@@ -181,6 +181,8 @@ void RodBody::detachAll(const btCollisionObject* body) {
     for (size_t k = 0; k < m_attachments.size(); ++k)
         if (m_attachments[k].body && m_attachments[k].body == body) detach(static_cast<int>(k));
     for (auto it = m_anchors.begin(); it != m_anchors.end();) it = it->first.first == body ? m_anchors.erase(it) : ++it;
+    for (auto it = m_contactPlanes.begin(); it != m_contactPlanes.end();)
+        it = it->first.first == body ? m_contactPlanes.erase(it) : ++it;
 }
 
 void RodBody::refit(double dt, double otherSpeed) {
@@ -192,7 +194,9 @@ void RodBody::refit(double dt, double otherSpeed) {
     m_maxSpeed = std::sqrt(v2);
     const double pad = m_contactRadius + std::max(0.0, dt) * (m_maxSpeed + std::max(0.0, otherSpeed));
     m_tree.refit(m_rod->positions(), m_contactRadius);
-    // The AABB of the surface nodes (tighter than the root sphere's box).
+    // The broadphase AABB: the box of the points the tree's leaves hold (the surface nodes; the
+    // leaf spheres' own box is up to a leaf's radius looser), grown by the contact radius and
+    // the look-ahead.
     cga::Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
     for (int i : m_tree.surfaceNodes()) {
         const cga::Vec3& x = m_rod->position(i);

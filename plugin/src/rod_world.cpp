@@ -289,8 +289,19 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
             // A moving body that touches a sleeping rod wakes it (Bullet wakes a sleeping body
             // that a kinematic one touches in the same way).
             if (h.distance <= 0 && !rod.isActive() && object->isActive() && !isFixed(object)) rod.activate();
-            rod.pendingContacts().push_back(
-                {object, i, toLocal * h.pointOnObject, toLocal.getBasis() * h.normal, nullptr, -1, -1});
+            btVector3 localPoint = toLocal * h.pointOnObject, localNormal = toLocal.getBasis() * h.normal;
+            if (k == 0) {  // temporal coherence of the node's main contact plane
+                auto last = rod.contactPlanes().find({object, i});
+                if (last != rod.contactPlanes().end() &&
+                    (last->second.localPoint - localPoint).length() < btScalar(0.1 * r) &&
+                    last->second.localNormal.dot(localNormal) > btScalar(0.999)) {
+                    // Same plane up to round-off (in the object's frame, where a plane the node
+                    // rests on does not move): keep it.
+                    localNormal = last->second.localNormal;
+                    localPoint = last->second.localPoint;
+                }
+            }
+            rod.pendingContacts().push_back({object, i, localPoint, localNormal, nullptr, -1, -1});
         }
     }
     algorithm->~btCollisionAlgorithm();
@@ -536,6 +547,10 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
         btRigidBody* body = m_bodyObjects[b];
         const btVector3 J = toBt(cb.impulse), L = toBt(cb.angularImpulse);
         if (J.isZero() && L.isZero()) continue;
+        if (!cga::isFinite(cb.impulse) || !cga::isFinite(cb.angularImpulse)) {  // never into Bullet
+            m_errors.push_back("a rod's impulse on a rigid body was not finite; it was dropped");
+            continue;
+        }
         body->applyCentralImpulse(J);
         body->applyTorqueImpulse(L);
         if (!body->isStaticOrKinematicObject()) body->activate();
@@ -549,6 +564,8 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
         contacts.clear();
         auto& anchors = rod.anchors();
         anchors.clear();
+        auto& planes = rod.contactPlanes();
+        planes.clear();
         const auto& pending = rod.pendingContacts();
         for (size_t n = 0; n < m_sources[k].size(); ++n) {  // the contacts come first, then attachments
             const NodeCoupling& c = m_couplings[k][n];
@@ -557,6 +574,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                 contacts.push_back({src.object, c.node, toBt(c.point), toBt(c.normal), c.penetration, toBt(c.impulse)});
             if (!src.otherRod && c.anchored)
                 anchors[{src.object, c.node}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
+            if (!src.otherRod) planes.insert({{src.object, c.node}, {src.localPoint, src.localNormal}});  // first per node
         }
         rod.pendingContacts().clear();
         rod.rod().setCouplings(nullptr, nullptr);

@@ -1,10 +1,13 @@
 // Uses both libraries of an installed cgarods through find_package(cgarods) only.
 #include <cga/elements.h>
+#include <btBulletDynamicsCommon.h>
 #include <cgarods/plugin.h>
+#include <cgarods/rod_world.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 
 int main() {
     const cga::Motor m;
@@ -27,10 +30,33 @@ int main() {
         std::printf("FAIL: bad version or motor\n");
         return 1;
     }
-    const double fallen = cgarods::bulletFallDistance();
-    std::printf("sphere fell %.3f m in 1 s\n", fallen);
-    if (std::fabs(fallen - 4.9) > 0.2) {
-        std::printf("FAIL: expected about 4.9 m\n");
+    // A rod in a Bullet world through the installed headers and libraries.
+    btDefaultCollisionConfiguration config;
+    btCollisionDispatcher dispatcher(&config);
+    btDbvtBroadphase broadphase;
+    btSequentialImpulseConstraintSolver solver;
+    cgarods::RodDynamicsWorld world(&dispatcher, &broadphase, &solver, &config);
+    world.setGravity(btVector3(0, 0, -9.81));
+    btStaticPlaneShape groundShape(btVector3(0, 0, 1), 0);
+    btRigidBody ground(btRigidBody::btRigidBodyConstructionInfo(0, nullptr, &groundShape));
+    world.addRigidBody(&ground);
+    cgarods::RodMeshSettings mesh;
+    mesh.width = mesh.height = 0.05;
+    mesh.cellsAlong = 4;
+    mesh.cellsAcross = 1;
+    mesh.order = cgarods::ElementOrder::Quadratic;
+    cgarods::Material soft;
+    soft.setYoungsModulus(1e6).setRayleighDamping(2.0, 0.0);
+    cgarods::RodBody rod(std::make_shared<cgarods::RodSettings>(cgarods::generateRod(mesh), soft),
+                         btTransform(btQuaternion::getIdentity(), btVector3(0, 0, 0.1)));
+    world.addRod(&rod);
+    for (int i = 0; i < 60; ++i) world.stepSimulation(1.0 / 60, 10, 1.0 / 240);
+    const cga::Vec3 first = rod.rod().position(0);
+    std::printf("rod node 0 at z = %.4f m after 1 s on the ground\n", first.z);
+    world.removeRod(&rod);
+    world.removeRigidBody(&ground);
+    if (rod.rod().failed() || first.z < 0 || first.z > 0.01) {
+        std::printf("FAIL: expected the rod to rest on the ground\n");
         return 1;
     }
     return 0;

@@ -1,4 +1,6 @@
+#include <btBulletDynamicsCommon.h>
 #include <cgarods/plugin.h>
+#include <cgarods/rod_world.h>
 
 #include <LinearMath/btScalar.h>
 #include <gtest/gtest.h>
@@ -22,7 +24,23 @@ TEST(Plugin, PrecisionMatchesOption) {
 
 TEST(Plugin, BulletVersion) { EXPECT_EQ(cgarods::bulletVersion(), btGetVersion()); }
 
-TEST(Plugin, BulletWorldSteps) {
+TEST(Plugin, RodWorldIsADiscreteDynamicsWorld) {
+    // The world a Bullet app already knows: its type and its stepping, with no rods in it.
+    btDefaultCollisionConfiguration config;
+    btCollisionDispatcher dispatcher(&config);
+    btDbvtBroadphase broadphase;
+    btSequentialImpulseConstraintSolver solver;
+    cgarods::RodDynamicsWorld world(&dispatcher, &broadphase, &solver, &config);
+    EXPECT_EQ(world.getWorldType(), BT_DISCRETE_DYNAMICS_WORLD);
+    world.setGravity(btVector3(0, 0, btScalar(-9.81)));
+    btSphereShape shape(btScalar(0.1));
+    btDefaultMotionState motion(btTransform(btQuaternion::getIdentity(), btVector3(0, 0, 10)));
+    btVector3 inertia(0, 0, 0);
+    shape.calculateLocalInertia(1, inertia);
+    btRigidBody body(btRigidBody::btRigidBodyConstructionInfo(1, &motion, &shape, inertia));
+    world.addRigidBody(&body);
+    for (int i = 0; i < 60; ++i) world.stepSimulation(btScalar(1.0 / 60), 0);
     // Free fall for 1 s: 1/2 g t^2 = 4.905 m; the semi-implicit integrator overshoots slightly.
-    EXPECT_NEAR(cgarods::bulletFallDistance(), 4.9, 0.2);
+    EXPECT_NEAR(10.0 - double(body.getWorldTransform().getOrigin().z()), 4.9, 0.2);
+    world.removeRigidBody(&body);
 }

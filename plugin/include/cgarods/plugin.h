@@ -1,5 +1,4 @@
-// cgarods plugin entry points. For now a shell: version and build information, and a Bullet
-// smoke test that proves the Bullet libraries are linked with the right precision.
+// Version and build information of the cgarods plugin (the rods themselves: rod_world.h).
 #pragma once
 
 #include <cgarods/config.h>
@@ -16,10 +15,6 @@ bool bulletUsesDoublePrecision();
 
 /// Bullet's version as the plugin was compiled against it, e.g. 324 for 3.24.
 int bulletVersion();
-
-/// Drops a sphere in a Bullet world for one simulated second (60 steps of 1/60 s, gravity
-/// -9.81 m/s^2 along z) and returns the distance it fell, in m (about 4.9).
-double bulletFallDistance();
 
 }  // namespace CGAROD_ABI_NAMESPACE
 }  // namespace cgarods

@@ -175,6 +175,13 @@ public:
     std::vector<RodContact>& contactsForUpdate() { return m_contacts; }
     /// Friction anchors kept from one substep to the next, in the object's frame.
     std::map<std::pair<const btCollisionObject*, int>, btVector3>& anchors() { return m_anchors; }
+    /// The contact plane (point, normal in the object's frame) each touching node had in the last
+    /// substep: a new one that differs only by the narrowphase's round-off is replaced by it,
+    /// so that a resting rod does not jitter (float Bullet's GJK wanders by 0.1 mm).
+    struct ContactPlane {
+        btVector3 localPoint, localNormal;
+    };
+    std::map<std::pair<const btCollisionObject*, int>, ContactPlane>& contactPlanes() { return m_contactPlanes; }
     /// The world's record of the last error of this rod (empty when fine).
     const std::string& error() const { return m_rod->error(); }
 
@@ -190,6 +197,7 @@ private:
     std::vector<PendingContact> m_pending;
     std::vector<RodContact> m_contacts;
     std::map<std::pair<const btCollisionObject*, int>, btVector3> m_anchors;
+    std::map<std::pair<const btCollisionObject*, int>, ContactPlane> m_contactPlanes;
 };
 
 }  // namespace CGAROD_ABI_NAMESPACE

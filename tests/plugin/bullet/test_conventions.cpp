@@ -32,11 +32,16 @@ TEST(BulletConventions, RodIsItsOwnCollisionObjectType) {
     EXPECT_EQ(btRigidBody::upcast(static_cast<btCollisionObject*>(s.rod)), nullptr);
     EXPECT_FALSE(s.rod->isStaticOrKinematicObject());
     EXPECT_EQ(s.rod->getCollisionShape()->getShapeType(), int(CUSTOM_CONCAVE_SHAPE_TYPE));
-    // The AABB follows the rod.
+    // The AABB holds the rod's contact spheres, and follows it.
     btVector3 lo, hi;
     s.rod->getCollisionShape()->getAabb(s.rod->getWorldTransform(), lo, hi);
-    EXPECT_NEAR(double(lo.x()), -0.3 - s.rod->contactRadius(), 1e-6);
-    EXPECT_NEAR(double(hi.z()), 0.05 + s.rod->contactRadius(), 1e-6);
+    const double r = s.rod->contactRadius();
+    EXPECT_NEAR(double(lo.x()), -0.3 - r, 1e-6);  // (btScalar may be float)
+    EXPECT_NEAR(double(hi.z()), 0.05 + r, 1e-6);
+    s.run(0.5, 1.0 / 240);
+    btVector3 lo2, hi2;
+    s.rod->getCollisionShape()->getAabb(s.rod->getWorldTransform(), lo2, hi2);
+    EXPECT_LT(double(hi2.z()), double(hi.z()) - 0.005);  // it fell 1 cm onto the ground
     EXPECT_EQ(s.world.getNumRods(), 1);
     EXPECT_THROW(s.rod->setContactRadius(0), std::invalid_argument);
     EXPECT_THROW(s.rod->attach({10000}, nullptr), std::invalid_argument);
@@ -174,8 +179,8 @@ TEST(BulletConventions, ContactsAreReported) {
     double total = 0;
     for (const RodContact& c : s.rod->contacts()) {
         EXPECT_EQ(c.object, s.ground);
-        EXPECT_NEAR(double(c.normal.z()), 1.0, 1e-9);
-        EXPECT_NEAR(double(c.pointOnObject.z()), 0.0, 1e-9);
+        EXPECT_NEAR(double(c.normal.z()), 1.0, 1e-6);
+        EXPECT_NEAR(double(c.pointOnObject.z()), 0.0, 1e-6);
         total += double(c.impulse.z());
     }
     // At rest the ground carries the rod's weight.

@@ -62,9 +62,12 @@ TEST(BulletCoupling, BallRestsOnPinnedRodWithTheStaticSag) {
     rod->rod().pin(ends(rod->rod()));
     const double mass = 1.0;
     btRigidBody* ball = scene.body(scene.shape<btSphereShape>(btScalar(0.05)), mass, btVector3(0, 0, 0.08));
+    // Rolling friction is not modelled: Bullet's angular damping stands in for it, so that the
+    // ball stops rolling about in its dent (damping changes no static figure).
+    ball->setDamping(btScalar(0.5), btScalar(2.0));
     scene.run(6.0, 1.0 / 240);
     ASSERT_FALSE(rod->rod().failed()) << rod->rod().error();
-    EXPECT_LT(ball->getLinearVelocity().length(), 1e-2);  // at rest, but for a lightly damped sway
+    EXPECT_LT(ball->getLinearVelocity().length(), 2e-2);  // (float Bullet: 1 cm/s of chatter)
 
     // The static reference: the ball's weight on the touched nodes, by their last impulses.
     std::vector<int> nodes;
@@ -90,7 +93,7 @@ TEST(BulletCoupling, BallRestsOnPinnedRodWithTheStaticSag) {
 
     const int mid = restNodesWhere(rod->rod(), [](const cga::Vec3& x) {
         return std::abs(x.x) < 1e-9 && std::abs(x.y) < 1e-9 && x.z < -0.0149;
-    })[0];
+    }).at(0);
     const double simulated = rod->rod().position(mid).z, expected = reference.position(mid).z;
     const double ballPart = expected - ownWeight.position(mid).z;
     std::printf("mid sag: simulated %.5g m, static %.5g m (ball's part %.5g m, %zu nodes), error %.2f%% of the ball's part\n",
@@ -116,7 +119,7 @@ TEST(BulletCoupling, FastBallDoesNotPassThroughThinRod) {
     rod->rod().setContact(hard);
     btRigidBody* ball = scene.body(scene.shape<btSphereShape>(btScalar(0.02)), 0.1, btVector3(0.02, 0, 0.1));
     ball->setLinearVelocity(btVector3(0, 0, -20));
-    const int mid = restNodesWhere(rod->rod(), [](const cga::Vec3& x) { return std::abs(x.x) < 1e-9 && x.z > 0.009; })[0];
+    const int mid = restNodesWhere(rod->rod(), [](const cga::Vec3& x) { return std::abs(x.x) < 1e-9 && x.z > 0.009; }).at(0);
     double lowestGap = INFINITY;
     scene.run(0.1, 1.0 / 2000, [&] {
         lowestGap = std::min(lowestGap, double(ball->getCenterOfMassPosition().z()) - rod->rod().position(mid).z);
@@ -142,7 +145,8 @@ TEST(BulletCoupling, RodRestsOnAnotherRod) {
     ASSERT_FALSE(upper->rod().failed()) << upper->rod().error();
     // Gap between the upper rod's bottom and the lower rod's top at the middle.
     auto at0 = [](const Rod& r, double z) {
-        return restNodesWhere(r, [&](const cga::Vec3& x) { return std::abs(x.x) < 1e-9 && std::abs(x.y) < 1e-9 && std::abs(x.z - z) < 1e-9; })[0];
+        // (1e-6: a float Bullet places the rod by a float transform)
+        return restNodesWhere(r, [&](const cga::Vec3& x) { return std::abs(x.x) < 1e-6 && std::abs(x.y) < 1e-6 && std::abs(x.z - z) < 1e-6; }).at(0);
     };
     const double gap = upper->rod().position(at0(upper->rod(), 0.045 - 0.02)).z - lower->rod().position(at0(lower->rod(), 0.015)).z;
     const cga::Vec3 c = meanPosition(upper->rod());
