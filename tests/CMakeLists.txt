@@ -6,74 +6,59 @@ enable_testing()
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# cgarods_test_suite(NAME DIR LIBRARY LABEL): a GoogleTest executable NAME from DIR/*.cpp linked
+# to LIBRARY, its tests discovered under LABEL; nothing when DIR has no sources.
+function(cgarods_test_suite name dir library label)
+    file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
+    if(NOT sources)
+        message(STATUS "cgarods: tests/${dir}/*.cpp is empty, no ${name}")
+        return()
+    endif()
+    add_executable(${name} ${sources})
+    target_link_libraries(${name} PRIVATE ${library} GTest::gtest_main)
+    cgarods_set_warnings(${name})
+    cgarods_set_sanitizers(${name})
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
+endfunction()
+
 # ---- cga_tests: tests/cga/*.cpp ---------------------------------------------------------------
 
-file(GLOB _cga_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cga/*.cpp)
-if(_cga_test_sources)
-    add_executable(cga_tests ${_cga_test_sources})
-    target_link_libraries(cga_tests PRIVATE cgarods::cga GTest::gtest_main Eigen3::Eigen)
-    cgarods_set_warnings(cga_tests)
-    cgarods_set_sanitizers(cga_tests)
-    gtest_discover_tests(cga_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cga)
+cgarods_test_suite(cga_tests cga cgarods::cga cga)
+if(TARGET cga_tests)
+    target_link_libraries(cga_tests PRIVATE Eigen3::Eigen)
     # Every Gaalop script's SHA-256 must be in its generated header.
     add_test(NAME cga_kernel_script_hashes
         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/cga/check_kernel_hashes.cmake)
     set_tests_properties(cga_kernel_script_hashes PROPERTIES LABELS cga)
-else()
-    message(STATUS "cgarods: tests/cga/*.cpp is empty, no cga_tests")
 endif()
 
 # ---- plugin_tests: tests/plugin/*.cpp ---------------------------------------------------------
 
-file(GLOB _plugin_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plugin/*.cpp)
-if(_plugin_test_sources)
-    add_executable(plugin_tests ${_plugin_test_sources})
-    target_link_libraries(plugin_tests PRIVATE cgarods::plugin GTest::gtest_main)
+cgarods_test_suite(plugin_tests plugin cgarods::plugin plugin)
+if(TARGET plugin_tests)
     if(CGAROD_BULLET_DOUBLE)
         target_compile_definitions(plugin_tests PRIVATE CGAROD_EXPECT_BULLET_DOUBLE=1)
     else()
         target_compile_definitions(plugin_tests PRIVATE CGAROD_EXPECT_BULLET_DOUBLE=0)
     endif()
-    cgarods_set_warnings(plugin_tests)
-    cgarods_set_sanitizers(plugin_tests)
-    gtest_discover_tests(plugin_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS plugin)
 endif()
 
 # ---- rod_tests: tests/plugin/rod/*.cpp (label fem) ------------------------------------------
 
-file(GLOB _rod_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plugin/rod/*.cpp)
-if(_rod_test_sources)
-    add_executable(rod_tests ${_rod_test_sources})
-    target_link_libraries(rod_tests PRIVATE cgarods::rod GTest::gtest_main)
+cgarods_test_suite(rod_tests plugin/rod cgarods::rod fem)
+if(TARGET rod_tests)
     # Tests write scratch files (TetGen meshes) here.
     target_compile_definitions(rod_tests PRIVATE CGAROD_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/rod_tmp")
-    cgarods_set_warnings(rod_tests)
-    cgarods_set_sanitizers(rod_tests)
-    gtest_discover_tests(rod_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS fem)
 endif()
 
 # ---- warping_tests: tests/plugin/rod/warping/*.cpp (label warping) ---------------------------
 
-file(GLOB _warping_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plugin/rod/warping/*.cpp)
-if(_warping_test_sources)
-    add_executable(warping_tests ${_warping_test_sources})
-    target_link_libraries(warping_tests PRIVATE cgarods::rod GTest::gtest_main)
-    cgarods_set_warnings(warping_tests)
-    cgarods_set_sanitizers(warping_tests)
-    gtest_discover_tests(warping_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS warping)
-endif()
+cgarods_test_suite(warping_tests plugin/rod/warping cgarods::rod warping)
 
-# ---- bullet_tests: tests/plugin/bullet/*.cpp (label bullet) ----------------------------------
+# ---- bullet_tests: tests/plugin/bullet/*.cpp (label bullet): rods in Bullet worlds ------------
 
-file(GLOB _bullet_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plugin/bullet/*.cpp)
-if(_bullet_test_sources)
-    add_executable(bullet_tests ${_bullet_test_sources})
-    target_link_libraries(bullet_tests PRIVATE cgarods::plugin GTest::gtest_main)
-    cgarods_set_warnings(bullet_tests)
-    cgarods_set_sanitizers(bullet_tests)
-    gtest_discover_tests(bullet_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS bullet)
-endif()
+cgarods_test_suite(bullet_tests plugin/bullet cgarods::plugin bullet)
 
 # ---- Packaging tests (label build) ------------------------------------------------------------
 #

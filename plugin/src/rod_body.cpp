@@ -110,31 +110,32 @@ RodBody* RodBody::upcast(btCollisionObject* object) {
     return object && object->getInternalType() == CO_USER_TYPE ? dynamic_cast<RodBody*>(object) : nullptr;
 }
 
+namespace {
+
+// Throws std::invalid_argument naming the setter and the value unless it is finite and > 0
+// (positive) or >= 0.
+void requireSetting(double value, bool positive, const char* what) {
+    if (std::isfinite(value) && (positive ? value > 0 : value >= 0)) return;
+    std::ostringstream msg;
+    msg << "RodBody::" << what << " must be finite and " << (positive ? "> 0" : ">= 0") << ", got " << value;
+    throw std::invalid_argument(msg.str());
+}
+
+}  // namespace
+
 void RodBody::setContactRadius(double radius) {
-    if (!std::isfinite(radius) || !(radius > 0)) {
-        std::ostringstream msg;
-        msg << "RodBody::setContactRadius: radius must be finite and > 0, got " << radius;
-        throw std::invalid_argument(msg.str());
-    }
+    requireSetting(radius, true, "setContactRadius: radius");
     m_contactRadius = radius;
     refit();
 }
 
 void RodBody::setContactDampingRatio(double ratio) {
-    if (!std::isfinite(ratio) || ratio < 0) {
-        std::ostringstream msg;
-        msg << "RodBody::setContactDampingRatio: ratio must be finite and >= 0, got " << ratio;
-        throw std::invalid_argument(msg.str());
-    }
+    requireSetting(ratio, false, "setContactDampingRatio: ratio");
     m_dampingRatio = ratio;
 }
 
 void RodBody::setSleepingThreshold(double speed) {
-    if (!std::isfinite(speed) || speed < 0) {
-        std::ostringstream msg;
-        msg << "RodBody::setSleepingThreshold: speed must be finite and >= 0, got " << speed;
-        throw std::invalid_argument(msg.str());
-    }
+    requireSetting(speed, false, "setSleepingThreshold: speed");
     m_sleepingThreshold = speed;
 }
 

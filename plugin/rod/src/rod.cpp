@@ -535,12 +535,7 @@ void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupli
     // The forces change with the couplings; so does the contact energy, by what the new
     // couplings hold at once (not work done by the rod), which the energy budget takes in.
     const double before = m_diagnostics.totalEnergy();
-    m_evalAhead = 0;
-    computeForces(m_positions, m_velocities, m_forces, false);
-    for (int i : m_freeNodes)
-        bodyAcceleration(i, m_forces[static_cast<size_t>(i)], m_twists[static_cast<size_t>(i)],
-                         m_accelerations[static_cast<size_t>(i)]);
-    m_accelerationsValid = true;
+    presentAccelerations();
     updateDiagnostics(0.0);
     m_diagnostics.energyBudget += m_diagnostics.totalEnergy() - before;
 }
@@ -843,15 +838,18 @@ void Rod::refreshVelocities() {
 
 // --- Stepping --------------------------------------------------------------------------------
 
+// Forces and body accelerations of the present state, for the next explicit step's first kick.
+void Rod::presentAccelerations() {
+    m_evalAhead = 0;
+    computeForces(m_positions, m_velocities, m_forces, false);
+    for (int i : m_freeNodes)
+        bodyAcceleration(i, m_forces[static_cast<size_t>(i)], m_twists[static_cast<size_t>(i)],
+                         m_accelerations[static_cast<size_t>(i)]);
+    m_accelerationsValid = true;
+}
+
 void Rod::stepExplicit(double dt, bool verlet) {
-    if (!m_accelerationsValid) {
-        m_evalAhead = 0;
-        computeForces(m_positions, m_velocities, m_forces, false);
-        for (int i : m_freeNodes)
-            bodyAcceleration(i, m_forces[static_cast<size_t>(i)], m_twists[static_cast<size_t>(i)],
-                             m_accelerations[static_cast<size_t>(i)]);
-        m_accelerationsValid = true;
-    }
+    if (!m_accelerationsValid) presentAccelerations();
     // Verlet: eq. (16) half step of the twist; explicit IC: eq. (10), the full step.
     const double kick = verlet ? 0.5 * dt : dt;
     kickCouplings(kick);

@@ -352,6 +352,7 @@ private:
     void fillSystem(double massFactor, double stiffnessFactor);
     void bodyAcceleration(int node, const cga::Vec3& force, const cga::Twist& V, cga::Twist& acceleration) const;
     void advanceDrives(double t, double dt);
+    void presentAccelerations();
     void stepExplicit(double dt, bool verlet);
     void stepImplicit(double dt);
     void updateDiagnostics(double dt);
