@@ -10,3 +10,8 @@ add_executable(rod_bench bench/rod_bench.cpp)
 target_link_libraries(rod_bench PRIVATE cgarods::rod)
 cgarods_set_warnings(rod_bench)
 cgarods_set_sanitizers(rod_bench)
+
+add_executable(bullet_bench bench/bullet_bench.cpp)
+target_link_libraries(bullet_bench PRIVATE cgarods::plugin benchmark::benchmark)
+cgarods_set_warnings(bullet_bench)
+cgarods_set_sanitizers(bullet_bench)

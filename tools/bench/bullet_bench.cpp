@@ -1,0 +1,164 @@
+// Bullet coupling benchmark: what a rod costs in a RodDynamicsWorld against the same rod stepped
+// alone with the rod core's own CGA plane contact (the baseline, in the same run), per Bullet
+// substep of 1/240 s, for a rod resting on the ground.
+//
+//   build/tools/bullet_bench [--benchmark_repetitions=5 ...]
+//
+// The rod: 0.6 x 0.04 x 0.04 m, 6 x 1 x 1 quadratic cells (189 nodes), E = 1e6 Pa; awake
+// throughout (no sleeping). A Bullet substep is as many rod steps as the rod's stable step with
+// its critically damped contacts needs; the baseline takes the same number of rod steps of the
+// same length, so the ratio is what the coupling adds (collision detection through Bullet, the
+// contact couplings, the impulses). The world variants differ in the ground: a static plane
+// (Bullet's convex-plane closest points), a static box (GJK) and a triangle mesh (BVH and
+// sphere-triangle). The ratio printed at the end is world / baseline.
+#include <benchmark/benchmark.h>
+
+#include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
+#include <btBulletDynamicsCommon.h>
+
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "cgarods/rod_world.h"
+
+namespace {
+
+constexpr double kSubstep = 1.0 / 240;
+
+std::shared_ptr<cgarods::RodSettings> rodSettings() {
+    static std::shared_ptr<cgarods::RodSettings> settings = [] {
+        cgarods::RodMeshSettings m;
+        m.length = 0.6;
+        m.width = m.height = 0.04;
+        m.cellsAlong = 6;
+        m.cellsAcross = 1;
+        m.order = cgarods::ElementOrder::Quadratic;
+        cgarods::Material mat;
+        mat.setYoungsModulus(1e6).setPoissonRatio(0.3).setDensity(1000).setRayleighDamping(2.0, 1e-4);
+        return std::make_shared<cgarods::RodSettings>(cgarods::generateRod(m), mat);
+    }();
+    return settings;
+}
+
+int worldRodSteps();
+
+// Baseline: the rod core alone on a CGA plane, with the plugin's contact hardness, damping for the
+// mean node, and the rod steps the world takes.
+void BM_RodCoreOnPlane(benchmark::State& state) {
+    cgarods::RodBody probe(rodSettings());  // the plugin's contact radius and hardness
+    cgarods::Rod rod(rodSettings(), cga::rigidMotion(cga::Rotor{}, {0, 0, 0.02 + probe.contactRadius()}));
+    rod.setGravity({0, 0, -9.81});
+    rod.addPlane(cga::plane({0, 0, 1}, 0.0));
+    cgarods::ContactSettings contact = probe.rod().contact();
+    contact.threshold = probe.contactRadius();
+    contact.damping = 2.0 * std::sqrt(contact.hardness * rodSettings()->totalMass() / rod.nodeCount());
+    rod.setContact(contact);
+    const int steps = worldRodSteps();
+    const double h = kSubstep / steps;
+    for (int i = 0; i < 240; ++i)
+        for (int s = 0; s < steps; ++s) rod.step(h);  // settle
+    for (auto _ : state)
+        for (int s = 0; s < steps; ++s) benchmark::DoNotOptimize(rod.step(h));
+    state.counters["rod steps"] = steps;
+}
+BENCHMARK(BM_RodCoreOnPlane);
+
+struct World {
+    btDefaultCollisionConfiguration config;
+    btCollisionDispatcher dispatcher{&config};
+    btDbvtBroadphase broadphase;
+    btSequentialImpulseConstraintSolver solver;
+    cgarods::RodDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
+    std::unique_ptr<btCollisionShape> shape;
+    std::unique_ptr<btTriangleMesh> mesh;
+    std::unique_ptr<btRigidBody> ground;
+    std::unique_ptr<cgarods::RodBody> rod;
+
+    explicit World(int kind) {
+        world.setGravity(btVector3(0, 0, btScalar(-9.81)));
+        double top = 0;
+        if (kind == 0) {
+            shape = std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0));
+        } else if (kind == 1) {
+            shape = std::make_unique<btBoxShape>(btVector3(1, 1, 0.1));
+            top = 0.1;
+        } else {
+            mesh = std::make_unique<btTriangleMesh>();
+            for (int i = 0; i < 16; ++i)
+                for (int j = 0; j < 16; ++j) {
+                    auto p = [](int a, int b) { return btVector3(btScalar(-0.8 + 0.1 * a), btScalar(-0.8 + 0.1 * b), 0); };
+                    mesh->addTriangle(p(i, j), p(i + 1, j), p(i + 1, j + 1));
+                    mesh->addTriangle(p(i, j), p(i + 1, j + 1), p(i, j + 1));
+                }
+            shape = std::make_unique<btBvhTriangleMeshShape>(mesh.get(), true);
+        }
+        ground = std::make_unique<btRigidBody>(btRigidBody::btRigidBodyConstructionInfo(0, nullptr, shape.get()));
+        world.addRigidBody(ground.get());
+        rod = std::make_unique<cgarods::RodBody>(rodSettings(), btTransform(btQuaternion::getIdentity(), btVector3(0, 0, btScalar(top + 0.025))));
+        rod->setActivationState(DISABLE_DEACTIVATION);
+        world.addRod(rod.get());
+        for (int i = 0; i < 240; ++i) world.stepSimulation(btScalar(kSubstep), 1, btScalar(kSubstep));  // settle
+    }
+    ~World() {
+        world.removeRod(rod.get());
+        world.removeRigidBody(ground.get());
+    }
+};
+
+int worldRodSteps() {
+    static const int steps = [] {
+        World w(0);
+        return w.world.rodSystem().lastRodSteps();
+    }();
+    return steps;
+}
+
+void BM_WorldRodOn(benchmark::State& state) {
+    World w(static_cast<int>(state.range(0)));
+    for (auto _ : state) w.world.stepSimulation(btScalar(kSubstep), 1, btScalar(kSubstep));
+    state.counters["rod steps"] = w.world.rodSystem().lastRodSteps();
+    state.counters["contacts"] = static_cast<double>(w.rod->contacts().size());
+}
+BENCHMARK(BM_WorldRodOn)->Arg(0)->Arg(1)->Arg(2);
+
+// Prints the table of time per substep and the ratio to the baseline after the usual output.
+class Reporter : public benchmark::ConsoleReporter {
+public:
+    void ReportRuns(const std::vector<Run>& runs) override {
+        ConsoleReporter::ReportRuns(runs);
+        for (const Run& r : runs) {
+            if (r.run_type == Run::RT_Aggregate && r.aggregate_name != "median") continue;
+            const std::string name = r.benchmark_name();
+            const std::string key = name.find("Core") != std::string::npos ? "core"
+                                    : name.find("/0") != std::string::npos ? "plane"
+                                    : name.find("/1") != std::string::npos ? "box"
+                                                                           : "trimesh";
+            m_ns[key] = r.GetAdjustedRealTime();
+        }
+    }
+    void Finalize() override {
+        ConsoleReporter::Finalize();
+        const double base = m_ns["core"];
+        std::printf("\n| rod resting on | us per 1/240 s substep | ratio |\n|---|---|---|\n");
+        std::printf("| a CGA plane, the rod core alone (baseline) | %.1f | 1.00 |\n", base / 1e3);
+        const char* names[] = {"a btStaticPlaneShape", "a btBoxShape", "a btBvhTriangleMeshShape"};
+        int k = 0;
+        for (const char* key : {"plane", "box", "trimesh"})
+            std::printf("| %s, in a RodDynamicsWorld | %.1f | %.2f |\n", names[k++], m_ns[key] / 1e3, m_ns[key] / base);
+    }
+
+private:
+    std::map<std::string, double> m_ns;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    benchmark::Initialize(&argc, argv);
+    Reporter reporter;
+    benchmark::RunSpecifiedBenchmarks(&reporter);
+    benchmark::Shutdown();
+    return 0;
+}
