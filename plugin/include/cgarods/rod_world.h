@@ -39,7 +39,8 @@ namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
 
 /// The rods of one Bullet world and their coupling with it (used by RodDynamicsWorld and
-/// RodAction; an app rarely needs it directly).
+/// RodAction; an app rarely needs it directly). One per dispatcher: it registers the rods'
+/// collision algorithm there, and restores Bullet's own when it goes.
 class RodSystem {
 public:
     /// Registers the rods' collision algorithm on the world's dispatcher (which must be a
