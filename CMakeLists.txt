@@ -25,7 +25,7 @@ endif()
 
 option(BUILD_SHARED_LIBS "Build cgarods libraries as shared libraries" OFF)
 option(CGAROD_BULLET_DOUBLE "Use Bullet's double precision build (-float64 libs, BT_USE_DOUBLE_PRECISION)" ON)
-option(CGAROD_WITH_FCL "Find FCL (needed by the collision back-end)" ON)
+option(CGAROD_WITH_FCL "Build the FCL collision back-end, cgarods::fcl (FCL and tinyobjloader)" ON)
 option(CGAROD_WITH_VIDEO "Find OpenCV + EGL/OpenGL (needed by the offscreen video recorder)" ON)
 option(CGAROD_SANITIZE "Build project targets with AddressSanitizer + UBSan" OFF)
 # Tests, demos and tools are for working on cgarods itself, not for projects embedding it.
@@ -66,14 +66,12 @@ if(_cgarods_bullet_error)
     message(FATAL_ERROR "cgarods: ${_cgarods_bullet_error}")
 endif()
 
-# Optional back-ends. For now they only locate their packages and collect them in internal
-# interface targets; the targets that use them come with later issues.
+# Optional back-ends. FCL: cgarods::fcl (plugin/fcl). Video: for now only its packages are
+# located, in an internal interface target; the target that uses them comes with a later issue.
 set(CGAROD_HAVE_FCL OFF)
 if(CGAROD_WITH_FCL)
     # libfcl-dev ships fcl-config.cmake, which defines the imported target `fcl`.
     find_package(fcl REQUIRED CONFIG)
-    add_library(cgarods_fcl_deps INTERFACE)
-    target_link_libraries(cgarods_fcl_deps INTERFACE fcl)
     set(CGAROD_HAVE_FCL ON)
 endif()
 
@@ -99,14 +97,22 @@ set(CGAROD_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/cgarods"
     CACHE STRING "Where to install cgarodsConfig.cmake, relative to the prefix")
 mark_as_advanced(CGAROD_INSTALL_CMAKEDIR)
 
-install(TARGETS cgarods_cga cgarods_rod cgarods_plugin
+set(_cgarods_installed cgarods_cga cgarods_rod cgarods_plugin)
+if(CGAROD_HAVE_FCL)
+    list(APPEND _cgarods_installed cgarods_fcl)
+endif()
+install(TARGETS ${_cgarods_installed}
     EXPORT cgarodsTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Whole directories, so headers added later are installed without touching this file.
-install(DIRECTORY cga/include/cga plugin/include/cgarods plugin/rod/include/cgarods
+set(_cgarods_header_dirs cga/include/cga plugin/include/cgarods plugin/rod/include/cgarods)
+if(CGAROD_HAVE_FCL)
+    list(APPEND _cgarods_header_dirs plugin/fcl/include/cgarods)
+endif()
+install(DIRECTORY ${_cgarods_header_dirs}
     DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
     FILES_MATCHING PATTERN "*.h" PATTERN "*.hpp" PATTERN "*.inl")
 

@@ -11,3 +11,7 @@ if(CGAROD_BULLET_DOUBLE)
     target_compile_definitions(cgarods_plugin PUBLIC BT_USE_DOUBLE_PRECISION)
 endif()
 target_compile_definitions(cgarods_plugin PRIVATE CGAROD_VERSION_STRING="${PROJECT_VERSION}")
+
+if(CGAROD_HAVE_FCL)
+    add_subdirectory(fcl)
+endif()

@@ -60,6 +60,16 @@ cgarods_test_suite(warping_tests plugin/rod/warping cgarods::rod warping)
 
 cgarods_test_suite(bullet_tests plugin/bullet cgarods::plugin bullet)
 
+# ---- fcl_tests: tests/plugin/fcl/*.cpp (label fcl): rods against FCL geometry ---------------
+
+if(TARGET cgarods_fcl)
+    cgarods_test_suite(fcl_tests plugin/fcl cgarods::fcl fcl)
+else()
+    # Built without FCL: the label's tests are skipped, not failed.
+    add_test(NAME fcl_tests_skipped COMMAND ${CMAKE_COMMAND} -E echo "cgarods built with CGAROD_WITH_FCL=OFF")
+    set_tests_properties(fcl_tests_skipped PROPERTIES LABELS fcl DISABLED TRUE)
+endif()
+
 # ---- Packaging tests (label build) ------------------------------------------------------------
 #
 # They install this build tree and build small projects against the installed package, so they

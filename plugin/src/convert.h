@@ -30,13 +30,5 @@ inline std::array<double, 9> toArray(const btMatrix3x3& m) {
     return a;
 }
 
-/// Does the sphere (c, r) reach into the box [lo, hi]?
-inline bool sphereTouchesBox(const cga::Vec3& c, double r, const cga::Vec3& lo, const cga::Vec3& hi) {
-    const double dx = c.x - std::clamp(c.x, lo.x, hi.x);
-    const double dy = c.y - std::clamp(c.y, lo.y, hi.y);
-    const double dz = c.z - std::clamp(c.z, lo.z, hi.z);
-    return dx * dx + dy * dy + dz * dz <= r * r;
-}
-
 }  // namespace CGAROD_ABI_NAMESPACE
 }  // namespace cgarods

@@ -222,14 +222,25 @@ void RodSystem::removeRod(RodBody* rod) {
     objectRemoved(rod);
 }
 
-void RodSystem::objectRemoved(const btCollisionObject* object) {
+void RodSystem::objectRemoved(const void* object) {
     for (RodBody* rod : m_rods) {
         rod->detachAll(object);
         auto& pending = rod->pendingContacts();
         pending.erase(std::remove_if(pending.begin(), pending.end(),
-                                     [&](const RodBody::PendingContact& p) { return p.object == object; }),
+                                     [&](const RodBody::PendingContact& p) {
+                                         return static_cast<const void*>(p.object) == object || p.obstacle == object;
+                                     }),
                       pending.end());
     }
+}
+
+void RodSystem::addObstacles(RodObstacles* obstacles) {
+    if (!obstacles) throw std::invalid_argument("RodSystem::addObstacles: null");
+    if (std::find(m_obstacles.begin(), m_obstacles.end(), obstacles) == m_obstacles.end()) m_obstacles.push_back(obstacles);
+}
+
+void RodSystem::removeObstacles(RodObstacles* obstacles) {
+    m_obstacles.erase(std::remove(m_obstacles.begin(), m_obstacles.end(), obstacles), m_obstacles.end());
 }
 
 void RodSystem::setMaxRodSteps(int steps) {
@@ -255,20 +266,8 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
 
     // Candidates: the nodes of the tree's leaves that reach into the object's box.
     const Rod& rodState = rod.rod();
-    if (m_stamp.size() < static_cast<size_t>(rodState.nodeCount())) m_stamp.assign(static_cast<size_t>(rodState.nodeCount()), 0);
-    ++m_stampValue;
     std::vector<int> candidates;
-    const SphereTree& tree = rod.sphereTree();
-    tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, boxLo, boxHi); },
-               [&](const SphereTree::Node& leaf) {
-                   for (int t = leaf.first; t < leaf.first + leaf.count; ++t)
-                       for (int i : tree.triangles()[static_cast<size_t>(t)]) {
-                           int& stamp = m_stamp[static_cast<size_t>(i)];
-                           if (stamp == m_stampValue) continue;
-                           stamp = m_stampValue;
-                           if (sphereTouchesBox(rodState.position(i), r, boxLo, boxHi)) candidates.push_back(i);
-                       }
-               });
+    rod.sphereTree().nodesTouchingBox(boxLo, boxHi, r, rodState.positions(), candidates);
     if (candidates.empty()) return;
 
     // Each candidate's contact sphere against the object, by Bullet's closest-point algorithm for
@@ -290,18 +289,10 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
             // that a kinematic one touches in the same way).
             if (h.distance <= 0 && !rod.isActive() && object->isActive() && !isFixed(object)) rod.activate();
             btVector3 localPoint = toLocal * h.pointOnObject, localNormal = toLocal.getBasis() * h.normal;
-            if (k == 0) {  // temporal coherence of the node's main contact plane
-                auto last = rod.contactPlanes().find({object, i});
-                if (last != rod.contactPlanes().end() &&
-                    (last->second.localPoint - localPoint).length() < btScalar(0.1 * r) &&
-                    last->second.localNormal.dot(localNormal) > btScalar(0.999)) {
-                    // Same plane up to round-off (in the object's frame, where a plane the node
-                    // rests on does not move): keep it.
-                    localNormal = last->second.localNormal;
-                    localPoint = last->second.localPoint;
-                }
-            }
-            rod.pendingContacts().push_back({object, i, localPoint, localNormal, nullptr, -1, -1});
+            if (k == 0) rod.keepContactPlane(object, i, localPoint, localNormal);  // in the object's frame
+            RodBody::PendingContact pc{object, i, localPoint, localNormal, nullptr, -1, -1};
+            pc.mainPlane = k == 0;
+            rod.pendingContacts().push_back(pc);
         }
     }
     algorithm->~btCollisionAlgorithm();
@@ -425,6 +416,13 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
         return it->second;
     };
 
+    // Obstacles outside Bullet add their contacts (and may wake rods).
+    for (RodObstacles* o : m_obstacles) {
+        o->beginSubstep(dt);
+        for (RodBody* rod : m_rods)
+            if (!rod->rod().failed()) o->collide(*rod, dt);
+    }
+
     // Couplings of every awake rod: contacts found by collision detection, then attachments.
     std::vector<RodBody*> awake;
     for (size_t k = 0; k < m_rods.size(); ++k) {
@@ -452,7 +450,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
             c.radius = rod.contactRadius();
             c.hardness = contact.hardness;
             c.damping = criticalDamping(rod, p.node, c.hardness, rod.contactDampingRatio());
-            c.friction = combinedFriction(&rod, p.object);
+            c.friction = p.object ? combinedFriction(&rod, p.object) : 0.0;
             if (p.otherRod && p.otherNode < 0) {  // against the other rod's surface triangle, moving with it
                 const Rod& other = p.otherRod->rod();
                 const SurfaceTriangle& tri = p.otherRod->sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
@@ -482,6 +480,16 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                 c.radius = 0;
                 c.hardness = p.otherRod->rod().contact().hardness * w;
                 c.damping = criticalDamping(*p.otherRod, p.otherNode, contact.hardness, rod.contactDampingRatio()) * w;
+            } else if (p.obstacle) {  // outside Bullet: world point and normal, moving with the obstacle
+                c.point = toVec3(p.localPoint);
+                c.normal = toVec3(p.localNormal);
+                c.velocity = toVec3(p.velocity);
+                c.friction = std::clamp(double(rod.getFriction()) * p.friction, 0.0, 10.0);
+                auto anchor = rod.anchors().find({p.obstacle, p.node});
+                if (anchor != rod.anchors().end()) {
+                    c.anchor = toVec3(anchor->second);
+                    c.anchored = true;
+                }
             } else {
                 const btTransform& T = p.object->getWorldTransform();
                 c.point = toVec3(T * p.localPoint);
@@ -571,10 +579,15 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
             const NodeCoupling& c = m_couplings[k][n];
             const RodBody::PendingContact& src = pending[static_cast<size_t>(m_sources[k][n])];
             if (c.penetration > 0)
-                contacts.push_back({src.object, c.node, toBt(c.point), toBt(c.normal), c.penetration, toBt(c.impulse)});
-            if (!src.otherRod && c.anchored)
-                anchors[{src.object, c.node}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
-            if (!src.otherRod) planes.insert({{src.object, c.node}, {src.localPoint, src.localNormal}});  // first per node
+                contacts.push_back(
+                    {src.object, src.obstacle, c.node, toBt(c.point), toBt(c.normal), c.penetration, toBt(c.impulse)});
+            if (src.obstacle) {  // world anchors, moved with the obstacle to the next substep
+                if (c.anchored) anchors[{src.obstacle, c.node}] = toBt(c.anchor + dt * c.velocity);
+                if (src.mainPlane) planes[{src.obstacle, c.node}] = src.obstaclePlane;
+            } else if (!src.otherRod) {
+                if (c.anchored) anchors[{src.object, c.node}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
+                if (src.mainPlane) planes[{src.object, c.node}] = {src.localPoint, src.localNormal};
+            }
         }
         rod.pendingContacts().clear();
         rod.rod().setCouplings(nullptr, nullptr);

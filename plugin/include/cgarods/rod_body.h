@@ -77,6 +77,7 @@ struct RodAttachment {
 /// A contact of a rod node found in the last substep (world frame). Transient: do not store.
 struct RodContact {
     const btCollisionObject* object = nullptr;  ///< what the node touched (a RodBody for rod-rod)
+    const void* obstacle = nullptr;             ///< or, outside Bullet, the obstacle (RodObstacles)
     int node = -1;
     btVector3 pointOnObject{0, 0, 0};  ///< at the substep start
     btVector3 normal{0, 0, 0};         ///< unit, from the object towards the node
@@ -135,7 +136,7 @@ public:
     /// Removes an attachment (its index stays taken).
     void detach(int attachment);
     /// Detaches everything from `body` (called when a body leaves the world).
-    void detachAll(const btCollisionObject* body);
+    void detachAll(const void* body);
     const std::vector<RodAttachment>& attachments() const { return m_attachments; }
 
     // --- Sleeping -----------------------------------------------------------------------------
@@ -157,31 +158,42 @@ public:
     /// Largest node speed at the last refit, m/s.
     double maxNodeSpeed() const { return m_maxSpeed; }
 
-    /// A contact found by collision detection, waiting for the next rod step: point and normal
-    /// in the object's frame at detection (so a body that moves before the rods step, as with
-    /// RodAction, keeps it attached).
-    struct PendingContact {
-        const btCollisionObject* object;
-        int node;
-        btVector3 localPoint, localNormal;  // normal towards the node
-        // Rod-rod: `node` against surface triangle `otherTriangle` of `otherRod`; or, with
-        // otherNode >= 0, the reaction of otherRod's node `otherNode` on this rod's triangle
-        // `otherTriangle`, whose corner `node` is.
-        const RodBody* otherRod;
-        int otherTriangle;
-        int otherNode;
-    };
-    std::vector<PendingContact>& pendingContacts() { return m_pending; }
-    std::vector<RodContact>& contactsForUpdate() { return m_contacts; }
-    /// Friction anchors kept from one substep to the next, in the object's frame.
-    std::map<std::pair<const btCollisionObject*, int>, btVector3>& anchors() { return m_anchors; }
     /// The contact plane (point, normal in the object's frame) each touching node had in the last
     /// substep: a new one that differs only by the narrowphase's round-off is replaced by it,
     /// so that a resting rod does not jitter (float Bullet's GJK wanders by 0.1 mm).
     struct ContactPlane {
         btVector3 localPoint, localNormal;
     };
-    std::map<std::pair<const btCollisionObject*, int>, ContactPlane>& contactPlanes() { return m_contactPlanes; }
+    /// A contact found by collision detection, waiting for the next rod step: point and normal
+    /// in the object's frame at detection (so a body that moves before the rods step, as with
+    /// RodAction, keeps it attached).
+    struct PendingContact {
+        const btCollisionObject* object;    // null for an obstacle outside Bullet
+        int node;
+        btVector3 localPoint, localNormal;  // normal towards the node; world for an obstacle
+        // Rod-rod: `node` against surface triangle `otherTriangle` of `otherRod`; or, with
+        // otherNode >= 0, the reaction of otherRod's node `otherNode` on this rod's triangle
+        // `otherTriangle`, whose corner `node` is.
+        const RodBody* otherRod;
+        int otherTriangle;
+        int otherNode;
+        // An obstacle outside Bullet (RodObstacles): its key, its velocity at the point (world,
+        // m/s, held over the substep) and its friction coefficient.
+        const void* obstacle = nullptr;
+        btVector3 velocity{0, 0, 0};
+        double friction = 0;
+        ContactPlane obstaclePlane{};  // in the obstacle's frame, for keepContactPlane
+        bool mainPlane = false;        // the node's first contact with this object
+    };
+    std::vector<PendingContact>& pendingContacts() { return m_pending; }
+    std::vector<RodContact>& contactsForUpdate() { return m_contacts; }
+    /// Friction anchors kept from one substep to the next, in the object's frame.
+    std::map<std::pair<const void*, int>, btVector3>& anchors() { return m_anchors; }
+    std::map<std::pair<const void*, int>, ContactPlane>& contactPlanes() { return m_contactPlanes; }
+    /// Replaces a node's new main contact plane (point, normal in the frame where the object is
+    /// still) by its last one when they differ only by round-off (5% of the contact radius,
+    /// 1.8 degrees).
+    void keepContactPlane(const void* object, int node, btVector3& point, btVector3& normal) const;
     /// The world's record of the last error of this rod (empty when fine).
     const std::string& error() const { return m_rod->error(); }
 
@@ -196,8 +208,8 @@ private:
     std::vector<RodAttachment> m_attachments;
     std::vector<PendingContact> m_pending;
     std::vector<RodContact> m_contacts;
-    std::map<std::pair<const btCollisionObject*, int>, btVector3> m_anchors;
-    std::map<std::pair<const btCollisionObject*, int>, ContactPlane> m_contactPlanes;
+    std::map<std::pair<const void*, int>, btVector3> m_anchors;
+    std::map<std::pair<const void*, int>, ContactPlane> m_contactPlanes;
 };
 
 }  // namespace CGAROD_ABI_NAMESPACE

@@ -38,6 +38,20 @@
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
 
+/// Geometry outside Bullet that rods collide with (the FCL environment of cgarods/fcl_environment.h).
+/// Every substep, before the rods step, it is told the substep began and asked for every rod's
+/// contacts (a sleeping rod's too, so that a moving obstacle can wake it).
+class RodObstacles {
+public:
+    virtual ~RodObstacles() = default;
+    /// A substep of dt seconds begins.
+    virtual void beginSubstep(double dt) = 0;
+    /// Appends the rod's contacts with the obstacles to rod.pendingContacts() (object null,
+    /// obstacle set, point and normal in the world), waking the rod when a moving obstacle
+    /// touches it.
+    virtual void collide(RodBody& rod, double dt) = 0;
+};
+
 /// The rods of one Bullet world and their coupling with it (used by RodDynamicsWorld and
 /// RodAction; an app rarely needs it directly). One per dispatcher: it registers the rods'
 /// collision algorithm there, and restores Bullet's own when it goes.
@@ -53,8 +67,12 @@ public:
     /// Adds a rod (it must also be in the collision world).
     void addRod(RodBody* rod);
     void removeRod(RodBody* rod);
-    /// Forgets everything that refers to an object leaving the world (attachments, anchors).
-    void objectRemoved(const btCollisionObject* object);
+    /// Forgets everything that refers to an object leaving the world (attachments, anchors);
+    /// also for an obstacle's key.
+    void objectRemoved(const void* object);
+    /// Geometry outside Bullet to collide the rods with (not owned; remove it before it goes).
+    void addObstacles(RodObstacles* obstacles);
+    void removeObstacles(RodObstacles* obstacles);
     const std::vector<RodBody*>& rods() const { return m_rods; }
 
     /// Steps every awake rod over dt with its contacts and attachments, and gives the touched
@@ -90,8 +108,7 @@ private:
     struct CreateFunc;
     CreateFunc* m_createFunc;
     std::vector<RodBody*> m_rods;
-    std::vector<int> m_stamp;  // per node, for de-duplicating candidates
-    int m_stampValue = 0;
+    std::vector<RodObstacles*> m_obstacles;
     int m_maxRodSteps = 1000, m_lastRodSteps = 0;
     double m_maxRigidSpeed = 0;
     std::vector<std::string> m_errors;

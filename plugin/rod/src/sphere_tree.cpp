@@ -116,4 +116,21 @@ void SphereTree::refit(const std::vector<cga::Vec3>& positions, double padding) 
     }
 }
 
+void SphereTree::nodesTouchingBox(const cga::Vec3& lo, const cga::Vec3& hi, double radius,
+                                  const std::vector<cga::Vec3>& positions, std::vector<int>& out) const {
+    out.clear();
+    if (m_mark.size() < positions.size()) m_mark.assign(positions.size(), 0);
+    ++m_markValue;
+    query([&](const cga::Vec3& c, double r) { return sphereTouchesBox(c, r, lo, hi); },
+          [&](const Node& leaf) {
+              for (int t = leaf.first; t < leaf.first + leaf.count; ++t)
+                  for (int i : m_triangles[static_cast<size_t>(t)]) {
+                      int& mark = m_mark[static_cast<size_t>(i)];
+                      if (mark == m_markValue) continue;
+                      mark = m_markValue;
+                      if (sphereTouchesBox(positions[static_cast<size_t>(i)], radius, lo, hi)) out.push_back(i);
+                  }
+          });
+}
+
 }  // namespace cgarods

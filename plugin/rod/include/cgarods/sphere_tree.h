@@ -16,6 +16,14 @@ namespace cgarods {
 /// A surface triangle: three node indices, outward (right hand) normal.
 using SurfaceTriangle = std::array<int, 3>;
 
+/// Does the sphere (c, r) reach into the box [lo, hi]?
+inline bool sphereTouchesBox(const cga::Vec3& c, double r, const cga::Vec3& lo, const cga::Vec3& hi) {
+    const double dx = c.x - (c.x < lo.x ? lo.x : c.x > hi.x ? hi.x : c.x);
+    const double dy = c.y - (c.y < lo.y ? lo.y : c.y > hi.y ? hi.y : c.y);
+    const double dz = c.z - (c.z < lo.z ? lo.z : c.z > hi.z ? hi.z : c.z);
+    return dx * dx + dy * dy + dz * dz <= r * r;
+}
+
 /// The surface triangles of a mesh: its boundary faces, each quadratic face split into four at
 /// its midside nodes.
 std::vector<SurfaceTriangle> surfaceTriangles(const TetMesh& mesh);
@@ -68,6 +76,12 @@ public:
         }
     }
 
+    /// The surface nodes whose spheres of `radius` at `positions` reach into the box [lo, hi],
+    /// found through the leaves that reach into it, each once, into `out` (cleared first). One
+    /// query at a time per tree (it keeps a scratch mark per node).
+    void nodesTouchingBox(const cga::Vec3& lo, const cga::Vec3& hi, double radius, const std::vector<cga::Vec3>& positions,
+                          std::vector<int>& out) const;
+
     /// Calls leafPair(na, nb) for every pair of leaves of `a` and `b` whose spheres are closer
     /// than `margin` (CGA sphere-sphere distance), descending the larger sphere first. With
     /// a == b (self-contact) each unordered pair comes once, a leaf with itself too.
@@ -104,6 +118,8 @@ private:
     std::vector<Node> m_nodes;
     std::vector<SurfaceTriangle> m_triangles;
     std::vector<int> m_surfaceNodes;
+    mutable std::vector<int> m_mark;  // per node, for nodesTouchingBox
+    mutable int m_markValue = 0;
 };
 
 }  // namespace cgarods

@@ -1,0 +1,6 @@
+# cgarods::fcl: rods against FCL geometry (an environment in FCL's dynamic AABB tree, meshes from
+# OBJ files). Built only with CGAROD_WITH_FCL=ON; nothing else depends on it.
+
+find_package(tinyobjloader REQUIRED CONFIG)
+cgarods_add_library(fcl src/fcl_environment.cpp src/obj_mesh.cpp)
+target_link_libraries(cgarods_fcl PUBLIC cgarods::plugin fcl PRIVATE tinyobjloader::tinyobjloader)

@@ -1,0 +1,98 @@
+// Rods against FCL geometry: for apps that keep their static or kinematic world in FCL
+// (robotics-style environments, meshes). Target cgarods::fcl; built with CGAROD_WITH_FCL=ON.
+//
+//     cgarods::FclEnvironment env(world.rodSystem());   // or action.rodSystem()
+//     auto box = std::make_shared<fcl::CollisionObjectd>(std::make_shared<fcl::Boxd>(1, 1, 0.2), pose);
+//     env.add(box);                                      // static
+//     int door = env.add(doorObject, /*kinematic=*/true); // the app moves it between steps:
+//     env.setTransform(door, newPose);                    // rods feel its velocity
+//
+// The environment keeps its objects in FCL's dynamic AABB tree. Every substep each rod's AABB is
+// tested against the tree; for each candidate the rod's sphere tree is descended against the
+// candidate's AABB, and each candidate surface node's contact sphere is asked of FCL's distance
+// query (nearest points; signed distance) or, when it touches, of FCL's collide query (depth,
+// normal, point). The contacts go through the same response as the rods' Bullet contacts. An
+// environment with no objects runs no FCL code at all; a sleeping rod is tested against the
+// kinematic objects only, which wake it when they touch it.
+//
+// A kinematic object's velocity is its change of pose between two setTransform calls over the
+// simulated time between them (as Bullet does for its kinematic bodies): the pose jumps when set,
+// and the contacts see that velocity until the next call.
+#pragma once
+
+#include <fcl/fcl.h>
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cgarods/config.h"
+#include "cgarods/rod_world.h"
+
+namespace cgarods {
+inline namespace CGAROD_ABI_NAMESPACE {
+
+/// A triangle mesh: vertices (m) and counter-clockwise triangles (0-based).
+struct TriangleMesh {
+    std::vector<cga::Vec3> vertices;
+    std::vector<std::array<int, 3>> triangles;
+};
+
+/// Loads a Wavefront OBJ file's triangles (every shape in it; polygons are triangulated), scaled
+/// by `scale`, with tinyobjloader. Throws std::runtime_error naming the file and what is wrong: a
+/// missing or unreadable file, a parse error, no triangles, a non-finite vertex, an index out of
+/// range, a degenerate triangle.
+TriangleMesh loadObj(const std::string& path, double scale = 1.0);
+
+/// The mesh as FCL geometry (a BVHModel of OBBRSS bounding volumes). Throws
+/// std::invalid_argument on an empty mesh or a bad index.
+std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>> fclMesh(const TriangleMesh& mesh);
+
+class FclEnvironment : public RodObstacles {
+public:
+    /// Collides the rods of `rods` with this environment from now on (until destroyed).
+    explicit FclEnvironment(RodSystem& rods);
+    ~FclEnvironment() override;
+    FclEnvironment(const FclEnvironment&) = delete;
+    FclEnvironment& operator=(const FclEnvironment&) = delete;
+
+    /// Adds an object: box, sphere, cylinder, capsule, cone, convex, BVHModel mesh... Static
+    /// unless kinematic. friction: its Coulomb coefficient, >= 0 (combined with the rod's
+    /// getFriction() by product, as Bullet does). Returns its index. Throws
+    /// std::invalid_argument on a null object or a bad friction.
+    int add(std::shared_ptr<fcl::CollisionObjectd> object, bool kinematic = false, double friction = 0.5);
+    /// Moves a kinematic object (throws std::invalid_argument for a static one or a bad index).
+    void setTransform(int index, const fcl::Transform3d& pose);
+    /// Removes an object (its index stays taken; rods forget their contacts with it).
+    void remove(int index);
+    int size() const { return static_cast<int>(m_obstacles.size()); }
+    const fcl::CollisionObjectd& object(int index) const;
+    /// The object's velocity as the rods see it: linear (m/s) and angular (rad/s).
+    std::pair<Eigen::Vector3d, Eigen::Vector3d> velocity(int index) const;
+    /// The key of an object in RodContact::obstacle.
+    const void* key(int index) const;
+
+    void beginSubstep(double dt) override;
+    void collide(RodBody& rod, double dt) override;
+
+private:
+    struct Obstacle {
+        std::shared_ptr<fcl::CollisionObjectd> object;
+        bool kinematic = false;
+        double friction = 0.5;
+        fcl::Transform3d lastPose = fcl::Transform3d::Identity();
+        double sinceLastPose = 0, interval = 0;  // simulated time since the last pose, and between the last two
+        Eigen::Vector3d linear = Eigen::Vector3d::Zero(), angular = Eigen::Vector3d::Zero();
+    };
+    Obstacle& checked(int index, const char* fn);
+
+    RodSystem& m_rods;
+    std::vector<std::unique_ptr<Obstacle>> m_obstacles;
+    std::unique_ptr<fcl::DynamicAABBTreeCollisionManagerd> m_manager;
+    int m_live = 0;
+    bool m_setUp = false;
+};
+
+}  // namespace CGAROD_ABI_NAMESPACE
+}  // namespace cgarods
