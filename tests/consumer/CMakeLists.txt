@@ -1,5 +1,6 @@
 # Stand-alone consumer of an installed cgarods, built by the install_consumer ctest: proves
-# find_package(cgarods) alone provides everything (Eigen, Bullet, precision define).
+# find_package(cgarods) alone provides everything (Eigen, Bullet, precision define, and FCL with
+# tinyobjloader for cgarods::fcl).
 cmake_minimum_required(VERSION 3.21)
 project(cgarods_consumer LANGUAGES CXX)
 
@@ -19,3 +20,7 @@ message(STATUS "cgarods ${cgarods_VERSION} from ${cgarods_DIR}, Bullet double: $
 
 add_executable(cgarods_consumer main.cpp)
 target_link_libraries(cgarods_consumer PRIVATE cgarods::plugin)
+if(cgarods_WITH_FCL)  # the FCL back-end through the package too
+    target_link_libraries(cgarods_consumer PRIVATE cgarods::fcl)
+    target_compile_definitions(cgarods_consumer PRIVATE CONSUMER_WITH_FCL)
+endif()

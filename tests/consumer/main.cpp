@@ -3,6 +3,9 @@
 #include <btBulletDynamicsCommon.h>
 #include <cgarods/plugin.h>
 #include <cgarods/rod_world.h>
+#ifdef CONSUMER_WITH_FCL
+#include <cgarods/fcl_environment.h>
+#endif
 
 #include <cmath>
 #include <cstdio>
@@ -50,6 +53,13 @@ int main() {
     cgarods::RodBody rod(std::make_shared<cgarods::RodSettings>(cgarods::generateRod(mesh), soft),
                          btTransform(btQuaternion::getIdentity(), btVector3(0, 0, 0.1)));
     world.addRod(&rod);
+#ifdef CONSUMER_WITH_FCL
+    // An FCL box beside the rod, which it never reaches: the back-end links and runs.
+    cgarods::FclEnvironment env(world.rodSystem());
+    fcl::Transform3d away = fcl::Transform3d::Identity();
+    away.translation() = Eigen::Vector3d(5, 0, 0.5);
+    env.add(std::make_shared<fcl::CollisionObjectd>(std::make_shared<fcl::Boxd>(1, 1, 1), away));
+#endif
     for (int i = 0; i < 60; ++i) world.stepSimulation(1.0 / 60, 10, 1.0 / 240);
     const cga::Vec3 first = rod.rod().position(0);
     std::printf("rod node 0 at z = %.4f m after 1 s on the ground\n", first.z);
