@@ -134,16 +134,17 @@ install(FILES
 
 # ---- Tests, demos, tools ---------------------------------------------------------------------
 
-if(CGAROD_BUILD_TESTS)
-    # Here and not only in tests/: ctest looks for CTestTestfile.cmake in the top build dir.
-    enable_testing()
-    add_subdirectory(tests)
-endif()
 if(CGAROD_BUILD_DEMOS)
     add_subdirectory(demos)
 endif()
 if(CGAROD_BUILD_TOOLS)
     add_subdirectory(tools)
+endif()
+# After the tools: tests/ tests the cgarods command too.
+if(CGAROD_BUILD_TESTS)
+    # Here and not only in tests/: ctest looks for CTestTestfile.cmake in the top build dir.
+    enable_testing()
+    add_subdirectory(tests)
 endif()
 
 message(STATUS "cgarods ${PROJECT_VERSION}: build type '${CMAKE_BUILD_TYPE}', shared ${BUILD_SHARED_LIBS}, "

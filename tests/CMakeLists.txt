@@ -70,6 +70,44 @@ else()
     set_tests_properties(fcl_tests_skipped PROPERTIES LABELS fcl DISABLED TRUE)
 endif()
 
+# ---- scene_tests and the cgarods command (label render) -------------------------------------
+#
+# The scenes, the command's exit codes on bad input, and every bundled demo headless for one
+# simulated second.
+
+if(TARGET cgarods_scene)
+    cgarods_test_suite(scene_tests tools cgarods_scene render)
+    set(_expect ${CMAKE_CURRENT_SOURCE_DIR}/tools/expect_exit.cmake)
+    set(_bad ${CMAKE_CURRENT_SOURCE_DIR}/tools/scenes)
+    set(_regex_bad_material "rods\\[0\\]\\.material\\.E: must be in")
+    set(_regex_bad_vector "bodies\\[0\\]\\.shape\\.half_extents: must be an array of 3 numbers")
+    set(_regex_bad_camera "camera\\.fov: must be in \\[1, 179\\], got 200")
+    set(_regex_bad_json "bad_json\\.json: not JSON")
+    foreach(_name bad_material bad_vector bad_camera bad_json)
+        add_test(NAME cgarods_refuses_${_name}
+            COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:cgarods>;run;${_bad}/${_name}.json" -DCODE=2
+                "-DREGEX=${_regex_${_name}}" -P ${_expect})
+        set_tests_properties(cgarods_refuses_${_name} PROPERTIES LABELS render)
+    endforeach()
+    add_test(NAME cgarods_refuses_a_missing_scene
+        COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:cgarods>;run;no_such_scene" -DCODE=2
+            "-DREGEX=no_such_scene: cannot be opened" -P ${_expect})
+    add_test(NAME cgarods_refuses_a_bad_option
+        COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:cgarods>;run;rod_on_boxes;--seconds;-1" -DCODE=2 -P ${_expect})
+    add_test(NAME cgarods_list COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:cgarods>;list" -DCODE=0
+        "-DREGEX=rod_on_boxes" -P ${_expect})
+    add_test(NAME cgarods_info COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:cgarods>;info;hanging_box" -DCODE=0
+        "-DREGEX=rods: 2" -P ${_expect})
+    set_tests_properties(cgarods_refuses_a_missing_scene cgarods_refuses_a_bad_option cgarods_list cgarods_info
+        PROPERTIES LABELS render)
+    file(GLOB _demos CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/demos/scenes/*.json)
+    foreach(_demo ${_demos})
+        get_filename_component(_name ${_demo} NAME_WE)
+        add_test(NAME demo_${_name} COMMAND cgarods run ${_name} --seconds 1)
+        set_tests_properties(demo_${_name} PROPERTIES LABELS render)
+    endforeach()
+endif()
+
 # ---- Packaging tests (label build) ------------------------------------------------------------
 #
 # They install this build tree and build small projects against the installed package, so they

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Installs dependencies, configures and builds (same build dir as tools/test.sh), then runs the
-# demo.
+# main job: `cgarods run rod_on_boxes` (a rod draped over rigid boxes, knocked by a ball), or the
+# cgarods command line given after --.
 #
-# Usage: tools/demo.sh [CMAKE_ARGS...] [-- DEMO_ARGS...]
+# Usage: tools/demo.sh [CMAKE_ARGS...] [-- CGAROD_ARGS...]
 #   build dir $CGAROD_BUILD_DIR (default build), Release; CGAROD_CMAKE_ARGS as in test.sh.
+#   e.g. tools/demo.sh -- run hanging_box --seconds 3; tools/demo.sh -- list
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
@@ -22,10 +24,14 @@ cgarods_setup
 build_dir=${CGAROD_BUILD_DIR:-build}
 cgarods_configure_build "$build_dir" -DCMAKE_BUILD_TYPE=Release "${cmake_args[@]}"
 
-demo="$build_dir/demos/cga_sanity"
-if [[ ! -x "$demo" ]]; then
-    echo "demo.sh: $demo was not built (demos/cga_sanity.cpp missing or CGAROD_BUILD_DEMOS=OFF)" >&2
+# The main job: the default mixed rigid/elastic demo, headless, its figures in a CSV.
+cli="$build_dir/tools/cgarods"
+if [[ ! -x "$cli" ]]; then
+    echo "demo.sh: $cli was not built (CGAROD_BUILD_TOOLS=OFF?)" >&2
     exit 1
 fi
-echo "== run $demo $*"
-"$demo" "$@"
+if (($# == 0)); then
+    set -- run rod_on_boxes --seconds 5 --stats "$build_dir/rod_on_boxes.csv"
+fi
+echo "== $cli $*"
+"$cli" "$@"

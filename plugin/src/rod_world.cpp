@@ -534,8 +534,12 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
     // Rod steps: as many as the least stable rod needs, all rods in lockstep so that the bodies
     // they share see every rod's impulses at every step.
     int steps = 1;
-    for (RodBody* rod : awake) {
-        const double stable = 0.9 * rod->rod().maxStableTimeStep(true);
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        RodBody* rod = m_rods[k];
+        if (std::find(awake.begin(), awake.end(), rod) == awake.end()) continue;
+        // Contact counts only when the rod has couplings this substep (an implicit rod alone
+        // takes one step).
+        const double stable = 0.9 * rod->rod().maxStableTimeStep(!m_couplings[k].empty());
         if (stable < dt) steps = std::max(steps, static_cast<int>(std::min<double>(m_maxRodSteps, std::ceil(dt / stable))));
     }
     m_lastRodSteps = steps;

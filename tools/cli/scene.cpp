@@ -1,0 +1,511 @@
+// Scenes: the JSON reader (paths in every message, unknown keys refused) and the builder.
+#include "scene.h"
+
+#include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <set>
+#include <sstream>
+
+#ifdef CGAROD_SCENE_WITH_FCL
+#include "cgarods/fcl_environment.h"
+#endif
+
+namespace cgarods::scene {
+
+namespace {
+
+using json = nlohmann::json;
+
+std::string describe(double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+}
+
+// A JSON value with its path; every read is checked, and finish() refuses the keys nobody read.
+class Node {
+public:
+    Node(const json& j, std::string path) : m_j(&j), m_path(std::move(path)) {}
+
+    const std::string& path() const { return m_path; }
+    [[noreturn]] void fail(const std::string& what) const { throw SceneError((m_path.empty() ? "(scene)" : m_path) + ": " + what); }
+
+    std::string child(const std::string& key) const { return m_path.empty() ? key : m_path + "." + key; }
+    bool has(const std::string& key) const {
+        requireObject();
+        return m_j->contains(key);
+    }
+    Node at(const std::string& key) const {
+        requireObject();
+        if (!m_j->contains(key)) Node(*m_j, child(key)).fail("missing");
+        m_used.insert(key);
+        return Node((*m_j)[key], child(key));
+    }
+    void requireObject() const {
+        if (!m_j->is_object()) fail("must be an object");
+    }
+
+    double number(double lo, double hi, bool loOpen = false) const {
+        if (!m_j->is_number()) fail("must be a number");
+        const double v = m_j->get<double>();
+        if (!std::isfinite(v) || (loOpen ? !(v > lo) : !(v >= lo)) || !(v <= hi))
+            fail("must be in " + std::string(loOpen ? "(" : "[") + describe(lo) + ", " + describe(hi) + "], got " + describe(v));
+        return v;
+    }
+    double number(const std::string& key, double fallback, double lo, double hi, bool loOpen = false) const {
+        return has(key) ? at(key).number(lo, hi, loOpen) : fallback;
+    }
+    int integer(const std::string& key, int fallback, int lo, int hi) const {
+        if (!has(key)) return fallback;
+        const Node n = at(key);
+        if (!n.m_j->is_number_integer()) n.fail("must be an integer");
+        const long long v = n.m_j->get<long long>();
+        if (v < lo || v > hi) n.fail("must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v));
+        return static_cast<int>(v);
+    }
+    bool boolean(const std::string& key, bool fallback) const {
+        if (!has(key)) return fallback;
+        const Node n = at(key);
+        if (!n.m_j->is_boolean()) n.fail("must be true or false");
+        return n.m_j->get<bool>();
+    }
+    std::string text() const {
+        if (!m_j->is_string()) fail("must be a string");
+        return m_j->get<std::string>();
+    }
+    std::string text(const std::string& key, const std::string& fallback) const { return has(key) ? at(key).text() : fallback; }
+    std::string choice(const std::string& key, const std::string& fallback, const std::vector<std::string>& options) const {
+        const std::string v = text(key, fallback);
+        for (const std::string& o : options)
+            if (o == v) return v;
+        std::string list;
+        for (const std::string& o : options) list += (list.empty() ? "" : ", ") + o;
+        Node(*m_j, child(key)).fail("unknown '" + v + "' (" + list + ")");
+    }
+    cga::Vec3 vec3(double lo = -1e9, double hi = 1e9) const {
+        if (!m_j->is_array() || m_j->size() != 3) fail("must be an array of 3 numbers");
+        double v[3];
+        for (size_t k = 0; k < 3; ++k) v[k] = Node((*m_j)[k], m_path + "[" + std::to_string(k) + "]").number(lo, hi);
+        return {v[0], v[1], v[2]};
+    }
+    cga::Vec3 vec3(const std::string& key, const cga::Vec3& fallback, double lo = -1e9, double hi = 1e9) const {
+        return has(key) ? at(key).vec3(lo, hi) : fallback;
+    }
+    std::vector<Node> array(const std::string& key) const {
+        std::vector<Node> out;
+        if (!has(key)) return out;
+        const Node n = at(key);
+        if (!n.m_j->is_array()) n.fail("must be an array");
+        for (size_t k = 0; k < n.m_j->size(); ++k) out.emplace_back((*n.m_j)[k], n.m_path + "[" + std::to_string(k) + "]");
+        return out;
+    }
+    void finish() const {
+        requireObject();
+        for (auto it = m_j->begin(); it != m_j->end(); ++it)
+            if (!m_used.count(it.key())) Node(it.value(), child(it.key())).fail("unknown key");
+    }
+    const json& raw() const { return *m_j; }
+
+private:
+    const json* m_j;
+    std::string m_path;
+    mutable std::set<std::string> m_used;
+};
+
+// A rotation: {"axis": [x, y, z], "degrees": a}.
+btQuaternion rotation(const Node& parent) {
+    if (!parent.has("rotation")) return btQuaternion::getIdentity();
+    const Node r = parent.at("rotation");
+    const cga::Vec3 axis = r.vec3("axis", {0, 0, 1});
+    const double degrees = r.number("degrees", 0, -3600, 3600);
+    r.finish();
+    if (!(cga::norm(axis) > 0)) r.at("axis").fail("must not be zero");
+    return btQuaternion(btVector3(btScalar(axis.x), btScalar(axis.y), btScalar(axis.z)).normalized(), btScalar(degrees * M_PI / 180));
+}
+
+btVector3 bt(const cga::Vec3& v) { return btVector3(btScalar(v.x), btScalar(v.y), btScalar(v.z)); }
+
+std::string resolve(const std::string& baseDir, const std::string& file) {
+    const std::filesystem::path p(file);
+    return p.is_absolute() ? file : (std::filesystem::path(baseDir) / p).string();
+}
+
+// A node selector in the rod's mesh coordinates (before placement): a box {"min": [..], "max": [..]}.
+std::vector<int> selectNodes(const Node& n, const TetMesh& mesh) {
+    const cga::Vec3 lo = n.vec3("min", {-1e9, -1e9, -1e9}), hi = n.vec3("max", {1e9, 1e9, 1e9});
+    n.finish();
+    std::vector<int> out;
+    for (int i = 0; i < mesh.nodeCount(); ++i) {
+        const cga::Vec3& x = mesh.nodes[static_cast<size_t>(i)];
+        if (x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z) out.push_back(i);
+    }
+    if (out.empty()) n.fail("selects no node of the rod's mesh");
+    return out;
+}
+
+}  // namespace
+
+struct Scene::Impl {
+    static btCollisionShape* shape(Scene& s, const Node& n) {
+        const std::string type = n.choice("type", "", {"box", "sphere", "capsule", "cylinder", "cone", "plane", "hull"});
+        auto axisOf = [&] { return n.choice("axis", "z", {"x", "y", "z"}); };
+        std::unique_ptr<btCollisionShape> made;
+        if (type == "box") {
+            made = std::make_unique<btBoxShape>(bt(n.at("half_extents").vec3(1e-6, 1e6)));
+        } else if (type == "sphere") {
+            made = std::make_unique<btSphereShape>(btScalar(n.at("radius").number(0, 1e6, true)));
+        } else if (type == "capsule" || type == "cylinder" || type == "cone") {
+            const double r = n.at("radius").number(0, 1e6, true), h = n.at("height").number(0, 1e6, true);
+            const std::string a = axisOf();
+            const btScalar R = btScalar(r), H = btScalar(h);
+            if (type == "capsule")
+                made = a == "x" ? std::unique_ptr<btCollisionShape>(new btCapsuleShapeX(R, H))
+                       : a == "y" ? std::unique_ptr<btCollisionShape>(new btCapsuleShape(R, H))
+                                  : std::unique_ptr<btCollisionShape>(new btCapsuleShapeZ(R, H));
+            else if (type == "cylinder")
+                made = a == "x" ? std::unique_ptr<btCollisionShape>(new btCylinderShapeX(btVector3(H / 2, R, R)))
+                       : a == "y" ? std::unique_ptr<btCollisionShape>(new btCylinderShape(btVector3(R, H / 2, R)))
+                                  : std::unique_ptr<btCollisionShape>(new btCylinderShapeZ(btVector3(R, R, H / 2)));
+            else
+                made = a == "x" ? std::unique_ptr<btCollisionShape>(new btConeShapeX(R, H))
+                       : a == "y" ? std::unique_ptr<btCollisionShape>(new btConeShape(R, H))
+                                  : std::unique_ptr<btCollisionShape>(new btConeShapeZ(R, H));
+        } else if (type == "plane") {
+            const cga::Vec3 normal = n.vec3("normal", {0, 0, 1});
+            if (!(cga::norm(normal) > 0)) n.at("normal").fail("must not be zero");
+            made = std::make_unique<btStaticPlaneShape>(bt(normal).normalized(), btScalar(n.number("offset", 0, -1e6, 1e6)));
+        } else {  // hull
+            auto hull = std::make_unique<btConvexHullShape>();
+            const std::vector<Node> points = n.array("points");
+            if (points.size() < 4) n.fail("points: a hull needs at least 4");
+            for (const Node& p : points) hull->addPoint(bt(p.vec3()));
+            made = std::move(hull);
+        }
+        n.finish();
+        btCollisionShape* raw = made.get();
+        s.m_shapes.push_back(std::move(made));
+        return raw;
+    }
+
+    static void bodies(Scene& s, const Node& root) {
+        for (const Node& b : root.array("bodies")) {
+            const std::string name = b.text("name", "body" + std::to_string(s.m_bodies.size()));
+            for (const std::string& other : s.m_bodyNames)
+                if (other == name) b.at("name").fail("'" + name + "' is taken");
+            btCollisionShape* shape = Impl::shape(s, b.at("shape"));
+            const double mass = b.number("mass", 0, 0, 1e9);
+            const bool kinematic = b.boolean("kinematic", false);
+            if (shape->getShapeType() == STATIC_PLANE_PROXYTYPE && (mass > 0 || kinematic)) b.at("shape").fail("a plane is static: mass 0");
+            const cga::Vec3 position = b.vec3("position", {0, 0, 0});
+            const btQuaternion turn = rotation(b);
+            btVector3 inertia(0, 0, 0);
+            if (mass > 0) shape->calculateLocalInertia(btScalar(mass), inertia);
+            s.m_motions.push_back(std::make_unique<btDefaultMotionState>(btTransform(turn, bt(position))));
+            btRigidBody::btRigidBodyConstructionInfo info(btScalar(mass), s.m_motions.back().get(), shape, inertia);
+            info.m_friction = btScalar(b.number("friction", 0.5, 0, 10));
+            info.m_restitution = btScalar(b.number("restitution", 0, 0, 1));
+            info.m_linearDamping = btScalar(b.number("linear_damping", 0, 0, 1));
+            info.m_angularDamping = btScalar(b.number("angular_damping", 0, 0, 1));
+            auto body = std::make_unique<btRigidBody>(info);
+            const cga::Vec3 v = b.vec3("velocity", {0, 0, 0}), w = b.vec3("angular_velocity", {0, 0, 0});
+            if (kinematic) {
+                if (mass > 0) b.at("mass").fail("a kinematic body has mass 0");
+                body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
+                body->setActivationState(DISABLE_DEACTIVATION);
+                // Moves with its velocity (linear and angular), driven through its motion state.
+                btDefaultMotionState* motion = s.m_motions.back().get();
+                const btTransform start(turn, bt(position));
+                s.m_motors.push_back([motion, start, v, w](double t) {
+                    btTransform T = start;
+                    T.setOrigin(start.getOrigin() + bt(v) * btScalar(t));
+                    const double angle = cga::norm(w) * t;
+                    if (angle > 0) T.setRotation(btQuaternion(bt(w).normalized(), btScalar(angle)) * start.getRotation());
+                    motion->setWorldTransform(T);
+                });
+            } else if (mass > 0) {
+                body->setLinearVelocity(bt(v));
+                body->setAngularVelocity(bt(w));
+            } else if (cga::norm(v) > 0 || cga::norm(w) > 0) {
+                b.fail("a static body (mass 0, not kinematic) cannot move");
+            }
+            b.finish();
+            s.m_bodies.push_back(std::move(body));
+            s.m_bodyNames.push_back(name);
+        }
+    }
+
+    static void obstacles(Scene& s, const Node& root, const std::string& baseDir) {
+        const std::vector<Node> list = root.array("obstacles");
+        if (list.empty()) return;
+#ifdef CGAROD_SCENE_WITH_FCL
+        auto env = std::make_shared<FclEnvironment>(s.m_world->rodSystem());
+        for (const Node& o : list) {
+            const Node g = o.at("shape");
+            const std::string type = g.choice("type", "", {"box", "sphere", "cylinder", "capsule", "cone", "mesh"});
+            std::shared_ptr<fcl::CollisionGeometryd> geometry;
+            if (type == "box") {
+                const cga::Vec3 e = g.at("size").vec3(1e-6, 1e6);
+                geometry = std::make_shared<fcl::Boxd>(e.x, e.y, e.z);
+            } else if (type == "sphere") {
+                geometry = std::make_shared<fcl::Sphered>(g.at("radius").number(0, 1e6, true));
+            } else if (type == "mesh") {
+                const std::string file = resolve(baseDir, g.at("file").text());
+                const double scale = g.number("scale", 1, 0, 1e6, true);
+                try {
+                    geometry = fclMesh(loadObj(file, scale));
+                } catch (const std::exception& e) {
+                    g.at("file").fail(e.what());
+                }
+            } else {
+                const double r = g.at("radius").number(0, 1e6, true), h = g.at("height").number(0, 1e6, true);
+                if (type == "cylinder") geometry = std::make_shared<fcl::Cylinderd>(r, h);
+                else if (type == "capsule") geometry = std::make_shared<fcl::Capsuled>(r, h);
+                else geometry = std::make_shared<fcl::Coned>(r, h);
+            }
+            g.finish();
+            const cga::Vec3 position = o.vec3("position", {0, 0, 0});
+            const btQuaternion q = rotation(o);
+            fcl::Transform3d pose = fcl::Transform3d::Identity();
+            pose.linear() = Eigen::Quaterniond(double(q.w()), double(q.x()), double(q.y()), double(q.z())).toRotationMatrix();
+            pose.translation() = Eigen::Vector3d(position.x, position.y, position.z);
+            const cga::Vec3 v = o.vec3("velocity", {0, 0, 0});
+            const bool kinematic = o.boolean("kinematic", cga::norm(v) > 0);
+            if (!kinematic && cga::norm(v) > 0) o.at("velocity").fail("a static obstacle cannot move (set \"kinematic\": true)");
+            const int index = env->add(std::make_shared<fcl::CollisionObjectd>(geometry, pose), kinematic, o.number("friction", 0.5, 0, 10));
+            o.finish();
+            if (kinematic) {
+                FclEnvironment* e = env.get();
+                s.m_motors.push_back([e, index, pose, v](double t) {
+                    fcl::Transform3d T = pose;
+                    T.translation() += Eigen::Vector3d(v.x, v.y, v.z) * t;
+                    e->setTransform(index, T);
+                });
+            }
+            ++s.m_obstacles;
+        }
+        s.m_fcl = env;
+#else
+        (void)s, (void)baseDir;
+        list.front().fail("this build has no FCL back-end (CGAROD_WITH_FCL=OFF)");
+#endif
+    }
+
+    static void rods(Scene& s, const Node& root, const std::string& baseDir) {
+        std::map<std::string, int> names;
+        for (const Node& r : root.array("rods")) {
+            const std::string name = r.text("name", "rod" + std::to_string(s.m_rods.size()));
+            if (names.count(name)) r.at("name").fail("'" + name + "' is taken");
+            const Node m = r.at("mesh");
+            TetMesh mesh;
+            const std::string type = m.choice("type", "generated", {"generated", "tetgen"});
+            try {
+                if (type == "generated") {
+                    RodMeshSettings g;
+                    g.length = m.number("length", 1.0, 0, 1e3, true);
+                    g.width = m.number("width", 0.05, 0, 1e3, true);
+                    g.height = m.number("height", g.width, 0, 1e3, true);
+                    g.section = m.choice("section", "rectangle", {"rectangle", "circle"}) == "circle" ? CrossSection::Circle
+                                                                                                      : CrossSection::Rectangle;
+                    g.cellsAlong = m.integer("cells_along", 10, 1, 100000);
+                    g.cellsAcross = m.integer("cells_across", 1, 1, 1000);
+                    g.order = m.choice("order", "quadratic", {"linear", "quadratic"}) == "linear" ? ElementOrder::Linear
+                                                                                                  : ElementOrder::Quadratic;
+                    m.finish();
+                    mesh = generateRod(g);
+                } else {
+                    const std::string node = resolve(baseDir, m.at("node").text()), ele = resolve(baseDir, m.at("ele").text());
+                    m.finish();
+                    mesh = loadTetGen(node, ele);
+                }
+            } catch (const SceneError&) {
+                throw;
+            } catch (const std::exception& e) {
+                m.fail(e.what());
+            }
+            Material material;
+            const Node mat = r.at("material");
+            // Each value through its own path; Material's own checks as the last word.
+            const double E = mat.at("E").number(0, 1e13, true);
+            const double nu = mat.number("nu", 0.3, -0.999, 0.499);
+            const double rho = mat.number("density", 1000, 0, 1e6, true);
+            const double alpha = mat.number("alpha", 0, 0, 1e4), beta = mat.number("beta", 0, 0, 1);
+            mat.finish();
+            material.setYoungsModulus(E).setPoissonRatio(nu).setDensity(rho).setRayleighDamping(alpha, beta);
+            const std::string integrator = r.choice("integrator", "verlet", {"explicit", "verlet", "implicit"});
+            const std::string warping = r.choice("warping", "none", {"none", "vertex", "element"});
+            auto settings = std::make_shared<RodSettings>(
+                mesh, material,
+                integrator == "explicit" ? Integrator::ExplicitIC : integrator == "verlet" ? Integrator::VerletIC : Integrator::Implicit,
+                warping == "none" ? Warping::None : warping == "vertex" ? Warping::PerVertex : Warping::PerElement);
+            const btTransform placement(rotation(r), bt(r.vec3("position", {0, 0, 0})));
+            auto rod = std::make_unique<RodBody>(settings, placement);
+            if (r.has("contact_radius")) rod->setContactRadius(r.at("contact_radius").number(0, 1, true));
+            rod->setFriction(btScalar(r.number("friction", 0.5, 0, 10)));
+            if (!r.boolean("sleeping", true)) rod->setActivationState(DISABLE_DEACTIVATION);
+            for (const Node& p : r.array("pins")) rod->rod().pin(selectNodes(p, mesh));
+            for (const Node& a : r.array("attachments")) {
+                btRigidBody* body = nullptr;
+                if (a.has("body")) {
+                    const std::string target = a.at("body").text();
+                    for (size_t k = 0; k < s.m_bodyNames.size(); ++k)
+                        if (s.m_bodyNames[k] == target) body = s.m_bodies[k].get();
+                    if (!body) a.at("body").fail("no body named '" + target + "'");
+                }
+                rod->attach(selectNodes(a.at("nodes"), mesh), body);
+                a.finish();
+            }
+            for (const Node& mo : r.array("motors")) {
+                // A screw motion of a node set: turning at angular_velocity (rad/s) about the
+                // axis through point, and moving along it at linear_velocity (m/s); world frame.
+                const std::vector<int> nodes = selectNodes(mo.at("nodes"), mesh);
+                const cga::Vec3 axis = mo.vec3("axis", {1, 0, 0}), point = mo.vec3("point", {0, 0, 0});
+                if (!(cga::norm(axis) > 0)) mo.at("axis").fail("must not be zero");
+                const double w = mo.number("angular_velocity", 0, -1e4, 1e4), v = mo.number("linear_velocity", 0, -1e3, 1e3);
+                mo.finish();
+                const cga::Vec3 u = (1.0 / cga::norm(axis)) * axis;
+                rod->rod().drive(nodes, [u, point, w, v](double t) {
+                    const cga::Motor toOrigin = cga::toMotor(cga::translator(-1.0 * point));
+                    const cga::Motor back = cga::toMotor(cga::translator(point + (v * t) * u));
+                    return back * cga::toMotor(cga::rotor(u, w * t)) * toOrigin;
+                });
+            }
+            r.finish();
+            names[name] = static_cast<int>(s.m_rods.size());
+            s.m_rods.push_back(std::move(rod));
+        }
+        // The camera last: it may follow a rod by name.
+        if (root.has("camera")) {
+            const Node c = root.at("camera");
+            s.m_camera.position = c.vec3("position", s.m_camera.position);
+            s.m_camera.target = c.vec3("target", s.m_camera.target);
+            s.m_camera.fovDegrees = c.number("fov", 45, 1, 179);
+            if (c.has("follow")) {
+                const std::string target = c.at("follow").text();
+                if (!names.count(target)) c.at("follow").fail("no rod named '" + target + "'");
+                s.m_camera.followRod = names[target];
+            }
+            c.finish();
+        }
+    }
+};
+
+Scene::Scene() = default;
+
+Scene::~Scene() {
+    if (!m_world) return;
+    for (auto& rod : m_rods)
+        if (rod->getBroadphaseHandle()) m_world->removeRod(rod.get());
+    for (auto& body : m_bodies)
+        if (body->isInWorld()) m_world->removeRigidBody(body.get());
+    m_fcl.reset();
+}
+
+std::unique_ptr<Scene> Scene::load(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw SceneError(path + ": cannot be opened");
+    std::stringstream text;
+    text << in.rdbuf();
+    return parse(text.str(), std::filesystem::path(path).parent_path().string(), path);
+}
+
+std::unique_ptr<Scene> Scene::parse(const std::string& text, const std::string& baseDir, const std::string& name) {
+    json j;
+    try {
+        j = json::parse(text);
+    } catch (const json::parse_error& e) {
+        throw SceneError(name + ": not JSON: " + e.what());
+    }
+    std::unique_ptr<Scene> s(new Scene);
+    const Node root(j, "");
+    try {
+        s->m_description = root.text("description", "");
+        if (root.has("world")) {
+            const Node w = root.at("world");
+            const cga::Vec3 g = w.vec3("gravity", {0, 0, -9.81}, -1e3, 1e3);
+            s->m_step = w.number("step", 1.0 / 60, 0, 1, true);
+            s->m_fixedStep = w.number("fixed_step", std::min(1.0 / 240, s->m_step), 0, s->m_step, true);
+            s->m_maxSubsteps = w.integer("max_substeps", static_cast<int>(std::ceil(s->m_step / s->m_fixedStep - 1e-9)) + 1, 1, 100000);
+            w.finish();
+            s->m_config = std::make_unique<btDefaultCollisionConfiguration>();
+            s->m_dispatcher = std::make_unique<btCollisionDispatcher>(s->m_config.get());
+            s->m_broadphase = std::make_unique<btDbvtBroadphase>();
+            s->m_solver = std::make_unique<btSequentialImpulseConstraintSolver>();
+            s->m_world = std::make_unique<RodDynamicsWorld>(s->m_dispatcher.get(), s->m_broadphase.get(), s->m_solver.get(), s->m_config.get());
+            s->m_world->setGravity(bt(g));
+        } else {
+            s->m_config = std::make_unique<btDefaultCollisionConfiguration>();
+            s->m_dispatcher = std::make_unique<btCollisionDispatcher>(s->m_config.get());
+            s->m_broadphase = std::make_unique<btDbvtBroadphase>();
+            s->m_solver = std::make_unique<btSequentialImpulseConstraintSolver>();
+            s->m_world = std::make_unique<RodDynamicsWorld>(s->m_dispatcher.get(), s->m_broadphase.get(), s->m_solver.get(), s->m_config.get());
+            s->m_world->setGravity(btVector3(0, 0, btScalar(-9.81)));
+        }
+        Impl::bodies(*s, root);
+        Impl::obstacles(*s, root, baseDir);
+        Impl::rods(*s, root, baseDir);
+        if (root.has("recording")) {
+            const Node r = root.at("recording");
+            s->m_recording.file = r.text("file", "");
+            s->m_recording.width = r.integer("width", 640, 16, 8192);
+            s->m_recording.height = r.integer("height", 480, 16, 8192);
+            s->m_recording.fps = r.number("fps", 30, 0, 1000, true);
+            r.finish();
+        }
+        root.finish();
+    } catch (const SceneError&) {
+        throw;
+    } catch (const std::exception& e) {  // a check of the libraries' own (a mesh, a material)
+        throw SceneError(name + ": " + e.what());
+    }
+    for (auto& body : s->m_bodies) s->m_world->addRigidBody(body.get());
+    for (auto& rod : s->m_rods) s->m_world->addRod(rod.get());
+    return s;
+}
+
+void Scene::advance() {
+    m_time += m_step;
+    for (const auto& motor : m_motors) motor(m_time);
+    m_world->stepSimulation(btScalar(m_step), m_maxSubsteps, btScalar(m_fixedStep));
+}
+
+int Scene::obstacleCount() const { return m_obstacles; }
+
+double Scene::kineticEnergy() const {
+    double e = 0;
+    for (const auto& rod : m_rods) e += rod->rod().diagnostics().kineticEnergy;
+    for (const auto& b : m_bodies)
+        if (b->getInvMass() > 0) {
+            const btVector3 v = b->getLinearVelocity(), w = b->getAngularVelocity();
+            const btVector3 Iw = b->getInvInertiaTensorWorld().inverse() * w;
+            e += 0.5 * double(v.dot(v)) / double(b->getInvMass()) + 0.5 * double(w.dot(Iw));
+        }
+    return e;
+}
+
+double Scene::elasticEnergy() const {
+    double e = 0;
+    for (const auto& rod : m_rods) e += rod->rod().diagnostics().elasticEnergy;
+    return e;
+}
+
+double Scene::maxPenetration() const {
+    double p = 0;
+    for (const auto& rod : m_rods)
+        for (const RodContact& c : rod->contacts()) p = std::max(p, c.penetration);
+    return p;
+}
+
+std::string Scene::rodError() const {
+    for (size_t k = 0; k < m_rods.size(); ++k)
+        if (m_rods[k]->rod().failed()) return "rod " + std::to_string(k) + ": " + m_rods[k]->rod().error();
+    return {};
+}
+
+}  // namespace cgarods::scene

@@ -1,0 +1,102 @@
+// Scenes as JSON: a Bullet world with rigid bodies, FCL obstacles and rods, its camera and its
+// recording, read and checked in full before anything is built (nothing runs on bad input).
+//
+// Every error names the JSON path of the bad value: "rods[1].material.E: must be > 0, got -1",
+// "bodies[0].shape.type: unknown 'cube' (box, sphere, capsule, cylinder, cone, plane)",
+// "world.gravty: unknown key". The format is documented in demos/README.md.
+#pragma once
+
+#include <btBulletDynamicsCommon.h>
+
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "cgarods/rod_world.h"
+
+namespace cgarods::scene {
+
+/// A scene file that cannot be used; what() starts with the JSON path (or the file).
+class SceneError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+/// Where the camera looks from (world, m), at what, with which vertical field of view.
+struct Camera {
+    cga::Vec3 position{2, -2, 1.5}, target{0, 0, 0.3};
+    double fovDegrees = 45;
+    int followRod = -1;  ///< the camera's target follows this rod's centre (-1: fixed)
+};
+
+/// What a run records (when it records).
+struct Recording {
+    std::string file;  ///< empty: nothing unless the command line asks
+    int width = 640, height = 480;
+    double fps = 30;
+};
+
+/// A built scene: the world and everything in it.
+class Scene {
+public:
+    /// Reads, checks and builds a scene file (paths inside it are relative to its folder).
+    /// Throws SceneError naming the bad JSON path, or the file if it cannot be read or parsed.
+    static std::unique_ptr<Scene> load(const std::string& path);
+    /// The same from text (`baseDir` for the paths inside it); `name` for messages.
+    static std::unique_ptr<Scene> parse(const std::string& text, const std::string& baseDir, const std::string& name);
+    ~Scene();
+
+    /// One frame of the scene's step (stepSimulation(step, maxSubsteps, fixedStep)), with its
+    /// kinematic motions advanced first.
+    void advance();
+    double step() const { return m_step; }
+    double fixedStep() const { return m_fixedStep; }
+    int maxSubsteps() const { return m_maxSubsteps; }
+    double time() const { return m_time; }
+
+    RodDynamicsWorld& world() { return *m_world; }
+    const std::vector<std::unique_ptr<RodBody>>& rods() const { return m_rods; }
+    const std::vector<std::unique_ptr<btRigidBody>>& bodies() const { return m_bodies; }
+    const std::vector<std::string>& bodyNames() const { return m_bodyNames; }
+    int obstacleCount() const;
+    const Camera& camera() const { return m_camera; }
+    const Recording& recording() const { return m_recording; }
+    const std::string& description() const { return m_description; }
+
+    /// Total kinetic energy of rods and rigid bodies, and the rods' elastic energy, J.
+    double kineticEnergy() const;
+    double elasticEnergy() const;
+    /// Deepest rod contact of the last frame, m.
+    double maxPenetration() const;
+    /// The first rod error, or empty.
+    std::string rodError() const;
+
+    struct Impl;
+
+private:
+    Scene();
+    friend struct Impl;
+    std::unique_ptr<btDefaultCollisionConfiguration> m_config;
+    std::unique_ptr<btCollisionDispatcher> m_dispatcher;
+    std::unique_ptr<btDbvtBroadphase> m_broadphase;
+    std::unique_ptr<btSequentialImpulseConstraintSolver> m_solver;
+    std::unique_ptr<RodDynamicsWorld> m_world;
+    std::vector<std::unique_ptr<btCollisionShape>> m_shapes;
+    std::vector<std::unique_ptr<btTriangleMesh>> m_meshes;
+    std::vector<std::unique_ptr<btDefaultMotionState>> m_motions;
+    std::vector<std::unique_ptr<btRigidBody>> m_bodies;
+    std::vector<std::string> m_bodyNames;
+    std::vector<std::unique_ptr<RodBody>> m_rods;
+    std::shared_ptr<void> m_fcl;  // the FCL environment and its objects, when any
+    int m_obstacles = 0;
+    std::vector<std::function<void(double)>> m_motors;  // kinematic motions, by time
+    Camera m_camera;
+    Recording m_recording;
+    std::string m_description;
+    double m_step = 1.0 / 60, m_fixedStep = 1.0 / 240, m_time = 0;
+    int m_maxSubsteps = 8;
+};
+
+}  // namespace cgarods::scene
