@@ -26,7 +26,7 @@ endif()
 option(BUILD_SHARED_LIBS "Build cgarods libraries as shared libraries" OFF)
 option(CGAROD_BULLET_DOUBLE "Use Bullet's double precision build (-float64 libs, BT_USE_DOUBLE_PRECISION)" ON)
 option(CGAROD_WITH_FCL "Build the FCL collision back-end, cgarods::fcl (FCL and tinyobjloader)" ON)
-option(CGAROD_WITH_VIDEO "Find OpenCV + EGL/OpenGL (needed by the offscreen video recorder)" ON)
+option(CGAROD_WITH_VIDEO "Build off-screen rendering and video capture, cgarods::render (OpenCV, EGL, OpenGL)" ON)
 option(CGAROD_SANITIZE "Build project targets with AddressSanitizer + UBSan" OFF)
 # Tests, demos and tools are for working on cgarods itself, not for projects embedding it.
 option(CGAROD_BUILD_TESTS "Build the cgarods tests" ${PROJECT_IS_TOP_LEVEL})
@@ -66,8 +66,8 @@ if(_cgarods_bullet_error)
     message(FATAL_ERROR "cgarods: ${_cgarods_bullet_error}")
 endif()
 
-# Optional back-ends. FCL: cgarods::fcl (plugin/fcl). Video: for now only its packages are
-# located, in an internal interface target; the target that uses them comes with a later issue.
+# Optional back-ends: FCL, cgarods::fcl (plugin/fcl); rendering and video, cgarods::render
+# (plugin/render).
 set(CGAROD_HAVE_FCL OFF)
 if(CGAROD_WITH_FCL)
     # libfcl-dev ships fcl-config.cmake, which defines the imported target `fcl`.
@@ -77,12 +77,9 @@ endif()
 
 set(CGAROD_HAVE_VIDEO OFF)
 if(CGAROD_WITH_VIDEO)
-    find_package(OpenCV REQUIRED COMPONENTS core videoio imgcodecs)
+    find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio imgcodecs)
     # EGL for a headless context, OpenGL (GLVND libOpenGL) for the rendering calls.
     find_package(OpenGL REQUIRED COMPONENTS EGL OpenGL)
-    add_library(cgarods_video_deps INTERFACE)
-    target_link_libraries(cgarods_video_deps INTERFACE
-        opencv_core opencv_videoio opencv_imgcodecs OpenGL::EGL OpenGL::OpenGL)
     set(CGAROD_HAVE_VIDEO ON)
 endif()
 
@@ -101,6 +98,9 @@ set(_cgarods_installed cgarods_cga cgarods_rod cgarods_plugin)
 if(CGAROD_HAVE_FCL)
     list(APPEND _cgarods_installed cgarods_fcl)
 endif()
+if(CGAROD_HAVE_VIDEO)
+    list(APPEND _cgarods_installed cgarods_render)
+endif()
 install(TARGETS ${_cgarods_installed}
     EXPORT cgarodsTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
@@ -111,6 +111,9 @@ install(TARGETS ${_cgarods_installed}
 set(_cgarods_header_dirs cga/include/cga plugin/include/cgarods plugin/rod/include/cgarods)
 if(CGAROD_HAVE_FCL)
     list(APPEND _cgarods_header_dirs plugin/fcl/include/cgarods)
+endif()
+if(CGAROD_HAVE_VIDEO)
+    list(APPEND _cgarods_header_dirs plugin/render/include/cgarods)
 endif()
 install(DIRECTORY ${_cgarods_header_dirs}
     DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}

@@ -15,3 +15,7 @@ target_compile_definitions(cgarods_plugin PRIVATE CGAROD_VERSION_STRING="${PROJE
 if(CGAROD_HAVE_FCL)
     add_subdirectory(fcl)
 endif()
+
+if(CGAROD_HAVE_VIDEO)
+    add_subdirectory(render)
+endif()

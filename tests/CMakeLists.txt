@@ -70,6 +70,17 @@ else()
     set_tests_properties(fcl_tests_skipped PROPERTIES LABELS fcl DISABLED TRUE)
 endif()
 
+# ---- render_tests: tests/plugin/render/*.cpp (label render): rendering and video ------------
+
+if(TARGET cgarods_render)
+    cgarods_test_suite(render_tests plugin/render cgarods::render render)
+    target_link_libraries(render_tests PRIVATE opencv_core opencv_videoio)
+else()
+    # Built without video: the rendering tests are skipped, not failed.
+    add_test(NAME render_tests_skipped COMMAND ${CMAKE_COMMAND} -E echo "cgarods built with CGAROD_WITH_VIDEO=OFF")
+    set_tests_properties(render_tests_skipped PROPERTIES LABELS render DISABLED TRUE)
+endif()
+
 # ---- scene_tests and the cgarods command (label render) -------------------------------------
 #
 # The scenes, the command's exit codes on bad input, and every bundled demo headless for one
@@ -100,11 +111,32 @@ if(TARGET cgarods_scene)
         "-DREGEX=rods: 2" -P ${_expect})
     set_tests_properties(cgarods_refuses_a_missing_scene cgarods_refuses_a_bad_option cgarods_list cgarods_info
         PROPERTIES LABELS render)
+    if(TARGET cgarods_render)
+        # Recording: a video and PNGs from the command; where EGL cannot start (GLVND given no
+        # vendor), a clear error, and the same run without recording still works.
+        set(_video ${CMAKE_CURRENT_BINARY_DIR}/cgarods_record_test.mp4)
+        add_test(NAME cgarods_records_a_video
+            COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:cgarods>;run;tilted_plane;--seconds;1;--record;${_video};--fps;20;--width;320;--height;240;--png-every;10"
+                -DCODE=0 "-DREGEX=recorded 21 frames of 320 x 240.*to .*cgarods_record_test.mp4, 3 PNGs" -P ${_expect})
+        add_test(NAME cgarods_without_egl_refuses_to_record
+            COMMAND ${CMAKE_COMMAND} -E env __EGL_VENDOR_LIBRARY_DIRS=/nonexistent
+                ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:cgarods>;run;tilted_plane;--seconds;0.1;--record;${_video}" -DCODE=2
+                "-DREGEX=cannot record: EGL: " -P ${_expect})
+        add_test(NAME cgarods_without_egl_runs_headless
+            COMMAND ${CMAKE_COMMAND} -E env __EGL_VENDOR_LIBRARY_DIRS=/nonexistent
+                ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:cgarods>;run;tilted_plane;--seconds;0.1" -DCODE=0 -P ${_expect})
+        set_tests_properties(cgarods_records_a_video cgarods_without_egl_refuses_to_record cgarods_without_egl_runs_headless
+            PROPERTIES LABELS render)
+    endif()
     file(GLOB _demos CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/demos/scenes/*.json)
     foreach(_demo ${_demos})
         get_filename_component(_name ${_demo} NAME_WE)
         add_test(NAME demo_${_name} COMMAND cgarods run ${_name} --seconds 1)
         set_tests_properties(demo_${_name} PROPERTIES LABELS render)
+        file(READ ${_demo} _text)
+        if(NOT TARGET cgarods_fcl AND _text MATCHES "\"obstacles\"")
+            set_tests_properties(demo_${_name} PROPERTIES DISABLED TRUE)  # needs the FCL back-end
+        endif()
     endforeach()
 endif()
 

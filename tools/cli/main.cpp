@@ -1,4 +1,5 @@
-// The cgarods command: run a scene (headless), describe it, list the bundled demos.
+// The cgarods command: run a scene (headless, recording a video off-screen when asked),
+// describe it, list the bundled demos.
 //
 //   cgarods run SCENE [--seconds S] [--stats out.csv] [--record out.mp4] [--png-every N]
 //                     [--width W --height H] [--fps F]
@@ -17,6 +18,9 @@
 #include <string>
 
 #include "scene.h"
+#ifdef CGAROD_CLI_WITH_VIDEO
+#include "cgarods/render.h"
+#endif
 
 #ifndef CGAROD_DEMO_DIR
 #error "CGAROD_DEMO_DIR is set by tools/CMakeLists.txt"
@@ -81,13 +85,87 @@ struct RunOptions {
     double fps = 0;
 };
 
-int run(const std::string& file, const RunOptions& o) {
-    if (!o.record.empty() || o.pngEvery > 0 || o.width > 0 || o.height > 0 || o.fps > 0) {
-        std::fprintf(stderr, "cgarods: --record, --png-every, --width, --height and --fps need the off-screen renderer, "
-                             "which this build does not have yet\n");
-        return 2;
+// Frames for a video and PNG stills, at the video's rate whatever the physics step.
+class Capture {
+public:
+    virtual ~Capture() = default;
+    virtual void frame(Scene& scene) = 0;
+    virtual std::string summary() const = 0;
+};
+
+#ifdef CGAROD_CLI_WITH_VIDEO
+class VideoCapture : public Capture {
+public:
+    VideoCapture(const Scene& scene, const std::string& name, const std::string& record, int pngEvery, int width, int height,
+                 double fps)
+        : m_renderer(width, height), m_pngEvery(pngEvery), m_name(name), m_interval(1.0 / fps) {
+        if (!record.empty()) {
+            m_video = std::make_unique<cgarods::VideoRecorder>(record, width, height, fps);
+            m_pngDir = fs::path(record).parent_path();
+        }
+        (void)scene;
     }
+    void frame(Scene& scene) override {
+        while (scene.time() + 1e-9 >= m_next) {
+            cgarods::CameraView view;
+            const auto& c = scene.camera();
+            view.position = c.position;
+            view.target = c.followRod >= 0 ? scene.rodCentre(c.followRod) : c.target;
+            view.fovDegrees = c.fovDegrees;
+            m_renderer.begin(view);
+            m_renderer.drawWorld(scene.world());
+            m_renderer.drawTriangles(scene.obstacleTriangles(), {0.55f, 0.6f, 0.55f});
+            const std::vector<std::uint8_t>& rgb = m_renderer.finish();
+            if (m_video) m_video->addFrame(rgb.data(), 3);
+            if (m_pngEvery > 0 && m_frames % m_pngEvery == 0) {
+                char name[64];
+                std::snprintf(name, sizeof name, "_%05d.png", m_frames);
+                cgarods::writePng((m_pngDir / (m_name + name)).string(), rgb.data(), m_renderer.width(), m_renderer.height());
+                ++m_pngs;
+            }
+            ++m_frames;
+            m_next += m_interval;
+        }
+    }
+    std::string summary() const override {
+        std::string s = "recorded " + std::to_string(m_frames) + " frames of " + std::to_string(m_renderer.width()) + " x " +
+                        std::to_string(m_renderer.height()) + " (" + m_renderer.rendererName() + ")";
+        if (m_video) s += " to " + m_video->file();
+        if (m_pngs) s += ", " + std::to_string(m_pngs) + " PNGs";
+        return s;
+    }
+
+private:
+    cgarods::OffscreenRenderer m_renderer;
+    std::unique_ptr<cgarods::VideoRecorder> m_video;
+    int m_pngEvery, m_frames = 0, m_pngs = 0;
+    std::string m_name;
+    fs::path m_pngDir = ".";
+    double m_interval, m_next = 0;
+};
+#endif
+
+int run(const std::string& file, const RunOptions& o) {
     const auto scene = Scene::load(scenePath(file));
+    // Recording: the command line's, else the scene's; no renderer (no EGL context) otherwise.
+    const std::string record = !o.record.empty() ? o.record : scene->recording().file;
+    std::unique_ptr<Capture> capture;
+    if (!record.empty() || o.pngEvery > 0) {
+#ifdef CGAROD_CLI_WITH_VIDEO
+        const int width = o.width > 0 ? o.width : scene->recording().width, height = o.height > 0 ? o.height : scene->recording().height;
+        const double fps = o.fps > 0 ? o.fps : scene->recording().fps;
+        try {
+            capture = std::make_unique<VideoCapture>(*scene, fs::path(scenePath(file)).stem().string(), record, o.pngEvery,
+                                                     width, height, fps);
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "cgarods: cannot record: %s\n", e.what());
+            return 2;
+        }
+#else
+        std::fprintf(stderr, "cgarods: --record and --png-every need the renderer, and this build has none (CGAROD_WITH_VIDEO=OFF)\n");
+        return 2;
+#endif
+    }
     const double seconds = o.seconds >= 0 ? o.seconds : 5.0;
     std::ofstream stats;
     if (!o.stats.empty()) {
@@ -104,8 +182,10 @@ int run(const std::string& file, const RunOptions& o) {
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     double maxPenetration = 0;
     int lastReport = -1;
+    if (capture) capture->frame(*scene);  // the first frame, at t = 0
     for (int f = 1; f <= frames; ++f) {
         scene->advance();
+        if (capture) capture->frame(*scene);
         maxPenetration = std::max(maxPenetration, scene->maxPenetration());
         if (stats)
             stats << scene->time() << ',' << scene->kineticEnergy() << ',' << scene->elasticEnergy() << ','
@@ -131,6 +211,7 @@ int run(const std::string& file, const RunOptions& o) {
                 wall > 0 ? scene->time() / wall : 0.0);
     std::printf("energy: kinetic %.6g J, elastic %.6g J; deepest rod contact %.3g mm\n", scene->kineticEnergy(),
                 scene->elasticEnergy(), 1e3 * maxPenetration);
+    if (capture) std::printf("%s\n", capture->summary().c_str());
     if (!error.empty()) {
         std::printf("simulation error: %s\n", error.c_str());
         return 1;
@@ -149,11 +230,12 @@ int main(int argc, char** argv) {
     runCmd->add_option("scene", scene, "scene file or demo name")->required();
     runCmd->add_option("--seconds", o.seconds, "simulated seconds (default 5)")->check(CLI::NonNegativeNumber);
     runCmd->add_option("--stats", o.stats, "write per-step figures to this CSV file");
-    runCmd->add_option("--record", o.record, "record a video (needs the renderer)");
-    runCmd->add_option("--png-every", o.pngEvery, "write a PNG every N frames (needs the renderer)")->check(CLI::PositiveNumber);
-    runCmd->add_option("--width", o.width, "frame width in pixels")->check(CLI::PositiveNumber);
-    runCmd->add_option("--height", o.height, "frame height in pixels")->check(CLI::PositiveNumber);
-    runCmd->add_option("--fps", o.fps, "video frame rate")->check(CLI::PositiveNumber);
+    runCmd->add_option("--record", o.record, "record a video: .mp4 (MPEG-4) or .avi (MJPG)");
+    runCmd->add_option("--png-every", o.pngEvery, "write every Nth video frame as a PNG (next to the video)")->check(CLI::PositiveNumber);
+    runCmd->add_option("--width", o.width, "frame width in pixels (default: the scene's, 640)")->check(CLI::Range(16, 8192));
+    runCmd->add_option("--height", o.height, "frame height in pixels (default: the scene's, 480)")->check(CLI::Range(16, 8192));
+    runCmd->add_option("--fps", o.fps, "video frames per second, whatever the physics step (default: the scene's, 30)")
+        ->check(CLI::Range(0.1, 1000.0));
     CLI::App* infoCmd = app.add_subcommand("info", "describe a scene");
     infoCmd->add_option("scene", scene, "scene file or demo name")->required();
     app.add_subcommand("list", "list the bundled demos");

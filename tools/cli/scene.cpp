@@ -477,6 +477,88 @@ void Scene::advance() {
 
 int Scene::obstacleCount() const { return m_obstacles; }
 
+cga::Vec3 Scene::rodCentre(int rod) const {
+    const Rod& r = m_rods.at(static_cast<size_t>(rod))->rod();
+    cga::Vec3 c{0, 0, 0};
+    for (const cga::Vec3& x : r.positions()) c = c + x;
+    return (1.0 / r.nodeCount()) * c;
+}
+
+std::vector<cga::Vec3> Scene::obstacleTriangles() const {
+    std::vector<cga::Vec3> out;
+#ifdef CGAROD_SCENE_WITH_FCL
+    const auto* env = static_cast<const FclEnvironment*>(m_fcl.get());
+    if (!env) return out;
+    constexpr int kSides = 24;
+    // A solid of revolution about local z: rings of (radius, z) from bottom to top.
+    auto revolve = [&](const std::vector<std::pair<double, double>>& rings, const fcl::Transform3d& T) {
+        auto at = [&](double r, double z, int k) {
+            const double a = 2 * M_PI * k / kSides;
+            const Eigen::Vector3d p = T * Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z);
+            return cga::Vec3{p.x(), p.y(), p.z()};
+        };
+        for (size_t i = 0; i + 1 < rings.size(); ++i)
+            for (int k = 0; k < kSides; ++k) {
+                const cga::Vec3 a = at(rings[i].first, rings[i].second, k), b = at(rings[i].first, rings[i].second, k + 1);
+                const cga::Vec3 c = at(rings[i + 1].first, rings[i + 1].second, k + 1), d = at(rings[i + 1].first, rings[i + 1].second, k);
+                out.insert(out.end(), {a, b, c, a, c, d});
+            }
+    };
+    for (int i = 0; i < env->size(); ++i) {
+        const fcl::CollisionObjectd& o = env->object(i);
+        const fcl::Transform3d& T = o.getTransform();
+        const auto* g = o.collisionGeometry().get();
+        switch (o.getNodeType()) {
+            case fcl::GEOM_BOX: {
+                const Eigen::Vector3d h = 0.5 * static_cast<const fcl::Boxd*>(g)->side;
+                const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+                auto corner = [&](int c) {
+                    const Eigen::Vector3d p = T * Eigen::Vector3d(c & 1 ? h.x() : -h.x(), c & 2 ? h.y() : -h.y(), c & 4 ? h.z() : -h.z());
+                    return cga::Vec3{p.x(), p.y(), p.z()};
+                };
+                for (const auto& f : faces) out.insert(out.end(), {corner(f[0]), corner(f[1]), corner(f[2]), corner(f[0]), corner(f[2]), corner(f[3])});
+                break;
+            }
+            case fcl::GEOM_SPHERE: {
+                const double r = static_cast<const fcl::Sphered*>(g)->radius;
+                std::vector<std::pair<double, double>> rings;
+                for (int k = 0; k <= 12; ++k) rings.emplace_back(r * std::sin(M_PI * k / 12), -r * std::cos(M_PI * k / 12));
+                revolve(rings, T);
+                break;
+            }
+            case fcl::GEOM_CYLINDER: {
+                const auto* c = static_cast<const fcl::Cylinderd*>(g);
+                revolve({{0, -c->lz / 2}, {c->radius, -c->lz / 2}, {c->radius, c->lz / 2}, {0, c->lz / 2}}, T);
+                break;
+            }
+            case fcl::GEOM_CONE: {
+                const auto* c = static_cast<const fcl::Coned*>(g);
+                revolve({{0, -c->lz / 2}, {c->radius, -c->lz / 2}, {0, c->lz / 2}}, T);
+                break;
+            }
+            case fcl::GEOM_CAPSULE: {
+                const auto* c = static_cast<const fcl::Capsuled*>(g);
+                std::vector<std::pair<double, double>> rings;
+                for (int k = 0; k <= 6; ++k) rings.emplace_back(c->radius * std::sin(M_PI / 2 * k / 6), -c->lz / 2 - c->radius * std::cos(M_PI / 2 * k / 6));
+                for (int k = 0; k <= 6; ++k) rings.emplace_back(c->radius * std::cos(M_PI / 2 * k / 6), c->lz / 2 + c->radius * std::sin(M_PI / 2 * k / 6));
+                revolve(rings, T);
+                break;
+            }
+            default:
+                if (o.getObjectType() == fcl::OT_BVH) {
+                    const auto* m = static_cast<const fcl::BVHModel<fcl::OBBRSSd>*>(g);
+                    for (int t = 0; t < m->num_tris; ++t)
+                        for (int k = 0; k < 3; ++k) {
+                            const Eigen::Vector3d p = T * m->vertices[m->tri_indices[t][static_cast<size_t>(k)]];
+                            out.push_back({p.x(), p.y(), p.z()});
+                        }
+                }
+        }
+    }
+#endif
+    return out;
+}
+
 double Scene::kineticEnergy() const {
     double e = 0;
     for (const auto& rod : m_rods) e += rod->rod().diagnostics().kineticEnergy;

@@ -65,6 +65,11 @@ public:
     const Recording& recording() const { return m_recording; }
     const std::string& description() const { return m_description; }
 
+    /// The FCL obstacles' surfaces as world triangles (three vertices each), for drawing.
+    std::vector<cga::Vec3> obstacleTriangles() const;
+    /// The centre of a rod's nodes (the camera's target when it follows the rod).
+    cga::Vec3 rodCentre(int rod) const;
+
     /// Total kinetic energy of rods and rigid bodies, and the rods' elastic energy, J.
     double kineticEnergy() const;
     double elasticEnergy() const;
