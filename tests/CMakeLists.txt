@@ -6,8 +6,9 @@ enable_testing()
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# cgarods_test_suite(NAME DIR LIBRARY LABEL): a GoogleTest executable NAME from DIR/*.cpp linked
-# to LIBRARY, its tests discovered under LABEL; nothing when DIR has no sources.
+# cgarods_test_suite(NAME DIR LIBRARY LABEL [PROPERTY VALUE...]): a GoogleTest executable NAME
+# from DIR/*.cpp linked to LIBRARY, its tests discovered under LABEL (with the extra test
+# properties); nothing when DIR has no sources.
 function(cgarods_test_suite name dir library label)
     file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
     if(NOT sources)
@@ -18,7 +19,7 @@ function(cgarods_test_suite name dir library label)
     target_link_libraries(${name} PRIVATE ${library} GTest::gtest_main)
     cgarods_set_warnings(${name})
     cgarods_set_sanitizers(${name})
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label} ${ARGN})
 endfunction()
 
 # ---- cga_tests: tests/cga/*.cpp ---------------------------------------------------------------
@@ -72,8 +73,12 @@ endif()
 
 # ---- render_tests: tests/plugin/render/*.cpp (label render): rendering and video ------------
 
+# Tests that start Mesa (EGL): LeakSanitizer sees llvmpipe's JIT code's process-lifetime
+# allocations with no module to suppress them by (tools/lsan.supp has the named ones), so their
+# leak check is off; ASan and UBSan stay on.
+set(_mesa_env "ASAN_OPTIONS=string_append::detect_leaks=0")
 if(TARGET cgarods_render)
-    cgarods_test_suite(render_tests plugin/render cgarods::render render)
+    cgarods_test_suite(render_tests plugin/render cgarods::render render ENVIRONMENT_MODIFICATION "${_mesa_env}")
     target_link_libraries(render_tests PRIVATE opencv_core opencv_videoio)
 else()
     # Built without video: the rendering tests are skipped, not failed.
@@ -126,7 +131,7 @@ if(TARGET cgarods_scene)
             COMMAND ${CMAKE_COMMAND} -E env __EGL_VENDOR_LIBRARY_DIRS=/nonexistent
                 ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:cgarods>;run;tilted_plane;--seconds;0.1" -DCODE=0 -P ${_expect})
         set_tests_properties(cgarods_records_a_video cgarods_without_egl_refuses_to_record cgarods_without_egl_runs_headless
-            PROPERTIES LABELS render)
+            PROPERTIES LABELS render ENVIRONMENT_MODIFICATION "${_mesa_env}")
     endif()
     file(GLOB _demos CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/demos/scenes/*.json)
     foreach(_demo ${_demos})

@@ -54,6 +54,9 @@ cgarods_sanitizer_env() {
     fi
     export ASAN_OPTIONS="halt_on_error=1:detect_leaks=${leaks}:abort_on_error=0${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
     export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
+    # Mesa's process-lifetime allocations (see the file).
+    export LSAN_OPTIONS="suppressions=$CGAROD_ROOT/tools/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
     echo "ASAN_OPTIONS=$ASAN_OPTIONS"
+    echo "LSAN_OPTIONS=$LSAN_OPTIONS"
     echo "UBSAN_OPTIONS=$UBSAN_OPTIONS"
 }
