@@ -99,11 +99,11 @@ public:
     VideoCapture(const Scene& scene, const std::string& name, const std::string& record, int pngEvery, int width, int height,
                  double fps)
         : m_renderer(width, height), m_pngEvery(pngEvery), m_name(name), m_interval(1.0 / fps) {
+        m_renderer.setStrainColouring(scene.recording().strainColours);
         if (!record.empty()) {
             m_video = std::make_unique<cgarods::VideoRecorder>(record, width, height, fps);
             m_pngDir = fs::path(record).parent_path();
         }
-        (void)scene;
     }
     void frame(Scene& scene) override {
         while (scene.time() + 1e-9 >= m_next) {

@@ -456,6 +456,7 @@ std::unique_ptr<Scene> Scene::parse(const std::string& text, const std::string& 
             s->m_recording.width = r.integer("width", 640, 16, 8192);
             s->m_recording.height = r.integer("height", 480, 16, 8192);
             s->m_recording.fps = r.number("fps", 30, 0, 1000, true);
+            s->m_recording.strainColours = r.boolean("strain_colours", false);
             r.finish();
         }
         root.finish();

@@ -36,6 +36,7 @@ struct Recording {
     std::string file;  ///< empty: nothing unless the command line asks
     int width = 640, height = 480;
     double fps = 30;
+    bool strainColours = false;  ///< rods coloured by the stretch of their surface (blue 0, red 5%)
 };
 
 /// A built scene: the world and everything in it.
