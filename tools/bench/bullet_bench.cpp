@@ -10,7 +10,8 @@
 // same length, so the ratio is what the coupling adds (collision detection through Bullet, the
 // contact couplings, the impulses). The world variants differ in the ground: a static plane
 // (Bullet's convex-plane closest points), a static box (GJK) and a triangle mesh (BVH and
-// sphere-triangle). The ratio printed at the end is world / baseline.
+// sphere-triangle). The ratio printed at the end is world / baseline. Then what a scene does not
+// need: 1000 distant static bodies, and the rod asleep, against the rod awake and alone.
 #include <benchmark/benchmark.h>
 
 #include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
@@ -123,6 +124,29 @@ void BM_WorldRodOn(benchmark::State& state) {
 }
 BENCHMARK(BM_WorldRodOn)->Arg(0)->Arg(1)->Arg(2);
 
+// Skipping what a scene does not need: the rod at rest on the ground, with 1000 distant static
+// boxes (range 1000) or none (0): the boxes must cost next to nothing; and the same rod asleep
+// (range 2) against awake (range 0).
+void BM_Skip(benchmark::State& state) {
+    World w(0);
+    std::vector<std::unique_ptr<btRigidBody>> far;
+    btBoxShape box(btVector3(0.1, 0.1, 0.1));
+    if (state.range(0) == 1000)
+        for (int k = 0; k < 1000; ++k) {
+            far.push_back(std::make_unique<btRigidBody>(btRigidBody::btRigidBodyConstructionInfo(0, nullptr, &box)));
+            far.back()->setWorldTransform(btTransform(btQuaternion::getIdentity(), btVector3(btScalar(50 + (k % 32)), btScalar(k / 32), 0.1)));
+            w.world.addRigidBody(far.back().get());
+        }
+    if (state.range(0) == 2) {
+        w.rod->forceActivationState(ACTIVE_TAG);  // let it fall asleep
+        for (int i = 0; i < 240 * 4 && w.rod->isActive(); ++i) w.world.stepSimulation(btScalar(kSubstep), 1, btScalar(kSubstep));
+        if (w.rod->isActive()) state.SkipWithError("the rod did not fall asleep");
+    }
+    for (auto _ : state) w.world.stepSimulation(btScalar(kSubstep), 1, btScalar(kSubstep));
+    for (auto& b : far) w.world.removeRigidBody(b.get());
+}
+BENCHMARK(BM_Skip)->Arg(0)->Arg(1000)->Arg(2);
+
 // Prints the table of time per substep and the ratio to the baseline after the usual output.
 class Reporter : public benchmark::ConsoleReporter {
 public:
@@ -131,6 +155,11 @@ public:
         for (const Run& r : runs) {
             if (r.run_type == Run::RT_Aggregate && r.aggregate_name != "median") continue;
             const std::string name = r.benchmark_name();
+            if (name.find("Skip") != std::string::npos) {
+                m_ns[name.find("/1000") != std::string::npos ? "skip1000" : name.find("/2") != std::string::npos ? "asleep" : "skip0"] =
+                    r.GetAdjustedRealTime();
+                continue;
+            }
             const std::string key = name.find("Core") != std::string::npos ? "core"
                                     : name.find("/0") != std::string::npos ? "plane"
                                     : name.find("/1") != std::string::npos ? "box"
@@ -147,6 +176,13 @@ public:
         int k = 0;
         for (const char* key : {"plane", "box", "trimesh"})
             std::printf("| %s, in a RodDynamicsWorld | %.1f | %.2f |\n", names[k++], m_ns[key] / 1e3, m_ns[key] / base);
+        if (m_ns.count("skip0")) {
+            const double awake = m_ns["skip0"];
+            std::printf("\n| rod at rest on a btStaticPlaneShape | us per substep | ratio |\n|---|---|---|\n");
+            std::printf("| awake, alone (baseline) | %.1f | 1.00 |\n", awake / 1e3);
+            std::printf("| awake, with 1000 distant static boxes | %.1f | %.3f |\n", m_ns["skip1000"] / 1e3, m_ns["skip1000"] / awake);
+            std::printf("| asleep | %.1f | %.4f |\n", m_ns["asleep"] / 1e3, m_ns["asleep"] / awake);
+        }
     }
 
 private:
