@@ -26,6 +26,12 @@ using namespace cgarods;
 
 namespace {
 
+// A generated cantilever mesh: element order and cells along and across.
+struct MeshSize {
+    ElementOrder order;
+    int along, across;
+};
+
 using Clock = std::chrono::steady_clock;
 
 double seconds(const std::function<void()>& f) {
@@ -113,11 +119,7 @@ double stepCost(Rod& rod, double dt, int warm, int timed) {
 }
 
 void stepTable(bool full) {
-    struct Size {
-        ElementOrder order;
-        int along, across;
-    };
-    const Size sizes[] = {{ElementOrder::Linear, 40, 4},     {ElementOrder::Linear, 100, 9},
+    const MeshSize sizes[] = {{ElementOrder::Linear, 40, 4},     {ElementOrder::Linear, 100, 9},
                           {ElementOrder::Linear, 400, 15},   {ElementOrder::Quadratic, 20, 2},
                           {ElementOrder::Quadratic, 50, 4},  {ElementOrder::Quadratic, 120, 9}};
     std::printf("Step cost (fastest of 3 runs; floor = streaming K and the vectors once)\n\n");
@@ -125,7 +127,7 @@ void stepTable(bool full) {
                 "| Verlet / floor | per node (ns) | per element (ns) | implicit factorise (s) | implicit step (ms) "
                 "| implicit / floor |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for (const Size& sz : sizes) {
+    for (const MeshSize& sz : sizes) {
         auto s = std::make_shared<RodSettings>(rodMesh(sz.order, sz.along, sz.across), Beam().material());
         const BlockMatrix3& K = s->stiffnessBlocks();
         const int n = s->mesh().nodeCount(), ne = s->mesh().elementCount();
@@ -195,16 +197,12 @@ double tipError(std::shared_ptr<const RodSettings> s) {
 }
 
 void accuracyTable() {
-    struct Case {
-        ElementOrder order;
-        int along, across;
-    };
     // The coarsest meshes of the fem tests' sequences within 3% (see the cantilever test table).
-    const Case cases[] = {{ElementOrder::Linear, 140, 14}, {ElementOrder::Quadratic, 10, 1}};
+    const MeshSize cases[] = {{ElementOrder::Linear, 140, 14}, {ElementOrder::Quadratic, 10, 1}};
     std::printf("\nOne simulated second of the cantilever at <= 3%% tip-deflection error (Verlet IC at 0.9 dt_crit)\n\n");
     std::printf("| order | cells | elements | nodes | tip error | dt (s) | steps per s | step (ms) | cost of 1 s (s) |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|\n");
-    for (const Case& c : cases) {
+    for (const MeshSize& c : cases) {
         auto s = std::make_shared<RodSettings>(rodMesh(c.order, c.along, c.across), Beam().material());
         const double err = tipError(s);
         auto rod = sagging(s);
@@ -225,15 +223,11 @@ const char* warpingName(Warping w) {
 // Each warping mode's step against None's, explicit (Verlet IC) and implicit (CG and
 // refactorisation for the warped system), on a cantilever sagging under gravity.
 void warpingCostTable() {
-    struct Size {
-        ElementOrder order;
-        int along, across;
-    };
-    const Size sizes[] = {{ElementOrder::Linear, 100, 9}, {ElementOrder::Quadratic, 50, 4}};
+    const MeshSize sizes[] = {{ElementOrder::Linear, 100, 9}, {ElementOrder::Quadratic, 50, 4}};
     std::printf("Warping cost per step (fastest of 3 runs)\n\n");
     std::printf("| order | nodes | warping | Verlet step (ms) | / None | implicit, CG (ms) | implicit, refactorise (ms) "
                 "| best implicit / None |\n|---|---|---|---|---|---|---|---|\n");
-    for (const Size& sz : sizes) {
+    for (const MeshSize& sz : sizes) {
         double verletNone = 0, implicitNone = 0;
         for (Warping w : {Warping::None, Warping::PerVertex, Warping::PerElement}) {
             auto s = std::make_shared<RodSettings>(rodMesh(sz.order, sz.along, sz.across), Beam().material(),

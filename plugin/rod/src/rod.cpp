@@ -491,25 +491,29 @@ void Rod::advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt) {
 void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupling>* couplings) {
     if (couplings) {
         const size_t nBodies = bodies ? bodies->size() : 0;
+        // What is wrong with a coupling, or null; the message is built only for a bad one
+        // (this runs for every coupling at every substep).
+        auto problem = [&](const NodeCoupling& c) -> const char* {
+            if (c.node < 0 || c.node >= nodeCount()) return "node out of range";
+            if (c.other)
+                for (int i : c.otherNodes)
+                    if (i < 0 || i >= c.other->nodeCount()) return "a node of the other rod is out of range";
+            if (c.body < -1 || c.body >= static_cast<int>(nBodies)) return "body index out of range";
+            if (!std::isfinite(c.hardness) || !(c.hardness > 0) || !std::isfinite(c.damping) || c.damping < 0 ||
+                !std::isfinite(c.friction) || c.friction < 0 || !std::isfinite(c.radius) || c.radius < 0)
+                return "hardness must be > 0 and damping, friction and radius >= 0, all finite";
+            if (!cga::isFinite(c.point) || !cga::isFinite(c.velocity) || !cga::isFinite(c.anchor) ||
+                (c.kind == NodeCoupling::Kind::Contact && std::abs(cga::norm(c.normal) - 1.0) > 1e-6))
+                return "point, velocity and anchor must be finite and a contact's normal of unit length";
+            return nullptr;
+        };
         for (size_t k = 0; k < couplings->size(); ++k) {
             const NodeCoupling& c = (*couplings)[k];
-            std::ostringstream msg;
-            if (c.node < 0 || c.node >= nodeCount())
-                msg << "node " << c.node << " out of range [0, " << nodeCount() - 1 << "]";
-            else if (c.other && (c.otherNodes[0] < 0 || c.otherNodes[1] < 0 || c.otherNodes[2] < 0 ||
-                                 c.otherNodes[0] >= c.other->nodeCount() || c.otherNodes[1] >= c.other->nodeCount() ||
-                                 c.otherNodes[2] >= c.other->nodeCount()))
-                msg << "a node of the other rod is out of range";
-            else if (c.body < -1 || c.body >= static_cast<int>(nBodies))
-                msg << "body " << c.body << " out of range [-1, " << static_cast<int>(nBodies) - 1 << "]";
-            else if (!std::isfinite(c.hardness) || !(c.hardness > 0) || !std::isfinite(c.damping) || c.damping < 0 ||
-                     !std::isfinite(c.friction) || c.friction < 0 || !std::isfinite(c.radius) || c.radius < 0)
-                msg << "hardness must be > 0 and damping, friction and radius >= 0, all finite";
-            else if (!cga::isFinite(c.point) || !cga::isFinite(c.velocity) || !cga::isFinite(c.anchor) ||
-                     (c.kind == NodeCoupling::Kind::Contact && std::abs(cga::norm(c.normal) - 1.0) > 1e-6))
-                msg << "point, velocity and anchor must be finite and a contact's normal of unit length";
-            if (!msg.str().empty())
-                throw std::invalid_argument("Rod::setCouplings: coupling " + std::to_string(k) + ": " + msg.str());
+            if (const char* why = problem(c)) {
+                std::ostringstream msg;
+                msg << "Rod::setCouplings: coupling " << k << " (node " << c.node << ", body " << c.body << "): " << why;
+                throw std::invalid_argument(msg.str());
+            }
         }
     }
     m_couplingBodies = couplings ? bodies : nullptr;

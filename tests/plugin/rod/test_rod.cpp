@@ -367,5 +367,37 @@ TEST(Rod, RejectsBadInputNamingIt) {
     for (int i = 0; i < rod.nodeCount(); ++i) EXPECT_TRUE(cga::isFinite(rod.position(i)));
 }
 
+TEST(Couplings, BadCouplingsAreRejectedNamingThem) {
+    Rod rod(smallCantilever(Integrator::VerletIC));
+    std::vector<CouplingBody> bodies(1);
+    auto message = [&](const NodeCoupling& c) {
+        std::vector<NodeCoupling> couplings{c};
+        try {
+            rod.setCouplings(&bodies, &couplings);
+        } catch (const std::invalid_argument& e) {
+            return std::string(e.what());
+        }
+        return std::string("(accepted)");
+    };
+    NodeCoupling good;
+    good.node = 0;
+    good.normal = {0, 0, 1};
+    good.hardness = 1e3;
+    EXPECT_EQ(message(good), "(accepted)");
+    NodeCoupling c = good;
+    c.node = 100000;
+    EXPECT_EQ(message(c), "Rod::setCouplings: coupling 0 (node 100000, body -1): node out of range");
+    c = good;
+    c.body = 1;
+    EXPECT_EQ(message(c), "Rod::setCouplings: coupling 0 (node 0, body 1): body index out of range");
+    c = good;
+    c.hardness = 0;
+    EXPECT_NE(message(c).find("hardness must be > 0"), std::string::npos);
+    c = good;
+    c.normal = {0, 0, 2};
+    EXPECT_NE(message(c).find("normal of unit length"), std::string::npos);
+    rod.setCouplings(nullptr, nullptr);
+}
+
 }  // namespace
 }  // namespace cgarods::test
