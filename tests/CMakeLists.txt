@@ -1,5 +1,6 @@
 # cgarods tests. Labels: cga (algebra unit tests), plugin (Bullet plugin), fem and warping (the
-# rod), bullet (rods in Bullet worlds), build (packaging:
+# rod), bullet (rods in Bullet worlds), fcl, render (rendering, scenes, the command), parallel
+# (rods on many threads), stress (numerical stability, short), build (packaging:
 # installed-package consumer, precision ABI guard).
 enable_testing()
 
@@ -143,6 +144,19 @@ if(TARGET cgarods_scene)
             set_tests_properties(demo_${_name} PROPERTIES DISABLED TRUE)  # needs the FCL back-end
         endif()
     endforeach()
+endif()
+
+# ---- parallel_tests: tests/parallel/*.cpp (label parallel): rods on many threads ------------
+
+if(TARGET cgarods_scene)
+    cgarods_test_suite(parallel_tests parallel cgarods_scene parallel)
+    target_compile_definitions(parallel_tests PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
+endif()
+
+# ---- stress_tests: tests/stress/*.cpp (label stress): the stress suite's short variant ------
+
+if(TARGET cgarods_stress_cases)
+    cgarods_test_suite(stress_tests stress cgarods_stress_cases stress)
 endif()
 
 # ---- Packaging tests (label build) ------------------------------------------------------------

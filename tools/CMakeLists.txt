@@ -11,10 +11,6 @@ target_link_libraries(rod_bench PRIVATE cgarods::rod)
 cgarods_set_warnings(rod_bench)
 cgarods_set_sanitizers(rod_bench)
 
-add_executable(bullet_bench bench/bullet_bench.cpp)
-target_link_libraries(bullet_bench PRIVATE cgarods::plugin benchmark::benchmark)
-cgarods_set_warnings(bullet_bench)
-cgarods_set_sanitizers(bullet_bench)
 
 # The cgarods command and the scene reader it runs (a library for the tests too; not installed).
 find_package(nlohmann_json 3 REQUIRED CONFIG)
@@ -38,3 +34,11 @@ endif()
 target_compile_definitions(cgarods PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
 cgarods_set_warnings(cgarods)
 cgarods_set_sanitizers(cgarods)
+
+# Rods in Bullet worlds: coupling cost, skipping, threads (it runs the shared scene rod_field).
+add_executable(bullet_bench bench/bullet_bench.cpp)
+target_link_libraries(bullet_bench PRIVATE cgarods_scene benchmark::benchmark)
+target_compile_definitions(bullet_bench PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
+cgarods_set_warnings(bullet_bench)
+cgarods_set_sanitizers(bullet_bench)
+

@@ -9,7 +9,7 @@ packages=(
     build-essential cmake ninja-build pkg-config python3
     libbullet-dev libeigen3-dev libfcl-dev
     libopencv-dev libegl-dev libgles-dev libgl-dev libegl1-mesa-dev libgl1-mesa-dri libegl-mesa0
-    libgtest-dev libgmock-dev libbenchmark-dev
+    libtbb-dev libgtest-dev libgmock-dev libbenchmark-dev
     nlohmann-json3-dev libcli11-dev libtinyobjloader-dev tetgen
 )
 

@@ -13,6 +13,10 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include "convert.h"
 
 namespace cgarods {
@@ -154,6 +158,7 @@ SurfacePoint closestOnTriangle(const Rod& rod, const SurfaceTriangle& tri, const
 
 // Fastest point of a rigid body (linear speed plus spin times its bounding radius), m/s.
 double bodySpeed(const btCollisionObject* object) {
+    if (isFixed(object)) return 0;  // cheap, and most objects of a big scene are
     const btRigidBody* body = btRigidBody::upcast(object);
     if (!body || !body->isActive()) return 0;
     btVector3 centre;
@@ -182,6 +187,12 @@ struct RodSystem::CreateFunc : btCollisionAlgorithmCreateFunc {
         void* memory = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(RodCollisionAlgorithm));
         return new (memory) RodCollisionAlgorithm(ci, system);
     }
+};
+
+// The threads that step groups of rods.
+struct RodSystem::Pool {
+    explicit Pool(int threads) : arena(threads) {}
+    tbb::task_arena arena;
 };
 
 RodSystem::RodSystem(btCollisionWorld* world) : m_world(world) {
@@ -243,6 +254,15 @@ void RodSystem::removeObstacles(RodObstacles* obstacles) {
     m_obstacles.erase(std::remove(m_obstacles.begin(), m_obstacles.end(), obstacles), m_obstacles.end());
 }
 
+void RodSystem::setThreads(int threads) {
+    if (threads < 0) throw std::invalid_argument("RodSystem::setThreads: threads must be >= 0 (0: one per hardware thread)");
+    if (threads == 0) threads = tbb::info::default_concurrency();
+    if (threads == this->threads()) return;
+    m_pool = threads > 1 ? std::make_unique<Pool>(threads) : nullptr;
+}
+
+int RodSystem::threads() const { return m_pool ? m_pool->arena.max_concurrency() : 1; }
+
 void RodSystem::setMaxRodSteps(int steps) {
     if (steps < 1) throw std::invalid_argument("RodSystem::setMaxRodSteps: steps must be >= 1");
     m_maxRodSteps = steps;
@@ -256,6 +276,7 @@ double RodSystem::lookahead(const RodBody& rod, const btCollisionObject* other, 
 }
 
 void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info) {
+    BT_PROFILE("cgarods: rod collision");
     const btCollisionObject* object = other->getCollisionObject();
     const double ahead = lookahead(rod, object, info.m_timeStep);
     const double r = rod.contactRadius();
@@ -305,6 +326,7 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
 // there, moving with it; each rod takes the force on its own nodes (equal and opposite to the
 // other's to first order: rod-rod contact is not exactly momentum-conserving).
 void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info) {
+    BT_PROFILE("cgarods: rod-rod collision");
     const double ahead = lookahead(a, &b, info.m_timeStep);
     const bool self = &a == &b;
     const double exclusion2 = a.selfContactExclusion() * a.selfContactExclusion();
@@ -381,6 +403,7 @@ void RodSystem::selfCollide(RodBody& rod, btScalar dt) {
 }
 
 void RodSystem::refit(btScalar dt) {
+    BT_PROFILE("cgarods: refit");
     m_maxRigidSpeed = 0;
     const btCollisionObjectArray& objects = m_world->getCollisionObjectArray();
     for (int k = 0; k < objects.size(); ++k) m_maxRigidSpeed = std::max(m_maxRigidSpeed, bodySpeed(objects[k]));
@@ -390,8 +413,65 @@ void RodSystem::refit(btScalar dt) {
         if (rod->isActive()) rod->refit(double(dt), std::max(m_maxRigidSpeed, fastestRod));
 }
 
+// Groups of awake rods that share nothing: rods that touch or are attached to the same rigid
+// body, or touch each other, are in one group (union-find). Each group takes as many rod steps
+// as its least stable rod needs, all its rods in lockstep so that the bodies they share see
+// every rod's impulses at every step; groups are independent of each other.
+void RodSystem::groupRods() {
+    const double dt = m_substep;
+    std::vector<int> parent(m_rods.size() + m_bodies.size(), -1);  // rods, then bodies
+    for (size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
+    auto find = [&](int i) {
+        while (parent[static_cast<size_t>(i)] != i) i = parent[static_cast<size_t>(i)] = parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
+        return i;
+    };
+    auto unite = [&](int a, int b) {
+        a = find(a);
+        b = find(b);
+        if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
+    };
+    std::unordered_map<const Rod*, int> rodIndex;
+    for (size_t k = 0; k < m_rods.size(); ++k) rodIndex.emplace(&m_rods[k]->rod(), static_cast<int>(k));
+    const std::vector<char>& isAwake = m_awake;
+    const int firstBody = static_cast<int>(m_rods.size());
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        if (!isAwake[k]) continue;
+        for (const NodeCoupling& c : m_couplings[k]) {
+            if (c.body >= 0) unite(static_cast<int>(k), firstBody + c.body);
+            if (c.other) {
+                auto other = rodIndex.find(c.other);
+                if (other != rodIndex.end() && isAwake[static_cast<size_t>(other->second)])
+                    unite(static_cast<int>(k), other->second);
+            }
+        }
+    }
+    m_groups.clear();
+    std::vector<int> groupOf(parent.size(), -1);
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        if (!isAwake[k]) continue;
+        const int root = find(static_cast<int>(k));
+        if (groupOf[static_cast<size_t>(root)] < 0) {
+            groupOf[static_cast<size_t>(root)] = static_cast<int>(m_groups.size());
+            m_groups.emplace_back();
+        }
+        RodGroup& group = m_groups[static_cast<size_t>(groupOf[static_cast<size_t>(root)])];
+        group.rods.push_back(k);
+        // Contact counts only when the rod has couplings this substep (an implicit rod alone
+        // takes one step).
+        const double stable = 0.9 * m_rods[k]->rod().maxStableTimeStep(!m_couplings[k].empty());
+        if (stable < dt)
+            group.steps = std::max(group.steps, static_cast<int>(std::min<double>(m_maxRodSteps, std::ceil(dt / stable))));
+    }
+    for (size_t b = 0; b < m_bodies.size(); ++b) {
+        const int g = groupOf[static_cast<size_t>(find(firstBody + static_cast<int>(b)))];
+        if (g >= 0) m_groups[static_cast<size_t>(g)].bodies.push_back(static_cast<int>(b));
+    }
+    for (RodGroup& group : m_groups) group.stepSize = dt / group.steps;
+}
+
 void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
     const double dt = double(dtScalar);
+    m_substep = dt;
     m_errors.clear();
     m_bodies.clear();
     m_bodyObjects.clear();
@@ -417,188 +497,209 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
     };
 
     // Obstacles outside Bullet add their contacts (and may wake rods).
-    for (RodObstacles* o : m_obstacles) {
-        o->beginSubstep(dt);
-        for (RodBody* rod : m_rods)
-            if (!rod->rod().failed()) o->collide(*rod, dt);
+    if (!m_obstacles.empty()) {
+        BT_PROFILE("cgarods: obstacles");
+        for (RodObstacles* o : m_obstacles) {
+            o->beginSubstep(dt);
+            for (RodBody* rod : m_rods)
+                if (!rod->rod().failed()) o->collide(*rod, dt);
+        }
     }
 
     // Couplings of every awake rod: contacts found by collision detection, then attachments.
-    std::vector<RodBody*> awake;
-    for (size_t k = 0; k < m_rods.size(); ++k) {
-        RodBody& rod = *m_rods[k];
-        std::vector<NodeCoupling>& couplings = m_couplings[k];
-        std::vector<int>& sources = m_sources[k];
-        couplings.clear();
-        sources.clear();
-        if (!rod.isActive() || rod.rod().failed()) {
-            rod.pendingContacts().clear();
-            if (!rod.isActive() && rod.maxNodeSpeed() > 0) {  // fell asleep: at rest
-                rod.rod().setVelocity(cga::Vec3{0, 0, 0});
-                rod.refit();
-            }
-            continue;
-        }
-        if (rod.selfCollision()) selfCollide(rod, dtScalar);
-        Rod& r = rod.rod();
-        const ContactSettings& contact = r.contact();
-        const auto& pendingContacts = rod.pendingContacts();
-        for (size_t source = 0; source < pendingContacts.size(); ++source) {
-            const RodBody::PendingContact& p = pendingContacts[source];
-            NodeCoupling c;
-            c.node = p.node;
-            c.radius = rod.contactRadius();
-            c.hardness = contact.hardness;
-            c.damping = criticalDamping(rod, p.node, c.hardness, rod.contactDampingRatio());
-            c.friction = p.object ? combinedFriction(&rod, p.object) : 0.0;
-            if (p.otherRod && p.otherNode < 0) {  // against the other rod's surface triangle, moving with it
-                const Rod& other = p.otherRod->rod();
-                const SurfaceTriangle& tri = p.otherRod->sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
-                const SurfacePoint sp = closestOnTriangle(other, tri, r.position(p.node));
-                c.normal = sp.normal;
-                c.point = sp.point;
-                c.other = &other;
-                c.otherNodes = tri;
-                c.otherWeights = sp.weights;
-            } else if (p.otherRod) {
-                // The reaction of the other rod's node on this rod's triangle, shared by its
-                // corners by their barycentric weights: the plane through the other node's
-                // contact sphere, moving with that node.
-                const Rod& other = p.otherRod->rod();
-                const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
-                const cga::Vec3 xo = other.position(p.otherNode);
-                const SurfacePoint sp = closestOnTriangle(r, tri, xo);
-                const int corner = tri[0] == p.node ? 0 : tri[1] == p.node ? 1 : 2;
-                const double w = sp.weights[static_cast<size_t>(corner)];
-                if (!(w > 1e-3)) continue;
-                c.normal = -1.0 * sp.normal;
-                c.point = xo - p.otherRod->contactRadius() * sp.normal;
-                c.other = &other;
-                c.otherNodes = {p.otherNode, p.otherNode, p.otherNode};
-                c.otherWeights = {1, 0, 0};
-                c.otherOffset = p.otherRod->contactRadius();
-                c.radius = 0;
-                c.hardness = p.otherRod->rod().contact().hardness * w;
-                c.damping = criticalDamping(*p.otherRod, p.otherNode, contact.hardness, rod.contactDampingRatio()) * w;
-            } else if (p.obstacle) {  // outside Bullet: world point and normal, moving with the obstacle
-                c.point = toVec3(p.localPoint);
-                c.normal = toVec3(p.localNormal);
-                c.velocity = toVec3(p.velocity);
-                c.friction = std::clamp(double(rod.getFriction()) * p.friction, 0.0, 10.0);
-                auto anchor = rod.anchors().find({p.obstacle, p.node});
-                if (anchor != rod.anchors().end()) {
-                    c.anchor = toVec3(anchor->second);
-                    c.anchored = true;
+    m_awake.assign(m_rods.size(), 0);
+    {
+        BT_PROFILE("cgarods: couplings");
+        for (size_t k = 0; k < m_rods.size(); ++k) {
+            RodBody& rod = *m_rods[k];
+            std::vector<NodeCoupling>& couplings = m_couplings[k];
+            std::vector<int>& sources = m_sources[k];
+            couplings.clear();
+            sources.clear();
+            if (!rod.isActive() || rod.rod().failed()) {
+                rod.pendingContacts().clear();
+                if (!rod.isActive() && rod.maxNodeSpeed() > 0) {  // fell asleep: at rest
+                    rod.rod().setVelocity(cga::Vec3{0, 0, 0});
+                    rod.refit();
                 }
-            } else {
-                const btTransform& T = p.object->getWorldTransform();
-                c.point = toVec3(T * p.localPoint);
-                c.normal = toVec3((T.getBasis() * p.localNormal).normalized());
-                c.body = bodyOf(p.object);
-                auto anchor = rod.anchors().find({p.object, p.node});
-                if (anchor != rod.anchors().end()) {
-                    c.anchor = toVec3(T * anchor->second);
-                    c.anchored = true;
-                }
+                continue;
             }
-            couplings.push_back(c);
-            sources.push_back(static_cast<int>(source));
-        }
-        for (const RodAttachment& a : rod.attachments()) {
-            const btTransform T = a.body ? a.body->getCenterOfMassTransform() : btTransform::getIdentity();
-            const int body = a.body ? bodyOf(a.body) : -1;
-            for (size_t n = 0; n < a.nodes.size(); ++n) {
+            if (rod.selfCollision()) selfCollide(rod, dtScalar);
+            Rod& r = rod.rod();
+            const ContactSettings& contact = r.contact();
+            const auto& pendingContacts = rod.pendingContacts();
+            for (size_t source = 0; source < pendingContacts.size(); ++source) {
+                const RodBody::PendingContact& p = pendingContacts[source];
                 NodeCoupling c;
-                c.kind = NodeCoupling::Kind::Attachment;
-                c.node = a.nodes[n];
-                c.body = body;
-                c.point = toVec3(T * a.localPoints[n]);
-                c.hardness = a.stiffness;
-                c.damping = a.damping >= 0 ? a.damping : criticalDamping(rod, c.node, c.hardness, 1.0);
+                c.node = p.node;
+                c.radius = rod.contactRadius();
+                c.hardness = contact.hardness;
+                c.damping = criticalDamping(rod, p.node, c.hardness, rod.contactDampingRatio());
+                c.friction = p.object ? combinedFriction(&rod, p.object) : 0.0;
+                if (p.otherRod && p.otherNode < 0) {  // against the other rod's surface triangle, moving with it
+                    const Rod& other = p.otherRod->rod();
+                    const SurfaceTriangle& tri = p.otherRod->sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
+                    const SurfacePoint sp = closestOnTriangle(other, tri, r.position(p.node));
+                    c.normal = sp.normal;
+                    c.point = sp.point;
+                    c.other = &other;
+                    c.otherNodes = tri;
+                    c.otherWeights = sp.weights;
+                } else if (p.otherRod) {
+                    // The reaction of the other rod's node on this rod's triangle, shared by its
+                    // corners by their barycentric weights: the plane through the other node's
+                    // contact sphere, moving with that node.
+                    const Rod& other = p.otherRod->rod();
+                    const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
+                    const cga::Vec3 xo = other.position(p.otherNode);
+                    const SurfacePoint sp = closestOnTriangle(r, tri, xo);
+                    const int corner = tri[0] == p.node ? 0 : tri[1] == p.node ? 1 : 2;
+                    const double w = sp.weights[static_cast<size_t>(corner)];
+                    if (!(w > 1e-3)) continue;
+                    c.normal = -1.0 * sp.normal;
+                    c.point = xo - p.otherRod->contactRadius() * sp.normal;
+                    c.other = &other;
+                    c.otherNodes = {p.otherNode, p.otherNode, p.otherNode};
+                    c.otherWeights = {1, 0, 0};
+                    c.otherOffset = p.otherRod->contactRadius();
+                    c.radius = 0;
+                    c.hardness = p.otherRod->rod().contact().hardness * w;
+                    c.damping = criticalDamping(*p.otherRod, p.otherNode, contact.hardness, rod.contactDampingRatio()) * w;
+                } else if (p.obstacle) {  // outside Bullet: world point and normal, moving with the obstacle
+                    c.point = toVec3(p.localPoint);
+                    c.normal = toVec3(p.localNormal);
+                    c.velocity = toVec3(p.velocity);
+                    c.friction = std::clamp(double(rod.getFriction()) * p.friction, 0.0, 10.0);
+                    auto anchor = rod.anchors().find({p.obstacle, p.node});
+                    if (anchor != rod.anchors().end()) {
+                        c.anchor = toVec3(anchor->second);
+                        c.anchored = true;
+                    }
+                } else {
+                    const btTransform& T = p.object->getWorldTransform();
+                    c.point = toVec3(T * p.localPoint);
+                    c.normal = toVec3((T.getBasis() * p.localNormal).normalized());
+                    c.body = bodyOf(p.object);
+                    auto anchor = rod.anchors().find({p.object, p.node});
+                    if (anchor != rod.anchors().end()) {
+                        c.anchor = toVec3(T * anchor->second);
+                        c.anchored = true;
+                    }
+                }
                 couplings.push_back(c);
+                sources.push_back(static_cast<int>(source));
             }
+            for (const RodAttachment& a : rod.attachments()) {
+                const btTransform T = a.body ? a.body->getCenterOfMassTransform() : btTransform::getIdentity();
+                const int body = a.body ? bodyOf(a.body) : -1;
+                for (size_t n = 0; n < a.nodes.size(); ++n) {
+                    NodeCoupling c;
+                    c.kind = NodeCoupling::Kind::Attachment;
+                    c.node = a.nodes[n];
+                    c.body = body;
+                    c.point = toVec3(T * a.localPoints[n]);
+                    c.hardness = a.stiffness;
+                    c.damping = a.damping >= 0 ? a.damping : criticalDamping(rod, c.node, c.hardness, 1.0);
+                    couplings.push_back(c);
+                }
+            }
+            m_awake[k] = 1;
         }
-        awake.push_back(&rod);
     }
     m_lastRodSteps = 0;
-    if (awake.empty()) return;
-    for (size_t k = 0; k < m_rods.size(); ++k) {
-        RodBody& rod = *m_rods[k];
-        if (std::find(awake.begin(), awake.end(), &rod) == awake.end()) continue;
-        const cga::Vec3 g = toVec3(gravity);
-        const cga::Vec3& was = rod.rod().gravity();
-        if (g.x != was.x || g.y != was.y || g.z != was.z) rod.rod().setGravity(g);
-        rod.rod().setCouplings(&m_bodies, &m_couplings[k]);
-    }
-
-    // Rod steps: as many as the least stable rod needs, all rods in lockstep so that the bodies
-    // they share see every rod's impulses at every step.
-    int steps = 1;
-    for (size_t k = 0; k < m_rods.size(); ++k) {
-        RodBody* rod = m_rods[k];
-        if (std::find(awake.begin(), awake.end(), rod) == awake.end()) continue;
-        // Contact counts only when the rod has couplings this substep (an implicit rod alone
-        // takes one step).
-        const double stable = 0.9 * rod->rod().maxStableTimeStep(!m_couplings[k].empty());
-        if (stable < dt) steps = std::max(steps, static_cast<int>(std::min<double>(m_maxRodSteps, std::ceil(dt / stable))));
-    }
-    m_lastRodSteps = steps;
-    const double h = dt / steps;
-    for (int s = 0; s < steps; ++s) {
-        for (RodBody* rod : awake) {
-            if (rod->rod().failed()) continue;
-            const StepReport report = rod->rod().step(h);
-            if (!report.ok) m_errors.push_back(report.message);
+    if (std::find(m_awake.begin(), m_awake.end(), 1) == m_awake.end()) return;
+    {
+        BT_PROFILE("cgarods: rod steps");
+        for (size_t k = 0; k < m_rods.size(); ++k) {
+            RodBody& rod = *m_rods[k];
+            if (!m_awake[k]) continue;
+            const cga::Vec3 g = toVec3(gravity);
+            const cga::Vec3& was = rod.rod().gravity();
+            if (g.x != was.x || g.y != was.y || g.z != was.z) rod.rod().setGravity(g);
+            rod.rod().setCouplings(&m_bodies, &m_couplings[k]);
         }
-        Rod::advanceCouplingBodies(m_bodies, h);
-    }
-
-    // The rods' impulses on the rigid bodies, before Bullet's solve.
-    for (size_t b = 0; b < m_bodies.size(); ++b) {
-        const CouplingBody& cb = m_bodies[b];
-        btRigidBody* body = m_bodyObjects[b];
-        const btVector3 J = toBt(cb.impulse), L = toBt(cb.angularImpulse);
-        if (J.isZero() && L.isZero()) continue;
-        if (!cga::isFinite(cb.impulse) || !cga::isFinite(cb.angularImpulse)) {  // never into Bullet
-            m_errors.push_back("a rod's impulse on a rigid body was not finite; it was dropped");
-            continue;
-        }
-        body->applyCentralImpulse(J);
-        body->applyTorqueImpulse(L);
-        if (!body->isStaticOrKinematicObject()) body->activate();
-    }
-
-    // Contacts for the app, friction anchors for the next substep (in each object's frame).
-    for (size_t k = 0; k < m_rods.size(); ++k) {
-        RodBody& rod = *m_rods[k];
-        if (std::find(awake.begin(), awake.end(), &rod) == awake.end()) continue;
-        std::vector<RodContact>& contacts = rod.contactsForUpdate();
-        contacts.clear();
-        auto& anchors = rod.anchors();
-        anchors.clear();
-        auto& planes = rod.contactPlanes();
-        planes.clear();
-        const auto& pending = rod.pendingContacts();
-        for (size_t n = 0; n < m_sources[k].size(); ++n) {  // the contacts come first, then attachments
-            const NodeCoupling& c = m_couplings[k][n];
-            const RodBody::PendingContact& src = pending[static_cast<size_t>(m_sources[k][n])];
-            if (c.penetration > 0)
-                contacts.push_back(
-                    {src.object, src.obstacle, c.node, toBt(c.point), toBt(c.normal), c.penetration, toBt(c.impulse)});
-            if (src.obstacle) {  // world anchors, moved with the obstacle to the next substep
-                if (c.anchored) anchors[{src.obstacle, c.node}] = toBt(c.anchor + dt * c.velocity);
-                if (src.mainPlane) planes[{src.obstacle, c.node}] = src.obstaclePlane;
-            } else if (!src.otherRod) {
-                if (c.anchored) anchors[{src.object, c.node}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
-                if (src.mainPlane) planes[{src.object, c.node}] = {src.localPoint, src.localNormal};
+        groupRods();
+        // Each group steps on one thread, its rods in the order they were added: the result does
+        // not depend on how many threads there are, nor on which group runs where.
+        auto stepGroup = [&](size_t g) {
+            RodGroup& group = m_groups[g];
+            group.errors.clear();
+            for (int s = 0; s < group.steps; ++s) {
+                for (size_t k : group.rods) {
+                    Rod& rod = m_rods[k]->rod();
+                    if (rod.failed()) continue;
+                    const StepReport report = rod.step(group.stepSize);
+                    if (!report.ok) group.errors.push_back(report.message);
+                }
+                for (int b : group.bodies) Rod::advanceCouplingBody(m_bodies[static_cast<size_t>(b)], group.stepSize);
             }
+        };
+        if (m_pool && m_groups.size() > 1)
+            m_pool->arena.execute([&] {
+                tbb::parallel_for(tbb::blocked_range<size_t>(0, m_groups.size(), 1),
+                                  [&](const tbb::blocked_range<size_t>& r) {
+                                      for (size_t g = r.begin(); g != r.end(); ++g) stepGroup(g);
+                                  });
+            });
+        else
+            for (size_t g = 0; g < m_groups.size(); ++g) stepGroup(g);
+        for (const RodGroup& group : m_groups) {
+            m_lastRodSteps = std::max(m_lastRodSteps, group.steps);
+            m_errors.insert(m_errors.end(), group.errors.begin(), group.errors.end());
         }
-        rod.pendingContacts().clear();
-        rod.rod().setCouplings(nullptr, nullptr);
+    }
+
+    {
+        BT_PROFILE("cgarods: impulses and contacts");
+        // The rods' impulses on the rigid bodies, before Bullet's solve.
+        for (size_t b = 0; b < m_bodies.size(); ++b) {
+            const CouplingBody& cb = m_bodies[b];
+            btRigidBody* body = m_bodyObjects[b];
+            const btVector3 J = toBt(cb.impulse), L = toBt(cb.angularImpulse);
+            if (J.isZero() && L.isZero()) continue;
+            if (!cga::isFinite(cb.impulse) || !cga::isFinite(cb.angularImpulse)) {  // never into Bullet
+                m_errors.push_back("a rod's impulse on a rigid body was not finite; it was dropped");
+                continue;
+            }
+            body->applyCentralImpulse(J);
+            body->applyTorqueImpulse(L);
+            if (!body->isStaticOrKinematicObject()) body->activate();
+        }
+
+        // Contacts for the app, friction anchors for the next substep (in each object's frame).
+        for (size_t k = 0; k < m_rods.size(); ++k) {
+            RodBody& rod = *m_rods[k];
+            if (!m_awake[k]) continue;
+            std::vector<RodContact>& contacts = rod.contactsForUpdate();
+            contacts.clear();
+            auto& anchors = rod.anchors();
+            anchors.clear();
+            auto& planes = rod.contactPlanes();
+            planes.clear();
+            const auto& pending = rod.pendingContacts();
+            for (size_t n = 0; n < m_sources[k].size(); ++n) {  // the contacts come first, then attachments
+                const NodeCoupling& c = m_couplings[k][n];
+                const RodBody::PendingContact& src = pending[static_cast<size_t>(m_sources[k][n])];
+                if (c.penetration > 0)
+                    contacts.push_back(
+                        {src.object, src.obstacle, c.node, toBt(c.point), toBt(c.normal), c.penetration, toBt(c.impulse)});
+                if (src.obstacle) {  // world anchors, moved with the obstacle to the next substep
+                    if (c.anchored) anchors[{src.obstacle, c.node}] = toBt(c.anchor + dt * c.velocity);
+                    if (src.mainPlane) planes[{src.obstacle, c.node}] = src.obstaclePlane;
+                } else if (!src.otherRod) {
+                    if (c.anchored) anchors[{src.object, c.node}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
+                    if (src.mainPlane) planes[{src.object, c.node}] = {src.localPoint, src.localNormal};
+                }
+            }
+            rod.pendingContacts().clear();
+            rod.rod().setCouplings(nullptr, nullptr);
+        }
+
     }
 }
 
 void RodSystem::updateActivation(btScalar dt) {
+    BT_PROFILE("cgarods: activation");
     for (RodBody* rod : m_rods) {
         const int state = rod->getActivationState();
         if (state == ISLAND_SLEEPING || state == DISABLE_DEACTIVATION || state == DISABLE_SIMULATION) continue;

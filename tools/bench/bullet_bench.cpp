@@ -23,6 +23,7 @@
 #include <string>
 
 #include "cgarods/rod_world.h"
+#include "scene.h"
 
 namespace {
 
@@ -147,6 +148,20 @@ void BM_Skip(benchmark::State& state) {
 }
 BENCHMARK(BM_Skip)->Arg(0)->Arg(1000)->Arg(2);
 
+// Many rods in parallel: one frame of the shared scene rod_field (16 rods, 14 independent groups
+// of them; the demo `cgarods run rod_field` and the determinism test run it too) on 1 thread
+// (the baseline) and on as many as the range says.
+void BM_ParallelRodField(benchmark::State& state) {
+    auto scene = cgarods::scene::Scene::load(std::string(CGAROD_DEMO_DIR) + "/rod_field.json");
+    scene->world().rodSystem().setThreads(static_cast<int>(state.range(0)));
+    for (int f = 0; f < 4; ++f) scene->advance();  // the balls land
+    for (auto _ : state) scene->advance();
+    state.counters["threads"] = scene->world().rodSystem().threads();
+    state.counters["groups"] = scene->world().rodSystem().lastGroups();
+    if (!scene->rodError().empty()) state.SkipWithError(scene->rodError().c_str());
+}
+BENCHMARK(BM_ParallelRodField)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(2.0)->UseRealTime();
+
 // Prints the table of time per substep and the ratio to the baseline after the usual output.
 class Reporter : public benchmark::ConsoleReporter {
 public:
@@ -155,6 +170,10 @@ public:
         for (const Run& r : runs) {
             if (r.run_type == Run::RT_Aggregate && r.aggregate_name != "median") continue;
             const std::string name = r.benchmark_name();
+            if (name.find("Parallel") != std::string::npos) {
+                m_ns[name.find("/1") != std::string::npos ? "threads1" : "threads2"] = r.GetAdjustedRealTime();
+                continue;
+            }
             if (name.find("Skip") != std::string::npos) {
                 m_ns[name.find("/1000") != std::string::npos ? "skip1000" : name.find("/2") != std::string::npos ? "asleep" : "skip0"] =
                     r.GetAdjustedRealTime();
@@ -169,13 +188,20 @@ public:
     }
     void Finalize() override {
         ConsoleReporter::Finalize();
-        const double base = m_ns["core"];
-        std::printf("\n| rod resting on | us per 1/240 s substep | ratio |\n|---|---|---|\n");
-        std::printf("| a CGA plane, the rod core alone (baseline) | %.1f | 1.00 |\n", base / 1e3);
-        const char* names[] = {"a btStaticPlaneShape", "a btBoxShape", "a btBvhTriangleMeshShape"};
-        int k = 0;
-        for (const char* key : {"plane", "box", "trimesh"})
-            std::printf("| %s, in a RodDynamicsWorld | %.1f | %.2f |\n", names[k++], m_ns[key] / 1e3, m_ns[key] / base);
+        if (m_ns.count("threads1")) {
+            std::printf("\n| rod_field, one 1/60 s frame | ms | speed-up |\n|---|---|---|\n");
+            std::printf("| 1 thread (baseline) | %.1f | 1.00 |\n", m_ns["threads1"]);
+            std::printf("| 2 threads | %.1f | %.2f |\n", m_ns["threads2"], m_ns["threads1"] / m_ns["threads2"]);
+        }
+        if (m_ns.count("core")) {
+            const double base = m_ns["core"];
+            std::printf("\n| rod resting on | us per 1/240 s substep | ratio |\n|---|---|---|\n");
+            std::printf("| a CGA plane, the rod core alone (baseline) | %.1f | 1.00 |\n", base / 1e3);
+            const char* names[] = {"a btStaticPlaneShape", "a btBoxShape", "a btBvhTriangleMeshShape"};
+            int k = 0;
+            for (const char* key : {"plane", "box", "trimesh"})
+                std::printf("| %s, in a RodDynamicsWorld | %.1f | %.2f |\n", names[k++], m_ns[key] / 1e3, m_ns[key] / base);
+        }
         if (m_ns.count("skip0")) {
             const double awake = m_ns["skip0"];
             std::printf("\n| rod at rest on a btStaticPlaneShape | us per substep | ratio |\n|---|---|---|\n");

@@ -2,7 +2,7 @@
 // describe it, list the bundled demos.
 //
 //   cgarods run SCENE [--seconds S] [--stats out.csv] [--record out.mp4] [--png-every N]
-//                     [--width W --height H] [--fps F]
+//                     [--width W --height H] [--fps F] [--threads N] [--profile]
 //   cgarods info SCENE
 //   cgarods list
 //
@@ -17,6 +17,7 @@
 #include <fstream>
 #include <string>
 
+#include "cgarods/profile.h"
 #include "scene.h"
 #ifdef CGAROD_CLI_WITH_VIDEO
 #include "cgarods/render.h"
@@ -83,6 +84,8 @@ struct RunOptions {
     std::string stats, record;
     int pngEvery = 0, width = 0, height = 0;
     double fps = 0;
+    int threads = 1;
+    bool profile = false;
 };
 
 // Frames for a video and PNG stills, at the video's rate whatever the physics step.
@@ -147,6 +150,7 @@ private:
 
 int run(const std::string& file, const RunOptions& o) {
     const auto scene = Scene::load(scenePath(file));
+    scene->world().rodSystem().setThreads(o.threads);
     // Recording: the command line's, else the scene's; no renderer (no EGL context) otherwise.
     const std::string record = !o.record.empty() ? o.record : scene->recording().file;
     std::unique_ptr<Capture> capture;
@@ -177,16 +181,25 @@ int run(const std::string& file, const RunOptions& o) {
         stats << "time,kinetic_energy,elastic_energy,max_penetration,rod_steps\n";
     }
     const int frames = static_cast<int>(std::lround(seconds / scene->step()));
+    // Time per stage: Bullet's and cgarods' profile zones, and the command's own below.
+    std::unique_ptr<cgarods::StageProfiler> profiler;
+    if (o.profile) profiler = std::make_unique<cgarods::StageProfiler>();
     const bool terminal = isatty(fileno(stdout));
     const auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     double maxPenetration = 0;
     int lastReport = -1;
-    if (capture) capture->frame(*scene);  // the first frame, at t = 0
+    auto captureFrame = [&] {
+        if (!capture) return;
+        cgarods::StageProfiler::Zone zone("cgarods run: render and record");
+        capture->frame(*scene);
+    };
+    captureFrame();  // the first frame, at t = 0
     for (int f = 1; f <= frames; ++f) {
         scene->advance();
-        if (capture) capture->frame(*scene);
+        captureFrame();
         maxPenetration = std::max(maxPenetration, scene->maxPenetration());
+        cgarods::StageProfiler::Zone zone("cgarods run: statistics and progress");
         if (stats)
             stats << scene->time() << ',' << scene->kineticEnergy() << ',' << scene->elasticEnergy() << ','
                   << scene->maxPenetration() << ',' << scene->world().rodSystem().lastRodSteps() << '\n';
@@ -212,6 +225,12 @@ int run(const std::string& file, const RunOptions& o) {
     std::printf("energy: kinetic %.6g J, elastic %.6g J; deepest rod contact %.3g mm\n", scene->kineticEnergy(),
                 scene->elasticEnergy(), 1e3 * maxPenetration);
     if (capture) std::printf("%s\n", capture->summary().c_str());
+    if (profiler) {
+        const int threads = scene->world().rodSystem().threads();
+        std::printf("profile: rods stepped on %d thread%s, in %d independent groups in the last substep\n", threads,
+                    threads == 1 ? "" : "s", scene->world().rodSystem().lastGroups());
+        std::fputs(profiler->report(std::max(1, frames)).c_str(), stdout);
+    }
     if (!error.empty()) {
         std::printf("simulation error: %s\n", error.c_str());
         return 1;
@@ -234,6 +253,9 @@ int main(int argc, char** argv) {
     runCmd->add_option("--png-every", o.pngEvery, "write every Nth video frame as a PNG (next to the video)")->check(CLI::PositiveNumber);
     runCmd->add_option("--width", o.width, "frame width in pixels (default: the scene's, 640)")->check(CLI::Range(16, 8192));
     runCmd->add_option("--height", o.height, "frame height in pixels (default: the scene's, 480)")->check(CLI::Range(16, 8192));
+    runCmd->add_option("--threads", o.threads, "threads that step independent rods (default 1; 0: one per core)")
+        ->check(CLI::Range(0, 1024));
+    runCmd->add_flag("--profile", o.profile, "print the time per pipeline stage (Bullet's and cgarods' stages)");
     runCmd->add_option("--fps", o.fps, "video frames per second, whatever the physics step (default: the scene's, 30)")
         ->check(CLI::Range(0.1, 1000.0));
     CLI::App* infoCmd = app.add_subcommand("info", "describe a scene");

@@ -30,6 +30,8 @@
 
 #include <btBulletDynamicsCommon.h>
 
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "cgarods/config.h"
@@ -94,12 +96,32 @@ public:
     int maxRodSteps() const { return m_maxRodSteps; }
     /// The rod steps of the last substep (the largest over all rods).
     int lastRodSteps() const { return m_lastRodSteps; }
+    /// Threads that step the rods: groups of rods that share nothing (no rigid body they touch
+    /// or are attached to, no contact with each other) step in parallel on a oneTBB arena of
+    /// this many threads. 1, the default, steps on the calling thread only, as Bullet does
+    /// without a task scheduler; 0 means one per hardware thread. The results are bit-identical
+    /// for any number of threads: each group steps on one thread, its rods in a fixed order.
+    void setThreads(int threads);
+    int threads() const;
+    /// Groups of rods that stepped independently in the last substep.
+    int lastGroups() const { return static_cast<int>(m_groups.size()); }
     /// Messages of rods that stopped unstable during the last step (also in Rod::error()).
     const std::vector<std::string>& errors() const { return m_errors; }
 
     btCollisionWorld* world() const { return m_world; }
 
 private:
+    // Awake rods that share bodies or touch, stepped together (see groupRods).
+    struct RodGroup {
+        std::vector<size_t> rods;  // indices into m_rods, in order
+        std::vector<int> bodies;   // indices into m_bodies
+        int steps = 1;
+        double stepSize = 0;
+        std::vector<std::string> errors;
+    };
+    struct Pool;
+
+    void groupRods();
     void selfCollide(RodBody& rod, btScalar dt);
     double lookahead(const RodBody& rod, const btCollisionObject* other, btScalar dt) const;
 
@@ -117,6 +139,10 @@ private:
     std::vector<btRigidBody*> m_bodyObjects;
     std::vector<std::vector<NodeCoupling>> m_couplings;
     std::vector<std::vector<int>> m_sources;  // per rod: the pending contact of each contact coupling
+    std::vector<char> m_awake;  // per rod, this substep
+    std::vector<RodGroup> m_groups;
+    double m_substep = 0;
+    std::unique_ptr<Pool> m_pool;  // null: one thread
 };
 
 /// A btDiscreteDynamicsWorld that steps rods inside every fixed substep (see the top of this file).

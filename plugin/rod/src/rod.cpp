@@ -481,11 +481,13 @@ void Rod::kickCouplings(double weight) {
     }
 }
 
+void Rod::advanceCouplingBody(CouplingBody& b, double dt) {
+    b.displacement = b.displacement + dt * b.linearVelocity;
+    b.rotation = b.rotation + dt * b.angularVelocity;
+}
+
 void Rod::advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt) {
-    for (CouplingBody& b : bodies) {
-        b.displacement = b.displacement + dt * b.linearVelocity;
-        b.rotation = b.rotation + dt * b.angularVelocity;
-    }
+    for (CouplingBody& b : bodies) advanceCouplingBody(b, dt);
 }
 
 void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupling>* couplings) {

@@ -298,6 +298,8 @@ public:
     /// Advances the batch's bodies by their velocities over dt (once per step, after every rod
     /// that shares them has stepped).
     static void advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt);
+    /// The same for one body.
+    static void advanceCouplingBody(CouplingBody& body, double dt);
 
     // --- Stepping -------------------------------------------------------------------------
 
