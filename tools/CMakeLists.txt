@@ -42,3 +42,9 @@ target_compile_definitions(bullet_bench PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURC
 cgarods_set_warnings(bullet_bench)
 cgarods_set_sanitizers(bullet_bench)
 
+# Bullet's own deformables on the rod problems (peers of the run-time-against-error sweep).
+add_subdirectory(peers)
+# Run time against error of rods and peers (needs the peers and CLI11, found above).
+add_subdirectory(accuracy)
+# The stress suite (numerical stability); its cases also run short in ctest (label stress).
+add_subdirectory(stress)

@@ -445,6 +445,25 @@ void RodSystem::groupRods() {
             }
         }
     }
+    // Each body's side of its couplings: the sums of k and c, weighted by the body's inverse
+    // mass plus its inverse inertia at the lever arm (bounded by the largest row sum of I^-1).
+    std::vector<std::array<double, 2>> bodyRates(m_bodies.size(), {0.0, 0.0});
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        if (!isAwake[k]) continue;
+        for (const NodeCoupling& c : m_couplings[k]) {
+            if (c.body < 0) continue;
+            const CouplingBody& b = m_bodies[static_cast<size_t>(c.body)];
+            double inertiaBound = 0;
+            for (int r = 0; r < 3; ++r)
+                inertiaBound = std::max(inertiaBound, std::abs(b.inverseInertia[static_cast<size_t>(3 * r)]) +
+                                                          std::abs(b.inverseInertia[static_cast<size_t>(3 * r + 1)]) +
+                                                          std::abs(b.inverseInertia[static_cast<size_t>(3 * r + 2)]));
+            const cga::Vec3 arm = c.point - b.centre;
+            const double weight = b.inverseMass + cga::dot(arm, arm) * inertiaBound;
+            bodyRates[static_cast<size_t>(c.body)][0] += c.hardness * weight;
+            bodyRates[static_cast<size_t>(c.body)][1] += c.damping * weight;
+        }
+    }
     m_groups.clear();
     std::vector<int> groupOf(parent.size(), -1);
     for (size_t k = 0; k < m_rods.size(); ++k) {
@@ -454,19 +473,27 @@ void RodSystem::groupRods() {
             groupOf[static_cast<size_t>(root)] = static_cast<int>(m_groups.size());
             m_groups.emplace_back();
         }
-        RodGroup& group = m_groups[static_cast<size_t>(groupOf[static_cast<size_t>(root)])];
-        group.rods.push_back(k);
-        // Contact counts only when the rod has couplings this substep (an implicit rod alone
-        // takes one step).
-        const double stable = 0.9 * m_rods[k]->rod().maxStableTimeStep(!m_couplings[k].empty());
-        if (stable < dt)
-            group.steps = std::max(group.steps, static_cast<int>(std::min<double>(m_maxRodSteps, std::ceil(dt / stable))));
+        m_groups[static_cast<size_t>(groupOf[static_cast<size_t>(root)])].rods.push_back(k);
     }
     for (size_t b = 0; b < m_bodies.size(); ++b) {
         const int g = groupOf[static_cast<size_t>(find(firstBody + static_cast<int>(b)))];
         if (g >= 0) m_groups[static_cast<size_t>(g)].bodies.push_back(static_cast<int>(b));
     }
-    for (RodGroup& group : m_groups) group.stepSize = dt / group.steps;
+    for (RodGroup& group : m_groups) {
+        std::array<double, 2> bodyRate{0.0, 0.0};  // the group's most limiting body
+        for (int b : group.bodies) {
+            bodyRate[0] = std::max(bodyRate[0], bodyRates[static_cast<size_t>(b)][0]);
+            bodyRate[1] = std::max(bodyRate[1], bodyRates[static_cast<size_t>(b)][1]);
+        }
+        for (size_t k : group.rods) {
+            // Contact counts only when the rod has couplings this substep (an implicit rod alone
+            // takes one step).
+            const double stable = 0.9 * m_rods[k]->rod().maxStableTimeStep(!m_couplings[k].empty(), bodyRate[0], bodyRate[1]);
+            if (stable < dt)
+                group.steps = std::max(group.steps, static_cast<int>(std::min<double>(m_maxRodSteps, std::ceil(dt / stable))));
+        }
+        group.stepSize = dt / group.steps;
+    }
 }
 
 void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {

@@ -337,16 +337,18 @@ double Rod::criticalTimeStep() const {
     return stableStep(true, !m_planes.empty() || (m_couplings && !m_couplings->empty()));
 }
 
-double Rod::maxStableTimeStep(bool withContact) const {
+double Rod::maxStableTimeStep(bool withContact, double bodyRate2, double bodyDampingRate) const {
     const bool contact = withContact || !m_planes.empty() || (m_couplings && !m_couplings->empty());
-    if (m_settings->integrator() != Integrator::Implicit) return stableStep(true, contact);
-    return contact ? stableStep(false, true) : INFINITY;
+    if (m_settings->integrator() != Integrator::Implicit) return stableStep(true, contact, bodyRate2, bodyDampingRate);
+    return contact ? stableStep(false, true, bodyRate2, bodyDampingRate) : INFINITY;
 }
 
 // Central differences with modal damping ratio xi at the highest frequency omega:
 // dt < 2/omega (sqrt(1 + xi^2) - xi). `elastic`: the rod's own frequencies and Rayleigh damping;
-// `contact`: the contact's (or coupling's) spring and damper on the lightest node.
-double Rod::stableStep(bool elastic, bool contact) const {
+// `contact`: the contact's (or coupling's) spring and damper on the lightest node; a coupled
+// body's own rates add to them (a node and a body joined by a spring of stiffness k oscillate at
+// omega^2 = k (1/m_node + 1/m_body)).
+double Rod::stableStep(bool elastic, bool contact, double bodyRate2, double bodyDampingRate) const {
     const Material& mat = m_settings->material();
     double omega2 = elastic ? m_settings->maxAngularFrequency() * m_settings->maxAngularFrequency() : 0.0;
     double contactDamping = 0;  // c / m, 1/s
@@ -354,8 +356,8 @@ double Rod::stableStep(bool elastic, bool contact) const {
         // The planes' contact on the lightest node, or the stiffest coupling on its own node.
         const auto& m = m_settings->masses();
         const double mMin = *std::min_element(m.begin(), m.end());
-        omega2 += std::max(m_contact.hardness / mMin, m_couplingRate2);
-        contactDamping = std::max(m_contact.damping / mMin, m_couplingDampingRate);
+        omega2 += std::max(m_contact.hardness / mMin, m_couplingRate2) + bodyRate2;
+        contactDamping = std::max(m_contact.damping / mMin, m_couplingDampingRate) + bodyDampingRate;
     }
     const double omega = std::sqrt(omega2);
     if (!(omega > 0)) return INFINITY;

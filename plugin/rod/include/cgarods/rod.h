@@ -309,8 +309,12 @@ public:
     double criticalTimeStep() const;
     /// The largest step this rod's integrator is stable at: criticalTimeStep() for the explicit
     /// schemes, the contact's own limit for the implicit one (it treats contact explicitly).
-    /// `withContact` counts contact even with no plane or coupling present.
-    double maxStableTimeStep(bool withContact) const;
+    /// `withContact` counts contact even with no plane or coupling present. `bodyRate2` (1/s^2)
+    /// and `bodyDampingRate` (1/s) are the largest sum of k and of c over the couplings on one
+    /// coupled body, each weighted by that body's inverse mass plus its inverse inertia at the
+    /// coupling's lever arm: the body's side of the coupled oscillation (a light body on many
+    /// stiff contacts limits the step as a light node does).
+    double maxStableTimeStep(bool withContact, double bodyRate2 = 0, double bodyDampingRate = 0) const;
     /// Advances the rod by dt (s, > 0 and finite, else std::invalid_argument).
     StepReport step(double dt);
     /// Moves the free nodes to static equilibrium under the present loads (gravity, wrenches,
@@ -339,7 +343,7 @@ private:
         double startTime;
     };
 
-    double stableStep(bool elastic, bool contact) const;
+    double stableStep(bool elastic, bool contact, double bodyRate2 = 0, double bodyDampingRate = 0) const;
     void couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                         std::vector<cga::Vec3>& force, bool updateAnchors);
     void kickCouplings(double weight);
