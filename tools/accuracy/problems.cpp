@@ -80,9 +80,14 @@ Setup setup(Problem p, const MeshChoice& m) {
         s.alpha = 2 * firstOmega();
         break;
     }
-    case Problem::Frequency:
-        s.gravity = {0, 0, -kGravity};
+    case Problem::Frequency: {
+        // A uniform load that sags the tip by 1% of L (Timoshenko), as a weaker gravity: real
+        // gravity would bend this soft beam by 59% of its length, far outside linear vibration.
+        const double q = 0.01 * b.L / (std::pow(b.L, 4) / (8 * b.E * b.inertia()) +
+                                       b.L * b.L / (2 * b.shearCoefficient() * b.shearModulus() * b.area()));
+        s.gravity = {0, 0, -q / (b.rho * b.area())};
         break;
+    }
     case Problem::Elastica:
         s.loads = tipFaceForces(s.mesh, {0, 0, -kElasticaK * b.E * b.inertia() / (b.L * b.L)});
         s.alpha = 2 * firstOmega();

@@ -8,7 +8,8 @@
 //              deflection, mass damping alpha = 2 omega_1 (critical for the first mode: every
 //              mode decays as exp(-omega_1 t)), 3 s; error: the tip face's mean deflection
 //              against Timoshenko's.
-//   frequency  gravity switched on at t = 0 (from rest, undamped), 2.25 first periods; error:
+//   frequency  a uniform load (a weak gravity, 1% of L Timoshenko sag) switched on at t = 0
+//              (from rest, undamped), 2.25 first periods; error:
 //              the first angular frequency from the tip's crossings of its mid-level against
 //              Timoshenko's (shear and rotary inertia).
 //   elastica   dead vertical tip load with k = P L^2 / (E I) = 10, alpha = 2 omega_1, 4 s;

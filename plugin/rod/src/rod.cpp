@@ -612,7 +612,7 @@ void Rod::elasticForcesPerElement(const std::vector<cga::Vec3>& x, const std::ve
     const double nu = mat.poissonRatio(), E = mat.youngsModulus();
     const double lambda = E * nu / ((1 + nu) * (1 - 2 * nu)), mu = E / (2 * (1 + nu));
     double energy = 0;
-    double u[30], w[30], y[30];
+    double u[30], w[30], y[30], yu[30], turned[30];
     for (int e = 0; e < mesh.elementCount(); ++e) {
         const TetNodes& el = mesh.elements[static_cast<size_t>(e)];
         const double* G = GAll + static_cast<size_t>(e) * static_cast<size_t>(k3);
@@ -665,7 +665,11 @@ void Rod::elasticForcesPerElement(const std::vector<cga::Vec3>& x, const std::ve
         const cga::Vec3 x0 = x[static_cast<size_t>(el[0])], X0 = mesh.nodes[static_cast<size_t>(el[0])];
         for (int a = 0; a < k; ++a) {
             const size_t na = static_cast<size_t>(el[static_cast<size_t>(a)]);
-            const cga::Vec3 d = timesTransposed(Rm, x[na] - x0) - (mesh.nodes[na] - X0);
+            const cga::Vec3 t = timesTransposed(Rm, x[na] - x0);
+            const cga::Vec3 d = t - (mesh.nodes[na] - X0);
+            turned[3 * a] = t.x;
+            turned[3 * a + 1] = t.y;
+            turned[3 * a + 2] = t.z;
             u[3 * a] = d.x;
             u[3 * a + 1] = d.y;
             u[3 * a + 2] = d.z;
@@ -684,12 +688,38 @@ void Rod::elasticForcesPerElement(const std::vector<cga::Vec3>& x, const std::ve
                 su += row[c] * u[c];
             }
             y[r] = sw;
+            yu[r] = su;
             eu += u[r] * su;
         }
         energy += 0.5 * eu;
+        // The rotation's share of the gradient. R is the polar rotation of the centroid's F,
+        // which the quadratic field's strains elsewhere do not make stationary, so the energy
+        // 1/2 u^T Ke u changes with R too: with tau = sum_a (Ke u)_a x t_a (t_a = R^T (x_a - x_0))
+        // and H = tr(S) I - S (S = R^T F), the polar decomposition's derivative gives
+        // f_b += -R (H^-1 tau) x g_b. Without it the forces are not a gradient: an undamped rod
+        // turned far gains energy, and angular momentum is not kept (linear elements need no
+        // such term: their constant strain makes it vanish).
+        cga::Vec3 tau{0, 0, 0};
+        for (int a = 0; a < k; ++a)
+            tau = tau + cga::cross({yu[3 * a], yu[3 * a + 1], yu[3 * a + 2]}, {turned[3 * a], turned[3 * a + 1], turned[3 * a + 2]});
+        Eigen::Matrix3d Fe, Re;
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) {
+                Fe(i, j) = F[static_cast<size_t>(3 * i + j)];
+                Re(i, j) = Rm[static_cast<size_t>(3 * i + j)];
+            }
+        Eigen::Matrix3d S = Re.transpose() * Fe;
+        S = 0.5 * (S + S.transpose()).eval();
+        const Eigen::Matrix3d H = S.trace() * Eigen::Matrix3d::Identity() - S;
+        cga::Vec3 q{0, 0, 0};
+        if (H.determinant() > 1e-12 * std::pow(std::abs(S.trace()), 3)) {  // not for a collapsed element
+            const Eigen::Vector3d sol = H.ldlt().solve(Eigen::Vector3d(tau.x, tau.y, tau.z));
+            q = {sol.x(), sol.y(), sol.z()};
+        }
         for (int a = 0; a < k; ++a) {
             cga::Vec3& f = m_elastic[static_cast<size_t>(el[static_cast<size_t>(a)])];
-            f = f - times(Rm, {y[3 * a], y[3 * a + 1], y[3 * a + 2]});
+            const cga::Vec3 turn = cga::cross(q, {G[3 * a], G[3 * a + 1], G[3 * a + 2]});
+            f = f - times(Rm, cga::Vec3{y[3 * a], y[3 * a + 1], y[3 * a + 2]} + turn);
         }
     }
     m_diagnostics.elasticEnergy = energy;

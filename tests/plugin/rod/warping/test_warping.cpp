@@ -142,7 +142,9 @@ double bentVolumeRatio(Warping w) {
     std::vector<int> fixed = nodesWhere(mesh, [](const cga::Vec3& x) { return x.x < 1e-9; });
     fixed.insert(fixed.end(), tipNodes.begin(), tipNodes.end());
     rod.pin(fixed);
-    const StaticReport r = rod.solveStatic(300, 1e-8);
+    // The static iteration uses the warped stiffness without the geometric terms, so under this
+    // much rotation it converges linearly (about 400 iterations for the corotational model).
+    const StaticReport r = rod.solveStatic(800, 1e-8);
     EXPECT_TRUE(r.converged) << name(w) << ": residual " << r.residual << " after " << r.iterations;
     TetMesh deformed = mesh;
     for (int i = 0; i < mesh.nodeCount(); ++i) deformed.nodes[static_cast<size_t>(i)] = rod.position(i);
@@ -292,6 +294,50 @@ TEST(Warping, SpinningRodKeepsItsShapeAndAngularMomentum) {
         }
         EXPECT_LT(rod.diagnostics().elasticEnergy, 0.01 * rod.diagnostics().kineticEnergy);
     }
+}
+
+// Quadratic corotational elements turn by the polar rotation of their centroid's deformation
+// gradient; their forces include that rotation's derivative, so they are the exact gradient of
+// the element energy: a free, undamped, spinning and vibrating rod keeps its energy (Verlet's
+// bounded error) and its angular momentum (to round-off: the energy is rotation-invariant).
+TEST(Warping, QuadraticCorotationalForcesConserveEnergyAndAngularMomentum) {
+    Beam beam;
+    beam.length = 0.2;
+    beam.width = beam.height = 0.02;
+    beam.E = 5e7;
+    auto s = std::make_shared<RodSettings>(beam.mesh(ElementOrder::Quadratic, 6, 1), beam.material(), Integrator::VerletIC,
+                                           Warping::PerElement);
+    Rod rod(s);
+    const cga::Vec3 axis = (50.0 / std::sqrt(14.0)) * cga::Vec3{1, 2, 3};  // 50 rad/s
+    const cga::Vec3 c{0.1, 0, 0};
+    for (int i = 0; i < rod.nodeCount(); ++i) {
+        const cga::Vec3 x = rod.position(i) - c;
+        // The spin, and a bending swing (5 m/s at the ends) that vibrates as the rod turns.
+        rod.setVelocity(i, cga::cross(axis, x) + cga::Vec3{0, 0, 5.0 * (x.x * x.x / 0.01 - 1.0 / 3.0)});
+    }
+    auto angularMomentum = [&] {
+        cga::Vec3 L{0, 0, 0};
+        for (int i = 0; i < rod.nodeCount(); ++i)
+            L = L + s->masses()[static_cast<size_t>(i)] * cga::cross(rod.position(i), rod.velocity(i));
+        return L;
+    };
+    rod.step(1e-9);  // the diagnostics of the start
+    const double E0 = rod.diagnostics().totalEnergy();
+    const cga::Vec3 L0 = angularMomentum();
+    const double dt = 0.9 * rod.criticalTimeStep();
+    double worst = 0, peakElastic = 0;
+    for (int k = 0; k < static_cast<int>(1.0 / dt); ++k) {
+        ASSERT_TRUE(rod.step(dt).ok) << rod.error();
+        worst = std::max(worst, std::abs(rod.diagnostics().totalEnergy() - E0));
+        peakElastic = std::max(peakElastic, rod.diagnostics().elasticEnergy);
+    }
+    const double drift = cga::norm(angularMomentum() - L0) / cga::norm(L0);
+    std::printf("  quadratic, per element, spinning at 50 rad/s and swinging for 1 s: energy drift %.2e of %.3g J "
+                "(elastic up to %.3g J), angular momentum drift %.2e\n",
+                worst / E0, E0, peakElastic, drift);
+    EXPECT_GT(peakElastic, 1e-3 * E0);  // it does deform
+    EXPECT_LT(worst, 1e-3 * E0);
+    EXPECT_LT(drift, 1e-9);
 }
 
 TEST(Warping, EveryIntegratorAndSolverRunsWarped) {
