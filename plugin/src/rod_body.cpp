@@ -184,6 +184,8 @@ void RodBody::detachAll(const void* body) {
     for (auto it = m_anchors.begin(); it != m_anchors.end();) it = it->first.first == body ? m_anchors.erase(it) : ++it;
     for (auto it = m_contactPlanes.begin(); it != m_contactPlanes.end();)
         it = it->first.first == body ? m_contactPlanes.erase(it) : ++it;
+    for (auto it = m_contactDepths.begin(); it != m_contactDepths.end();)
+        it = it->first.first == body ? m_contactDepths.erase(it) : ++it;
 }
 
 void RodBody::keepContactPlane(const void* object, int node, btVector3& point, btVector3& normal) const {

@@ -515,8 +515,12 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
             b.inverseMass = double(body->getInvMass());
             b.inverseInertia = toArray(body->getInvInertiaTensorWorld());
             b.centre = toVec3(body->getCenterOfMassPosition());
-            b.linearVelocity = toVec3(body->getLinearVelocity());
-            b.angularVelocity = toVec3(body->getAngularVelocity());
+            // With this substep's gravity and applied forces, which Bullet's solver adds to the
+            // velocities only later (btSequentialImpulseConstraintSolver's external impulse): the
+            // rods then hold the body against them during their steps, and the body's final
+            // velocity is Bullet's (the rods' impulse is the same either way).
+            b.linearVelocity = toVec3(body->getLinearVelocity() + body->getTotalForce() * (body->getInvMass() * dtScalar));
+            b.angularVelocity = toVec3(body->getAngularVelocity() + body->getInvInertiaTensorWorld() * body->getTotalTorque() * dtScalar);
             m_bodies.push_back(b);
             m_bodyObjects.push_back(body);
         }
@@ -613,6 +617,18 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                         c.anchored = true;
                     }
                 }
+                if (!p.otherRod) {
+                    // Penetration continuity: a contact found again starts no deeper than it
+                    // ended the last substep (a new one at its surface). Collision detection
+                    // re-evaluates the geometry every substep (a box turning onto an edge gives
+                    // a new plane), and a penalty spring found deeper than it was holds energy
+                    // nobody put in, enough at a stiff rod's hardness to throw a light body;
+                    // the plane is moved back instead (only ever away from the node).
+                    const auto prev = rod.contactDepths().find({p.object ? static_cast<const void*>(p.object) : p.obstacle, p.node});
+                    const double allowed = prev == rod.contactDepths().end() ? 0.0 : prev->second;
+                    const double eps = c.radius - cga::dot(c.normal, r.position(p.node) - c.point);
+                    if (eps > allowed) c.point = c.point - (eps - allowed) * c.normal;
+                }
                 couplings.push_back(c);
                 sources.push_back(static_cast<int>(source));
             }
@@ -703,6 +719,8 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
             anchors.clear();
             auto& planes = rod.contactPlanes();
             planes.clear();
+            auto& depths = rod.contactDepths();
+            depths.clear();
             const auto& pending = rod.pendingContacts();
             for (size_t n = 0; n < m_sources[k].size(); ++n) {  // the contacts come first, then attachments
                 const NodeCoupling& c = m_couplings[k][n];
@@ -710,6 +728,18 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                 if (c.penetration > 0)
                     contacts.push_back(
                         {src.object, src.obstacle, c.node, toBt(c.point), toBt(c.normal), c.penetration, toBt(c.impulse)});
+                if (!src.otherRod) {  // the penetration at the substep's end, the plane moved with its object
+                    cga::Vec3 point = c.point + dt * c.velocity;
+                    if (c.body >= 0) {
+                        const CouplingBody& b = m_bodies[static_cast<size_t>(c.body)];
+                        point = c.point + b.displacement + cga::cross(b.rotation, c.point - b.centre);
+                    }
+                    const double eps = c.radius - cga::dot(c.normal, rod.rod().position(c.node) - point);
+                    if (eps > 0) {
+                        double& deepest = depths[{src.object ? static_cast<const void*>(src.object) : src.obstacle, c.node}];
+                        deepest = std::max(deepest, eps);
+                    }
+                }
                 if (src.obstacle) {  // world anchors, moved with the obstacle to the next substep
                     if (c.anchored) anchors[{src.obstacle, c.node}] = toBt(c.anchor + dt * c.velocity);
                     if (src.mainPlane) planes[{src.obstacle, c.node}] = src.obstaclePlane;

@@ -16,11 +16,10 @@ namespace {
 
 // Runs the short suite's cases of one family, checks the invariant and the expectations, and
 // returns the results by name.
-std::map<std::string, CaseResult> runFamily(const std::string& family, const std::string& only = "",
-                                            const std::string& except = "") {
+std::map<std::string, CaseResult> runFamily(const std::string& family) {
     std::map<std::string, CaseResult> results;
     for (const StressCase& c : stressSuite(SuiteLength::Short)) {
-        if (familyOf(c) != family || (!only.empty() && c.name != only) || c.name == except) continue;
+        if (familyOf(c) != family) continue;
         CaseResult r = runCase(c);
         std::printf("  %-34s %-8s drift %+.2e strain %.3g detected at %d of %d; %s%s%s\n", r.name.c_str(),
                     toString(r.outcome), r.energyDrift, r.maxStrain, r.detectionStep, r.stepsRun, r.notes.c_str(),
@@ -88,14 +87,8 @@ TEST(Stress, MeasuredCriticalFactorMatchesThePrediction) {
         }
 }
 
-// Known failure, left visible: a steel rod stepped implicitly under a light box (0.1 kg) throws
-// the box up at about 2 m/s after it lands, and nothing detects it (the explicit rods do not;
-// the rigid body's side of the coupling is the suspect). Run it with
-// --gtest_also_run_disabled_tests; cgarods_stress lists it as FAIL.
-TEST(Stress, DISABLED_ImplicitSteelRodUnderALightBox) { runFamily("E", "E/Implicit/2e+11"); }
-
 TEST(Stress, YoungsModulusInABulletWorld) {
-    const auto results = runFamily("E", "", "E/Implicit/2e+11");
+    const auto results = runFamily("E");
     // The rod takes more of its own steps per substep the stiffer it is (steps ~ sqrt(E)).
     int previous = 0;
     for (const char* E : {"1e+04", "1e+06", "1e+08", "1e+10", "2e+11"}) {

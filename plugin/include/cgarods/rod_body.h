@@ -190,6 +190,9 @@ public:
     /// Friction anchors kept from one substep to the next, in the object's frame.
     std::map<std::pair<const void*, int>, btVector3>& anchors() { return m_anchors; }
     std::map<std::pair<const void*, int>, ContactPlane>& contactPlanes() { return m_contactPlanes; }
+    /// Each touching node's deepest penetration of an object at the end of the last substep, m:
+    /// a contact found again starts no deeper (see RodSystem::step).
+    std::map<std::pair<const void*, int>, double>& contactDepths() { return m_contactDepths; }
     /// Replaces a node's new main contact plane (point, normal in the frame where the object is
     /// still) by its last one when they differ only by round-off (5% of the contact radius,
     /// 1.8 degrees).
@@ -210,6 +213,7 @@ private:
     std::vector<RodContact> m_contacts;
     std::map<std::pair<const void*, int>, btVector3> m_anchors;
     std::map<std::pair<const void*, int>, ContactPlane> m_contactPlanes;
+    std::map<std::pair<const void*, int>, double> m_contactDepths;
 };
 
 }  // namespace CGAROD_ABI_NAMESPACE
