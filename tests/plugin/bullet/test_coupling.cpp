@@ -21,34 +21,34 @@ std::vector<int> ends(const Rod& rod) {
 
 // Zero gravity: a free ball hits a free rod off its middle, with friction. The contact passes
 // linear and angular momentum exactly (the impulse acts on the ball along the node's line of
-// force), so what is left is the rod's own error: linear corotational tetrahedra conserve both
-// (quadratic ones turn each element by its centroid's rotation, which does not conserve angular
-// momentum exactly: 7% in this impact).
+// force), so what is left is the rod's own error: corotational elements conserve both, linear
+// and quadratic ones (whose forces include their rotation's derivative).
 TEST(BulletCoupling, MomentumIsConservedWhenABallHitsAFreeRod) {
-    Scene scene(0.0);
-    RodBody* rod = scene.rod(softRod(0.6, 0.04, 24, Integrator::VerletIC, Warping::PerElement, 1e6, 1e-4, 0.0,
-                                     ElementOrder::Linear, 2),
-                             at(0, 0, 0));
-    btRigidBody* ball = scene.body(scene.shape<btSphereShape>(btScalar(0.05)), 0.5, btVector3(0.15, 0.01, 0.2));
-    ball->setLinearVelocity(btVector3(0, 0, -2));
-    ball->setActivationState(DISABLE_DEACTIVATION);
-    Momentum before;
-    before.add(rod->rod());
-    before.add(*ball);
-    bool touched = false;
-    scene.run(0.5, 1.0 / 240, [&] { touched = touched || !rod->contacts().empty(); });
-    ASSERT_TRUE(touched);
-    ASSERT_FALSE(rod->rod().failed()) << rod->rod().error();
-    Momentum after;
-    after.add(rod->rod());
-    after.add(*ball);
-    const double p0 = cga::norm(before.linear), L0 = cga::norm(before.angular);
-    std::printf("linear %.6g -> (%.4g %.4g %.6g), angular %.6g -> (%.4g %.6g %.4g); ball v %.4g\n", p0, after.linear.x,
-                after.linear.y, after.linear.z, L0, after.angular.x, after.angular.y, after.angular.z,
-                double(ball->getLinearVelocity().z()));
-    EXPECT_GT(double(ball->getLinearVelocity().z()), -1.9);  // the ball gave the rod momentum
-    EXPECT_LT(cga::norm(after.linear - before.linear), 0.01 * p0);
-    EXPECT_LT(cga::norm(after.angular - before.angular), 0.01 * L0);
+    for (const auto& [order, cells] : {std::pair{ElementOrder::Linear, 24}, std::pair{ElementOrder::Quadratic, 8}}) {
+        Scene scene(0.0);
+        RodBody* rod =
+            scene.rod(softRod(0.6, 0.04, cells, Integrator::VerletIC, Warping::PerElement, 1e6, 1e-4, 0.0, order, 2), at(0, 0, 0));
+        btRigidBody* ball = scene.body(scene.shape<btSphereShape>(btScalar(0.05)), 0.5, btVector3(0.15, 0.01, 0.2));
+        ball->setLinearVelocity(btVector3(0, 0, -2));
+        ball->setActivationState(DISABLE_DEACTIVATION);
+        Momentum before;
+        before.add(rod->rod());
+        before.add(*ball);
+        bool touched = false;
+        scene.run(0.5, 1.0 / 240, [&] { touched = touched || !rod->contacts().empty(); });
+        ASSERT_TRUE(touched);
+        ASSERT_FALSE(rod->rod().failed()) << rod->rod().error();
+        Momentum after;
+        after.add(rod->rod());
+        after.add(*ball);
+        const double p0 = cga::norm(before.linear), L0 = cga::norm(before.angular);
+        std::printf("%s: linear momentum drift %.2e of %.3g, angular %.2e of %.3g; ball v %.4g\n",
+                    order == ElementOrder::Linear ? "linear" : "quadratic", cga::norm(after.linear - before.linear) / p0, p0,
+                    cga::norm(after.angular - before.angular) / L0, L0, double(ball->getLinearVelocity().z()));
+        EXPECT_GT(double(ball->getLinearVelocity().z()), -1.9);  // the ball gave the rod momentum
+        EXPECT_LT(cga::norm(after.linear - before.linear), 0.01 * p0);
+        EXPECT_LT(cga::norm(after.angular - before.angular), 0.01 * L0);
+    }
 }
 
 // A ball dropped on a rod pinned at both ends comes to rest on it; the rod's sag under the ball
