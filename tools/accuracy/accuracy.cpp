@@ -91,13 +91,15 @@ int main(int argc, char** argv) {
     // The sweep: every mesh with every configuration (warping per vertex only at the two
     // cheapest, the slow Verlet step only without warping), Bullet's on the linear meshes.
     std::vector<MeshChoice> meshes = {{ElementOrder::Linear, 10, 1},    {ElementOrder::Linear, 20, 2},
-                                      {ElementOrder::Linear, 40, 2},    {ElementOrder::Quadratic, 5, 1},
+                                      {ElementOrder::Linear, 40, 2},    {ElementOrder::Quadratic, 3, 1},
+                                      {ElementOrder::Quadratic, 5, 1},
                                       {ElementOrder::Quadratic, 10, 1}, {ElementOrder::Quadratic, 20, 2}};
     if (fine) meshes.insert(meshes.begin() + 3, {ElementOrder::Linear, 80, 4});
     std::vector<RodChoice> choices = {{Integrator::VerletIC, Warping::None, 0.3, 0}};
     for (Warping w : {Warping::None, Warping::PerElement}) {
         choices.push_back({Integrator::VerletIC, w, 0.9, 0});
         choices.push_back({Integrator::ExplicitIC, w, 0.9, 0});
+        choices.push_back({Integrator::Implicit, w, 0, 16e-3});
         choices.push_back({Integrator::Implicit, w, 0, 4e-3});
         choices.push_back({Integrator::Implicit, w, 0, 1e-3});
     }
@@ -105,7 +107,7 @@ int main(int argc, char** argv) {
     choices.push_back({Integrator::Implicit, Warping::PerVertex, 0, 4e-3});
     std::vector<peers::PeerModel> models{peers::PeerModel::SoftBody, peers::PeerModel::DeformableLinearElasticity,
                                          peers::PeerModel::DeformableCorotated};
-    std::vector<double> peerSteps{4e-3, 1e-3, 2.5e-4};
+    std::vector<double> peerSteps{16e-3, 4e-3, 1e-3, 2.5e-4};
     // Bullet's steps per mesh: the shortest only where it stays affordable (Bullet's corotated
     // force is explicit and needs it; see bullet_peers.h).
     auto peerStepsFor = [&](const MeshChoice& m) {
@@ -164,7 +166,7 @@ int main(int argc, char** argv) {
 
     // Plots and tables.
     std::ofstream md(out + "/accuracy.md");
-    md << "| problem | error at most | cheapest cgarods configuration | s per simulated s | cheapest Bullet deformable | s per "
+    md << "| problem | error at most | cheapest cgarods configuration | s per simulated s | cheapest Bullet body (btSoftBody or btDeformableBody) | s per "
           "simulated s | cgarods faster by |\n|---|---|---|---|---|---|---|\n";
     for (Problem problem : problems) {
         std::vector<Point> mine;
@@ -203,7 +205,13 @@ int main(int argc, char** argv) {
             if (!dominated) plot.front.emplace_back(p.outcome.wallPerSecond, std::max(p.outcome.error, 1e-5));
         }
         writePlot(out + "/accuracy_" + name(problem) + ".png", plot);
-        for (double level : kLevels) {
+        // The levels, then the best error any Bullet configuration reached (equal error).
+        std::vector<double> levels = kLevels;
+        const Point* bestBullet = nullptr;
+        for (const Point& p : mine)
+            if (p.outcome.ok && !isOurs(p) && (!bestBullet || p.outcome.error < bestBullet->outcome.error)) bestBullet = &p;
+        if (bestBullet) levels.push_back(bestBullet->outcome.error);
+        for (double level : levels) {
             const Point* ours = cheapest(mine, level, isOurs);
             const Point* bullet = cheapest(mine, level, [](const Point& p) { return !isOurs(p); });
             char row[512];
@@ -214,7 +222,9 @@ int main(int argc, char** argv) {
             auto cost = [](const Point* p) { return p ? std::to_string(p->outcome.wallPerSecond).substr(0, 7) : std::string("-"); };
             std::string ratio = ours && bullet ? std::to_string(bullet->outcome.wallPerSecond / ours->outcome.wallPerSecond) : "-";
             if (ratio != "-") ratio = ratio.substr(0, ratio.find('.') + 2) + "x";
-            std::snprintf(row, sizeof row, "| %s | %g%% | %s | %s | %s | %s | %s |\n", name(problem), 100 * level, cell(ours).c_str(),
+            char levelText[64];
+            std::snprintf(levelText, sizeof levelText, level == levels.back() && bestBullet ? "%.3g%% (Bullet's best)" : "%g%%", 100 * level);
+            std::snprintf(row, sizeof row, "| %s | %s | %s | %s | %s | %s | %s |\n", name(problem), levelText, cell(ours).c_str(),
                           cost(ours).c_str(), cell(bullet).c_str(), cost(bullet).c_str(), ratio.c_str());
             md << row;
         }

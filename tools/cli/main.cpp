@@ -227,8 +227,9 @@ int run(const std::string& file, const RunOptions& o) {
     if (capture) std::printf("%s\n", capture->summary().c_str());
     if (profiler) {
         const int threads = scene->world().rodSystem().threads();
-        std::printf("profile: rods stepped on %d thread%s, in %d independent groups in the last substep\n", threads,
-                    threads == 1 ? "" : "s", scene->world().rodSystem().lastGroups());
+        const int groups = scene->world().rodSystem().lastGroups();
+        std::printf("profile: rods stepped on %d thread%s, in %d independent group%s in the last substep\n", threads,
+                    threads == 1 ? "" : "s", groups, groups == 1 ? "" : "s");
         std::fputs(profiler->report(std::max(1, frames)).c_str(), stdout);
     }
     if (!error.empty()) {

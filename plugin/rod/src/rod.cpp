@@ -1026,14 +1026,17 @@ void Rod::stepImplicit(double dt) {
         vNext = m_solver.solve(rhs);
     } else {
         fillSystem(massFactor, stiffnessFactor);
-        if (m_warpedSolver == WarpedSolver::Refactorize) {
+        auto refactorise = [&] {
             if (!m_analysed) {
                 m_solver.analyzePattern(m_system);
                 m_analysed = true;
             }
             m_solver.factorize(m_system);
             if (m_solver.info() != Eigen::Success) throw std::domain_error("the implicit system could not be factorised");
-            vNext = m_solver.solve(rhs);
+            return Eigen::VectorXd(m_solver.solve(rhs));
+        };
+        if (m_warpedSolver == WarpedSolver::Refactorize) {
+            vNext = refactorise();
         } else {
             if (m_lastSolution.size() != nFree) {
                 m_lastSolution.resize(nFree);
@@ -1045,7 +1048,9 @@ void Rod::stepImplicit(double dt) {
             m_cg.setMaxIterations(std::max<Eigen::Index>(100, nFree));
             m_cg.compute(m_system);
             vNext = m_cg.solveWithGuess(rhs, m_lastSolution);
-            if (m_cg.info() != Eigen::Success) throw std::domain_error("the implicit system's CG did not converge");
+            // A step long against the rod's fastest modes makes the system ill-conditioned for
+            // Jacobi-preconditioned CG: this step is then solved directly.
+            if (m_cg.info() != Eigen::Success) vNext = refactorise();
         }
         m_lastSolution = vNext;
     }

@@ -59,7 +59,9 @@ enum class Warping {
 
 /// How a warped implicit rod solves its system, which changes every step.
 enum class WarpedSolver {
-    ConjugateGradient,  ///< warm-started from the last step's velocities, Jacobi-preconditioned
+    /// Warm-started from the last step's velocities, Jacobi-preconditioned; a step whose CG does
+    /// not converge (a step long against the rod's fastest modes) is factorised instead.
+    ConjugateGradient,
     Refactorize,        ///< a new LDL^T factorisation every step (the pattern is analysed once)
 };
 

@@ -373,5 +373,31 @@ TEST(Warping, EveryIntegratorAndSolverRunsWarped) {
     }
 }
 
+// A step far longer than the rod's fastest period leaves Jacobi-preconditioned CG short of its
+// tolerance within its iterations; that step is then factorised, so the warped implicit rod goes
+// on (it used to stop with "the implicit system's CG did not converge") and agrees with the
+// refactorising solver.
+TEST(Warping, WarpedImplicitStepFarPastTheExplicitLimitIsSolved) {
+    Beam beam;
+    beam.width = beam.height = 0.05;
+    beam.E = 1e7;
+    Material m = beam.material();
+    m.setRayleighDamping(10.0, 0.0);
+    double tip[2];
+    for (int k = 0; k < 2; ++k) {
+        auto s = std::make_shared<RodSettings>(beam.mesh(ElementOrder::Quadratic, 5, 1), m, Integrator::Implicit, Warping::PerElement);
+        Rod rod(s);
+        if (k == 1) rod.setWarpedSolver(WarpedSolver::Refactorize);
+        rod.pin(nodesWhere(s->mesh(), [](const cga::Vec3& x) { return x.x < 1e-9; }));
+        rod.setGravity({0, 0, -9.81});
+        const double dt = 16e-3;
+        ASSERT_GT(dt, 50 * rod.criticalTimeStep());
+        for (int n = 0; n < 60; ++n) ASSERT_TRUE(rod.step(dt).ok) << rod.error();
+        tip[k] = rod.position(rod.nodeCount() - 1).z;
+    }
+    EXPECT_NEAR(tip[0], tip[1], 1e-6 * std::abs(tip[1]));
+    EXPECT_LT(tip[0], -0.05);
+}
+
 }  // namespace
 }  // namespace cgarods::test
