@@ -1,6 +1,7 @@
 # cgarods tests. Labels: cga (algebra unit tests), plugin (Bullet plugin), fem and warping (the
 # rod), bullet (rods in Bullet worlds), fcl, render (rendering, scenes, the command), parallel
-# (rods on many threads), stress (numerical stability, short), build (packaging:
+# (rods on many threads), stress (numerical stability, short), contact (contacts that hold,
+# measured from the geometry), build (packaging:
 # installed-package consumer, precision ABI guard).
 enable_testing()
 
@@ -94,6 +95,11 @@ endif()
 
 if(TARGET cgarods_scene)
     cgarods_test_suite(scene_tests tools cgarods_scene render)
+    # tools/test_export.cpp runs the command (--export, --sheet) and reads back what it wrote.
+    find_package(nlohmann_json 3 REQUIRED CONFIG)
+    target_link_libraries(scene_tests PRIVATE nlohmann_json::nlohmann_json)
+    target_compile_definitions(scene_tests PRIVATE CGAROD_CLI="$<TARGET_FILE:cgarods>")
+    add_dependencies(scene_tests cgarods)
     set(_expect ${CMAKE_CURRENT_SOURCE_DIR}/tools/expect_exit.cmake)
     set(_bad ${CMAKE_CURRENT_SOURCE_DIR}/tools/scenes)
     set(_regex_bad_material "rods\\[0\\]\\.material\\.E: must be in")
@@ -151,6 +157,14 @@ endif()
 if(TARGET cgarods_scene)
     cgarods_test_suite(parallel_tests parallel cgarods_scene parallel)
     target_compile_definitions(parallel_tests PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
+endif()
+
+# ---- contact_tests: tests/contact/*.cpp (label contact): contacts that hold, measured from the
+# geometry (cgarods/penetration.h) in the scenes users build and in every demo ---------------
+
+if(TARGET cgarods_scene)
+    cgarods_test_suite(contact_tests contact cgarods_scene contact)
+    target_compile_definitions(contact_tests PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
 endif()
 
 # ---- stress_tests: tests/stress/*.cpp (label stress): the stress suite's short variant ------

@@ -70,16 +70,19 @@ RodBody::RodBody(std::shared_ptr<const RodSettings> settings, const btTransform&
 
     Rod& rod = *m_rod;
     m_tree = SphereTree(surfaceTriangles(rod.settings().mesh()), rod.positions());
-    // Contact as hard as the rod's own stiffest mode allows: k = m_min omega_max^2 / 4 on the
-    // lightest node raises the highest frequency by sqrt(1.25), so the rod's stable step
-    // shrinks by 11% at most, whatever the step.
+    // Contact as hard as the rod's own stiffest mode: k = m_min omega_max^2 on the lightest node
+    // raises the highest frequency by sqrt(2), so the rod's stable step shrinks by 29% at most
+    // while it touches something, whatever the step. (A quarter of that, 11%, left a 2 kg ball
+    // 1.2 mm deep in a rubber rod; the held force of rod_body.h takes a steady load off the
+    // spring, the hardness is what an impact meets.)
     const auto& masses = rod.settings().masses();
     const double mMin = *std::min_element(masses.begin(), masses.end());
     ContactSettings contact = rod.contact();
     const double omega = rod.settings().maxAngularFrequency();
-    if (omega > 0) contact.hardness = 0.25 * mMin * omega * omega;
+    if (omega > 0) contact.hardness = mMin * omega * omega;
     rod.setContact(contact);
-    // Default contact radius: a tenth of the section (the smallest extent of the rest mesh).
+    // Default contact radius: 1% of the section (the smallest extent of the rest mesh), at most
+    // 0.5 mm: the rod rests on its surface (issue: a tenth of the section left a visible gap).
     const auto& rest = rod.settings().mesh().nodes;
     cga::Vec3 lo = rest.front(), hi = lo;
     for (const cga::Vec3& x : rest) {
@@ -88,7 +91,8 @@ RodBody::RodBody(std::shared_ptr<const RodSettings> settings, const btTransform&
     }
     double ext[3] = {hi.x - lo.x, hi.y - lo.y, hi.z - lo.z};
     std::sort(ext, ext + 3);
-    m_contactRadius = 0.1 * ext[0];
+    m_section = ext[0];
+    m_contactRadius = std::min(0.01 * ext[0], 5e-4);
     // Self-contact exclusion: across the section and along a few edges the nodes are always
     // within touching distance of each other.
     double maxEdge = 0;
@@ -132,6 +136,11 @@ void RodBody::setContactRadius(double radius) {
 void RodBody::setContactDampingRatio(double ratio) {
     requireSetting(ratio, false, "setContactDampingRatio: ratio");
     m_dampingRatio = ratio;
+}
+
+void RodBody::setPenetrationRecoverySpeed(double speed) {
+    requireSetting(speed, true, "setPenetrationRecoverySpeed: speed");
+    m_recoverySpeed = speed;
 }
 
 void RodBody::setSleepingThreshold(double speed) {
@@ -184,14 +193,15 @@ void RodBody::detachAll(const void* body) {
     for (auto it = m_anchors.begin(); it != m_anchors.end();) it = it->first.first == body ? m_anchors.erase(it) : ++it;
     for (auto it = m_contactPlanes.begin(); it != m_contactPlanes.end();)
         it = it->first.first == body ? m_contactPlanes.erase(it) : ++it;
-    for (auto it = m_contactDepths.begin(); it != m_contactDepths.end();)
-        it = it->first.first == body ? m_contactDepths.erase(it) : ++it;
+    for (auto it = m_contactMemory.begin(); it != m_contactMemory.end();)
+        it = it->first.first == body ? m_contactMemory.erase(it) : ++it;
 }
 
 void RodBody::keepContactPlane(const void* object, int node, btVector3& point, btVector3& normal) const {
     const auto last = m_contactPlanes.find({object, node});
     if (last == m_contactPlanes.end()) return;
-    if ((last->second.localPoint - point).length() < btScalar(0.05 * m_contactRadius) &&
+    // 5% of the contact radius, and at least 0.1 mm: float Bullet's GJK wanders by about that.
+    if ((last->second.localPoint - point).length() < btScalar(std::max(0.05 * m_contactRadius, 1e-4)) &&
         last->second.localNormal.dot(normal) > btScalar(0.9995)) {
         point = last->second.localPoint;
         normal = last->second.localNormal;

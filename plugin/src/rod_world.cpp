@@ -4,6 +4,8 @@
 
 #include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
 #include <BulletCollision/CollisionDispatch/btManifoldResult.h>
+#include <BulletCollision/CollisionShapes/btTriangleShape.h>
+#include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
 
 #include <algorithm>
 #include <array>
@@ -167,6 +169,92 @@ double bodySpeed(const btCollisionObject* object) {
     return double(body->getLinearVelocity().length()) + double(body->getAngularVelocity().length()) * double(radius);
 }
 
+// The key of a contact's memory and friction anchor: its node, or for a point of a surface
+// triangle nodeCount() plus the triangle's nearest node (a collider's edge moving along the rod
+// passes from triangle to triangle and keeps its memory).
+int memoryKey(const RodBody& rod, const RodBody::PendingContact& p) {
+    if (p.triangle < 0) return p.node;
+    const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
+    const size_t k = static_cast<size_t>(std::max_element(p.weights.begin(), p.weights.end()) - p.weights.begin());
+    return rod.rod().nodeCount() + tri[k];
+}
+
+const void* contactObject(const RodBody::PendingContact& p) {
+    return p.object ? static_cast<const void*>(p.object) : p.obstacle;
+}
+
+// The world plane of a remembered contact (a body's moved with it since; an obstacle's kept in
+// the world, moved with it when remembered).
+void rememberedPlane(const RodBody::PendingContact& p, const RodBody::ContactMemory::Plane& m, cga::Vec3& point,
+                     cga::Vec3& normal) {
+    if (p.object) {
+        const btTransform& T = p.object->getWorldTransform();
+        point = toVec3(T * m.localPoint);
+        normal = toVec3(T.getBasis() * m.localNormal);
+    } else {
+        point = toVec3(m.localPoint);
+        normal = toVec3(m.localNormal);
+    }
+}
+
+// Depth continuity (see rod_body.h): the new contact's spring starts as deep as the remembered
+// one would be now (its plane moved with its body, less what it still forgave), not deeper: the
+// rest is new geometry, forgiven, and recedes at the recovery speed. A contact with nothing
+// remembered starts at the surface, its depth receding likewise.
+void forgiveNewGeometry(RodBody& rod, const RodBody::PendingContact& p, NodeCoupling& c) {
+    const cga::Vec3 x = rod.rod().couplingPoint(c);
+    const double depth = c.radius - cga::dot(c.normal, x - c.point);
+    double carried = 0;  // the remembered spring's depth now
+    const auto& memory = rod.contactMemory();
+    std::array<int, 3> keys{memoryKey(rod, p), -1, -1};
+    if (p.triangle >= 0) {
+        const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
+        for (size_t k = 0, n = 1; k < 3; ++k)
+            if (rod.rod().nodeCount() + tri[k] != keys[0]) keys[n++] = rod.rod().nodeCount() + tri[k];
+    }
+    bool found = false;
+    for (int key : keys) {
+        if (key < 0 || found) continue;
+        const auto it = memory.find({contactObject(p), key});
+        if (it == memory.end()) continue;
+        for (int k = 0; k < it->second.count && !found; ++k) {
+            cga::Vec3 point, normal;
+            rememberedPlane(p, it->second.planes[k], point, normal);
+            if (cga::dot(normal, c.normal) < 0.9) continue;  // another face
+            found = true;
+            carried = std::max(0.0, c.radius - cga::dot(normal, x - point) - it->second.planes[k].offset);
+            c.pressure = it->second.planes[k].pressure;
+        }
+    }
+    c.offset = std::max(0.0, depth - carried);
+    c.recoverySpeed = rod.penetrationRecoverySpeed();
+}
+
+constexpr double kPressureGain = 0.1;
+
+// The force a contact holds into the next substep: what it held, plus half of k times the depth
+// its spring ended with (less when it ended apart), never below zero: Uzawa's update of an
+// augmented Lagrangian at half step, which converges on the contact force in a few substeps
+// without stiffening the spring (the rod's stable step does not change).
+double nextPressure(const NodeCoupling& c) { return std::max(0.0, c.pressure + kPressureGain * c.hardness * c.depth); }
+
+// Remembers a contact's true plane and what it still forgives at the substep's end.
+void rememberContact(RodBody& rod, const RodBody::PendingContact& p, const NodeCoupling& c, double dt) {
+    RodBody::ContactMemory& m = rod.contactMemory()[{contactObject(p), memoryKey(rod, p)}];
+    if (m.count >= 4) return;
+    RodBody::ContactMemory::Plane& plane = m.planes[m.count++];
+    plane.offset = std::max(0.0, c.offset - c.recoverySpeed * dt);
+    plane.pressure = nextPressure(c);
+    rod.setPressureReach(std::max(rod.pressureReach(), plane.pressure / c.hardness));
+    if (p.object) {
+        plane.localPoint = p.localPoint;
+        plane.localNormal = p.localNormal;
+    } else {
+        plane.localPoint = toBt(c.point + dt * c.velocity);
+        plane.localNormal = toBt(c.normal);
+    }
+}
+
 }  // namespace
 
 // --- RodSystem -------------------------------------------------------------------------------
@@ -272,7 +360,9 @@ double RodSystem::lookahead(const RodBody& rod, const btCollisionObject* other, 
     const RodBody* otherRod = RodBody::upcast(other);
     const double otherSpeed = otherRod ? otherRod->maxNodeSpeed() : bodySpeed(other);
     // A little beyond what the two cover in the substep, so a contact exists before it is needed.
-    return 1.5 * std::max(0.0, double(dt)) * (rod.maxNodeSpeed() + otherSpeed) + 0.1 * rod.contactRadius();
+    // At least half a millimetre: a resting contact is still found after a substep's jitter.
+    return 1.5 * std::max(0.0, double(dt)) * (rod.maxNodeSpeed() + otherSpeed) + std::max(rod.contactRadius(), 5e-4) +
+           rod.pressureReach();
 }
 
 void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info) {
@@ -287,37 +377,148 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
 
     // Candidates: the nodes of the tree's leaves that reach into the object's box.
     const Rod& rodState = rod.rod();
-    std::vector<int> candidates;
-    rod.sphereTree().nodesTouchingBox(boxLo, boxHi, r, rodState.positions(), candidates);
-    if (candidates.empty()) return;
+    std::vector<int>& candidates = m_scratchNodes;
+    candidates.clear();
+    rod.sphereTree().nodesTouchingBox(boxLo, boxHi, r, rodState.positions(), candidates);  // may be none: a fin between nodes
+    const btTransform toLocal = object->getWorldTransform().inverse();
+    auto wake = [&](double distance) {
+        // A moving body that touches a sleeping rod wakes it (Bullet wakes a sleeping body that
+        // a kinematic one touches in the same way).
+        if (distance <= 0 && !rod.isActive() && object->isActive() && !isFixed(object)) rod.activate();
+    };
 
     // Each candidate's contact sphere against the object, by Bullet's closest-point algorithm for
-    // the pair (one algorithm serves all the rod's nodes against this object).
-    btSphereShape sphere{btScalar(r)};
+    // the pair (one algorithm serves all the rod's nodes against this object). Each node's least
+    // gap is kept for the triangles below.
+    std::vector<double>& gaps = m_scratchGaps;
+    gaps.assign(static_cast<size_t>(rodState.nodeCount()), INFINITY);
+    {
+        btSphereShape sphere{btScalar(r)};
+        btCollisionObject probe;
+        probe.setCollisionShape(&sphere);
+        btCollisionObjectWrapper probeWrap(nullptr, &sphere, &probe, probe.getWorldTransform(), -1, -1);
+        btCollisionAlgorithm* algorithm = m_dispatcher->findAlgorithm(&probeWrap, other, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
+        if (!algorithm) return;
+        for (int i : candidates) {
+            probe.getWorldTransform().setOrigin(toBt(rodState.position(i)));
+            NodeQueryResult result(&probeWrap, other, btScalar(ahead));
+            algorithm->processCollision(&probeWrap, other, info, &result);
+            for (int k = 0; k < result.count(); ++k) {
+                const NodeQueryResult::Hit& h = result.hit(k);
+                wake(double(h.distance));
+                gaps[static_cast<size_t>(i)] = std::min(gaps[static_cast<size_t>(i)], double(h.distance));
+                btVector3 localPoint = toLocal * h.pointOnObject, localNormal = toLocal.getBasis() * h.normal;
+                if (k == 0) rod.keepContactPlane(object, i, localPoint, localNormal);  // in the object's frame
+                RodBody::PendingContact pc{object, i, localPoint, localNormal, nullptr, -1, -1};
+                pc.mainPlane = k == 0;
+                rod.pendingContacts().push_back(pc);
+            }
+        }
+        algorithm->~btCollisionAlgorithm();
+        m_dispatcher->freeCollisionAlgorithm(algorithm);
+    }
+
+    // The surface triangles against the object: an edge or corner of it that comes between the
+    // nodes (a box's edge across a coarse rod, a thin fin, a cone's apex) is nearer to a
+    // triangle than to any of its corners. A plane has none.
+    if (other->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE) return;
+    const SphereTree& tree = rod.sphereTree();
+    btTriangleShape triangle(btVector3(0, 0, 0), btVector3(1, 0, 0), btVector3(0, 1, 0));
+    triangle.setMargin(0);
     btCollisionObject probe;
-    probe.setCollisionShape(&sphere);
-    btCollisionObjectWrapper probeWrap(nullptr, &sphere, &probe, probe.getWorldTransform(), -1, -1);
+    probe.setCollisionShape(&triangle);
+    btCollisionObjectWrapper probeWrap(nullptr, &triangle, &probe, probe.getWorldTransform(), -1, -1);
     btCollisionAlgorithm* algorithm = m_dispatcher->findAlgorithm(&probeWrap, other, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
     if (!algorithm) return;
-    const btTransform toLocal = object->getWorldTransform().inverse();
-    for (int i : candidates) {
-        probe.getWorldTransform().setOrigin(toBt(rodState.position(i)));
-        NodeQueryResult result(&probeWrap, other, btScalar(ahead));
-        algorithm->processCollision(&probeWrap, other, info, &result);
-        for (int k = 0; k < result.count(); ++k) {
-            const NodeQueryResult::Hit& h = result.hit(k);
-            // A moving body that touches a sleeping rod wakes it (Bullet wakes a sleeping body
-            // that a kinematic one touches in the same way).
-            if (h.distance <= 0 && !rod.isActive() && object->isActive() && !isFixed(object)) rod.activate();
-            btVector3 localPoint = toLocal * h.pointOnObject, localNormal = toLocal.getBasis() * h.normal;
-            if (k == 0) rod.keepContactPlane(object, i, localPoint, localNormal);  // in the object's frame
-            RodBody::PendingContact pc{object, i, localPoint, localNormal, nullptr, -1, -1};
-            pc.mainPlane = k == 0;
-            rod.pendingContacts().push_back(pc);
-        }
-    }
+    btVoronoiSimplexSolver barycentric;
+    const double tolerance = 0.25 * r;
+    tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, boxLo, boxHi); },
+               [&](const SphereTree::Node& leaf) {
+                   for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
+                       const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
+                       double cornerGap = INFINITY;
+                       for (int i : tri) cornerGap = std::min(cornerGap, gaps[static_cast<size_t>(i)]);
+                       btVector3 v[3];
+                       for (int k = 0; k < 3; ++k) v[k] = toBt(rodState.position(tri[static_cast<size_t>(k)]));
+                       triangle.m_vertices1[0] = v[0], triangle.m_vertices1[1] = v[1], triangle.m_vertices1[2] = v[2];
+                       NodeQueryResult result(&probeWrap, other, btScalar(ahead));
+                       algorithm->processCollision(&probeWrap, other, info, &result);
+                       for (int k = 0; k < result.count(); ++k) {
+                           const NodeQueryResult::Hit& h = result.hit(k);
+                           // The triangle's own gap is its distance less the skin.
+                           const double gap = double(h.distance) - r;
+                           if (!(gap < cornerGap - tolerance)) continue;  // its corners touch first
+                           wake(gap);
+                           const btVector3 onTriangle = h.pointOnObject + h.normal * h.distance;
+                           btSubSimplexClosestResult bc;
+                           barycentric.closestPtPointTriangle(onTriangle, v[0], v[1], v[2], bc);
+                           RodBody::PendingContact pc{object, tri[0], toLocal * h.pointOnObject, toLocal.getBasis() * h.normal,
+                                                      nullptr, -1, -1};
+                           pc.triangle = t;
+                           for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(double(bc.m_barycentricCoords[w]), 0.0, 1.0);
+                           const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
+                           if (!(sum > 0)) continue;
+                           for (double& w : pc.weights) w /= sum;
+                           rod.pendingContacts().push_back(pc);
+                       }
+                   }
+               });
     algorithm->~btCollisionAlgorithm();
     m_dispatcher->freeCollisionAlgorithm(algorithm);
+
+    // A polyhedron's corners against the triangles: a corner that pokes into the rod's surface
+    // presses the triangle it is under (GJK's least separation of a flat triangle and the body
+    // may slide the triangle sideways off the corner instead).
+    collideCorners(rod, object, other->getCollisionShape(), other->getWorldTransform(), ahead);
+}
+
+void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, const btCollisionShape* shape,
+                               const btTransform& T, double ahead) {
+    if (const auto* compound = dynamic_cast<const btCompoundShape*>(shape)) {
+        for (int k = 0; k < compound->getNumChildShapes(); ++k)
+            collideCorners(rod, object, compound->getChildShape(k), T * compound->getChildTransform(k), ahead);
+        return;
+    }
+    const auto* poly = shape->getShapeType() == BOX_SHAPE_PROXYTYPE || shape->getShapeType() == CONVEX_HULL_SHAPE_PROXYTYPE
+                           ? static_cast<const btPolyhedralConvexShape*>(shape)
+                           : nullptr;
+    if (!poly) return;
+    const Rod& state = rod.rod();
+    const SphereTree& tree = rod.sphereTree();
+    const double r = rod.contactRadius(), deepest = 0.5 * rod.section();
+    const btTransform toLocal = object->getWorldTransform().inverse();
+    btVoronoiSimplexSolver closest;
+    for (int v = 0; v < poly->getNumVertices(); ++v) {
+        btVector3 local;
+        poly->getVertex(v, local);
+        const btVector3 corner = T * local;
+        const cga::Vec3 c = toVec3(corner);
+        const cga::Vec3 reach{deepest + ahead, deepest + ahead, deepest + ahead};
+        tree.query([&](const cga::Vec3& centre, double radius) { return sphereTouchesBox(centre, radius, c - reach, c + reach); },
+                   [&](const SphereTree::Node& leaf) {
+                       for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
+                           const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
+                           btVector3 x[3];
+                           for (int k = 0; k < 3; ++k) x[k] = toBt(state.position(tri[static_cast<size_t>(k)]));
+                           btVector3 face = (x[1] - x[0]).cross(x[2] - x[0]);
+                           if (!(face.length2() > btScalar(0))) continue;
+                           face.normalize();
+                           btSubSimplexClosestResult bc;
+                           closest.closestPtPointTriangle(corner, x[0], x[1], x[2], bc);
+                           // Only a corner under the triangle's interior, behind it (inside the
+                           // rod) or within the look-ahead in front of it.
+                           const double height = double(face.dot(corner - bc.m_closestPointOnSimplex));
+                           bool interior = true;
+                           for (int k = 0; k < 3; ++k) interior = interior && bc.m_barycentricCoords[k] > btScalar(1e-6);
+                           if (!interior || height > ahead + r || height < -deepest) continue;
+                           // The contact normal from the body towards the rod: into the rod's face.
+                           RodBody::PendingContact pc{object, tri[0], toLocal * corner, toLocal.getBasis() * -face, nullptr, -1, -1};
+                           pc.triangle = t;
+                           for (size_t w = 0; w < 3; ++w) pc.weights[w] = double(bc.m_barycentricCoords[w]);
+                           rod.pendingContacts().push_back(pc);
+                       }
+                   });
+    }
 }
 
 // Contacts between two rods (or a rod and itself): the two sphere trees descended together
@@ -336,6 +537,7 @@ void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info
         cga::Vec3 normal;
     };
     std::vector<Hit> hits[2];  // nodes of a against b's triangles, nodes of b against a's
+    const double behindLimit[2] = {0.25 * a.section(), 0.25 * b.section()};
     auto nodesAgainstTriangles = [&](const RodBody& nodesRod, const SphereTree::Node& nodesLeaf, const RodBody& trisRod,
                                      const SphereTree::Node& trisLeaf, std::vector<Hit>& out) {
         const SphereTree& nt = nodesRod.sphereTree();
@@ -354,9 +556,13 @@ void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info
                         if (near) continue;
                     }
                     const SurfacePoint sp = closestOnTriangle(trisRod.rod(), tri, nr.position(i));
-                    // Only the side a triangle faces: behind it a node is inside the other rod
-                    // or beside it (at an edge of a section), which the other faces tell apart.
-                    if (sp.distance < 0) continue;
+                    // Behind a triangle a node is inside the other rod or beside it (at an edge
+                    // of a section, which the other faces tell apart): only a node that projects
+                    // into the triangle's interior and is less than a quarter of the other rod's
+                    // section deep counts as inside.
+                    if (sp.distance < 0 && (sp.distance < -behindLimit[&trisRod == &a ? 0 : 1] ||
+                                            !(std::min({sp.weights[0], sp.weights[1], sp.weights[2]}) > 1e-9)))
+                        continue;
                     const double gap = sp.distance - nodesRod.contactRadius();
                     if (gap < ahead) out.push_back({i, t, gap, sp.normal});
                 }
@@ -567,6 +773,13 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                 c.hardness = contact.hardness;
                 c.damping = criticalDamping(rod, p.node, c.hardness, rod.contactDampingRatio());
                 c.friction = p.object ? combinedFriction(&rod, p.object) : 0.0;
+                if (p.triangle >= 0) {  // a point of a surface triangle, its force shared by the weights
+                    c.nodes = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
+                    c.weights = p.weights;
+                    double mass = 0;
+                    for (size_t k = 0; k < 3; ++k) mass += c.weights[k] * r.settings().masses()[static_cast<size_t>(c.nodes[k])];
+                    c.damping = 2.0 * rod.contactDampingRatio() * std::sqrt(c.hardness * mass);
+                }
                 if (p.otherRod && p.otherNode < 0) {  // against the other rod's surface triangle, moving with it
                     const Rod& other = p.otherRod->rod();
                     const SurfaceTriangle& tri = p.otherRod->sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
@@ -601,7 +814,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                     c.normal = toVec3(p.localNormal);
                     c.velocity = toVec3(p.velocity);
                     c.friction = std::clamp(double(rod.getFriction()) * p.friction, 0.0, 10.0);
-                    auto anchor = rod.anchors().find({p.obstacle, p.node});
+                    auto anchor = rod.anchors().find({p.obstacle, memoryKey(rod, p)});
                     if (anchor != rod.anchors().end()) {
                         c.anchor = toVec3(anchor->second);
                         c.anchored = true;
@@ -611,24 +824,13 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                     c.point = toVec3(T * p.localPoint);
                     c.normal = toVec3((T.getBasis() * p.localNormal).normalized());
                     c.body = bodyOf(p.object);
-                    auto anchor = rod.anchors().find({p.object, p.node});
+                    auto anchor = rod.anchors().find({p.object, memoryKey(rod, p)});
                     if (anchor != rod.anchors().end()) {
                         c.anchor = toVec3(T * anchor->second);
                         c.anchored = true;
                     }
                 }
-                if (!p.otherRod) {
-                    // Penetration continuity: a contact found again starts no deeper than it
-                    // ended the last substep (a new one at its surface). Collision detection
-                    // re-evaluates the geometry every substep (a box turning onto an edge gives
-                    // a new plane), and a penalty spring found deeper than it was holds energy
-                    // nobody put in, enough at a stiff rod's hardness to throw a light body;
-                    // the plane is moved back instead (only ever away from the node).
-                    const auto prev = rod.contactDepths().find({p.object ? static_cast<const void*>(p.object) : p.obstacle, p.node});
-                    const double allowed = prev == rod.contactDepths().end() ? 0.0 : prev->second;
-                    const double eps = c.radius - cga::dot(c.normal, r.position(p.node) - c.point);
-                    if (eps > allowed) c.point = c.point - (eps - allowed) * c.normal;
-                }
+                if (!p.otherRod) forgiveNewGeometry(rod, p, c);
                 couplings.push_back(c);
                 sources.push_back(static_cast<int>(source));
             }
@@ -719,32 +921,25 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
             anchors.clear();
             auto& planes = rod.contactPlanes();
             planes.clear();
-            auto& depths = rod.contactDepths();
-            depths.clear();
+            rod.contactMemory().clear();
+            rod.setPressureReach(0);
             const auto& pending = rod.pendingContacts();
             for (size_t n = 0; n < m_sources[k].size(); ++n) {  // the contacts come first, then attachments
                 const NodeCoupling& c = m_couplings[k][n];
                 const RodBody::PendingContact& src = pending[static_cast<size_t>(m_sources[k][n])];
                 if (c.penetration > 0)
-                    contacts.push_back(
-                        {src.object, src.obstacle, c.node, toBt(c.point), toBt(c.normal), c.penetration, toBt(c.impulse)});
-                if (!src.otherRod) {  // the penetration at the substep's end, the plane moved with its object
-                    cga::Vec3 point = c.point + dt * c.velocity;
-                    if (c.body >= 0) {
-                        const CouplingBody& b = m_bodies[static_cast<size_t>(c.body)];
-                        point = c.point + b.displacement + cga::cross(b.rotation, c.point - b.centre);
-                    }
-                    const double eps = c.radius - cga::dot(c.normal, rod.rod().position(c.node) - point);
-                    if (eps > 0) {
-                        double& deepest = depths[{src.object ? static_cast<const void*>(src.object) : src.obstacle, c.node}];
-                        deepest = std::max(deepest, eps);
-                    }
-                }
+                    contacts.push_back({src.object, src.obstacle, c.node, src.triangle, toBt(c.point), toBt(c.normal),
+                                        c.penetration, toBt(c.impulse)});
+                if (!src.otherRod) rememberContact(rod, src, c, dt);
+                // Friction anchors carry over for the nodes' own contacts only: a triangle's contact
+                // point is not the same material point from one substep to the next (its weights
+                // follow the geometry), so its anchor would hold a slip that never happened.
                 if (src.obstacle) {  // world anchors, moved with the obstacle to the next substep
-                    if (c.anchored) anchors[{src.obstacle, c.node}] = toBt(c.anchor + dt * c.velocity);
+                    if (c.anchored && src.triangle < 0) anchors[{src.obstacle, memoryKey(rod, src)}] = toBt(c.anchor + dt * c.velocity);
                     if (src.mainPlane) planes[{src.obstacle, c.node}] = src.obstaclePlane;
                 } else if (!src.otherRod) {
-                    if (c.anchored) anchors[{src.object, c.node}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
+                    if (c.anchored && src.triangle < 0)
+                        anchors[{src.object, memoryKey(rod, src)}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
                     if (src.mainPlane) planes[{src.object, c.node}] = {src.localPoint, src.localNormal};
                 }
             }

@@ -5,7 +5,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -13,6 +15,7 @@
 #include <set>
 #include <sstream>
 
+#include "cgarods/sphere_tree.h"
 #ifdef CGAROD_SCENE_WITH_FCL
 #include "cgarods/fcl_environment.h"
 #endif
@@ -150,6 +153,27 @@ std::vector<int> selectNodes(const Node& n, const TetMesh& mesh) {
     return out;
 }
 
+// Each entry's name: its "name", or `prefix` and its index for an unnamed one, made unique
+// against every name the list gives (an unnamed second entry beside a named "body1" becomes
+// "body1_2"). A name given twice is refused where it is given the second time.
+std::vector<std::string> entryNames(const std::vector<Node>& list, const std::string& prefix) {
+    std::set<std::string> given, taken;
+    for (const Node& n : list)
+        if (n.has("name")) {
+            const Node name = n.at("name");
+            if (!given.insert(name.text()).second) name.fail("'" + name.text() + "' is taken");
+        }
+    std::vector<std::string> out;
+    for (size_t k = 0; k < list.size(); ++k) {
+        std::string name = list[k].has("name") ? list[k].at("name").text() : prefix + std::to_string(k);
+        for (int n = 2; !list[k].has("name") && (given.count(name) || taken.count(name)); ++n)
+            name = prefix + std::to_string(k) + "_" + std::to_string(n);
+        taken.insert(name);
+        out.push_back(name);
+    }
+    return out;
+}
+
 }  // namespace
 
 struct Scene::Impl {
@@ -195,10 +219,11 @@ struct Scene::Impl {
     }
 
     static void bodies(Scene& s, const Node& root) {
-        for (const Node& b : root.array("bodies")) {
-            const std::string name = b.text("name", "body" + std::to_string(s.m_bodies.size()));
-            for (const std::string& other : s.m_bodyNames)
-                if (other == name) b.at("name").fail("'" + name + "' is taken");
+        const std::vector<Node> list = root.array("bodies");
+        const std::vector<std::string> names = entryNames(list, "body");
+        for (size_t k = 0; k < list.size(); ++k) {
+            const Node& b = list[k];
+            const std::string& name = names[k];
             btCollisionShape* shape = Impl::shape(s, b.at("shape"));
             const double mass = b.number("mass", 0, 0, 1e9);
             const bool kinematic = b.boolean("kinematic", false);
@@ -299,9 +324,11 @@ struct Scene::Impl {
 
     static void rods(Scene& s, const Node& root, const std::string& baseDir) {
         std::map<std::string, int> names;
-        for (const Node& r : root.array("rods")) {
-            const std::string name = r.text("name", "rod" + std::to_string(s.m_rods.size()));
-            if (names.count(name)) r.at("name").fail("'" + name + "' is taken");
+        const std::vector<Node> list = root.array("rods");
+        const std::vector<std::string> rodNames = entryNames(list, "rod");
+        for (size_t k = 0; k < list.size(); ++k) {
+            const Node& r = list[k];
+            const std::string& name = rodNames[k];
             const Node m = r.at("mesh");
             TetMesh mesh;
             const std::string type = m.choice("type", "generated", {"generated", "tetgen"});
@@ -379,6 +406,7 @@ struct Scene::Impl {
             r.finish();
             names[name] = static_cast<int>(s.m_rods.size());
             s.m_rods.push_back(std::move(rod));
+            s.m_rodNames.push_back(name);
         }
         // The camera last: it may follow a rod by name.
         if (root.has("camera")) {
@@ -589,6 +617,185 @@ std::string Scene::rodError() const {
     for (size_t k = 0; k < m_rods.size(); ++k)
         if (m_rods[k]->rod().failed()) return "rod " + std::to_string(k) + ": " + m_rods[k]->rod().error();
     return {};
+}
+
+// ---- Export: a run as JSON lines --------------------------------------------------------------
+
+namespace {
+
+using ordered_json = nlohmann::ordered_json;
+
+// A number for the export, refused (naming it) when it is not finite: JSON has no NaN, and
+// nlohmann would write null.
+double finite(double v, const std::string& file, const std::function<std::string()>& what) {
+    if (!std::isfinite(v)) throw ExportError(file + ": " + what() + " is not finite (" + describe(v) + ")");
+    return v;
+}
+
+ordered_json vec(const btVector3& v, const std::string& file, const std::function<std::string()>& what) {
+    return ordered_json::array({finite(double(v.x()), file, what), finite(double(v.y()), file, what), finite(double(v.z()), file, what)});
+}
+
+std::string axisName(int axis) { return axis == 0 ? "x" : axis == 1 ? "y" : "z"; }
+
+// Gathers a concave shape's triangles (in its own frame).
+struct TriangleSoup : btTriangleCallback {
+    std::vector<btVector3> vertices;
+    void processTriangle(btVector3* t, int, int) override { vertices.insert(vertices.end(), {t[0], t[1], t[2]}); }
+};
+
+// A body's shape in the scene format's terms, read from the Bullet shape the scene built (so it
+// is what the simulation collides with, margins included as the scene gave them).
+ordered_json shapeJson(const btCollisionShape* shape, const std::string& file, const std::string& body) {
+    const auto what = [&] { return "body '" + body + "': its shape"; };
+    ordered_json j;
+    switch (shape->getShapeType()) {
+        case BOX_SHAPE_PROXYTYPE:
+            j["type"] = "box";
+            j["half_extents"] = vec(static_cast<const btBoxShape*>(shape)->getHalfExtentsWithMargin(), file, what);
+            break;
+        case SPHERE_SHAPE_PROXYTYPE:
+            j["type"] = "sphere";
+            j["radius"] = finite(double(static_cast<const btSphereShape*>(shape)->getRadius()), file, what);
+            break;
+        case CAPSULE_SHAPE_PROXYTYPE: {
+            const auto* c = static_cast<const btCapsuleShape*>(shape);
+            j["type"] = "capsule";
+            j["radius"] = finite(double(c->getRadius()), file, what);
+            j["height"] = finite(2 * double(c->getHalfHeight()), file, what);  // the cylinder between the caps
+            j["axis"] = axisName(c->getUpAxis());
+            break;
+        }
+        case CYLINDER_SHAPE_PROXYTYPE: {
+            const auto* c = static_cast<const btCylinderShape*>(shape);
+            const int up = c->getUpAxis();
+            const btVector3 h = c->getHalfExtentsWithMargin();
+            j["type"] = "cylinder";
+            j["radius"] = finite(double(h[(up + 1) % 3]), file, what);
+            j["height"] = finite(2 * double(h[up]), file, what);
+            j["axis"] = axisName(up);
+            break;
+        }
+        case CONE_SHAPE_PROXYTYPE: {
+            const auto* c = static_cast<const btConeShape*>(shape);
+            j["type"] = "cone";
+            j["radius"] = finite(double(c->getRadius()), file, what);
+            j["height"] = finite(double(c->getHeight()), file, what);
+            j["axis"] = axisName(c->getConeUpIndex());
+            break;
+        }
+        case STATIC_PLANE_PROXYTYPE: {
+            const auto* p = static_cast<const btStaticPlaneShape*>(shape);
+            j["type"] = "plane";
+            j["normal"] = vec(p->getPlaneNormal(), file, what);
+            j["offset"] = finite(double(p->getPlaneConstant()), file, what);
+            break;
+        }
+        case CONVEX_HULL_SHAPE_PROXYTYPE: {
+            const auto* h = static_cast<const btConvexHullShape*>(shape);
+            j["type"] = "hull";
+            j["points"] = ordered_json::array();
+            for (int k = 0; k < h->getNumPoints(); ++k) j["points"].push_back(vec(h->getScaledPoint(k), file, what));
+            break;
+        }
+        default:
+            if (!shape->isConcave())
+                throw ExportError(file + ": body '" + body + "': its shape (" + shape->getName() + ") has no counterpart in the scene format");
+            // A triangle mesh (or any concave shape): its triangles, three vertices each.
+            TriangleSoup soup;
+            const btScalar big = btScalar(1e30);
+            static_cast<const btConcaveShape*>(shape)->processAllTriangles(&soup, btVector3(-big, -big, -big), btVector3(big, big, big));
+            j["type"] = "mesh";
+            j["vertices"] = ordered_json::array();
+            j["triangles"] = ordered_json::array();
+            for (size_t k = 0; k < soup.vertices.size(); ++k) {
+                j["vertices"].push_back(vec(soup.vertices[k], file, what));
+                if (k % 3 == 0) j["triangles"].push_back({int(k), int(k + 1), int(k + 2)});
+            }
+    }
+    return j;
+}
+
+}  // namespace
+
+FrameExport::FrameExport(const std::string& file, const Scene& scene) : m_file(file), m_out(file) {
+    if (!m_out) throw ExportError(file + ": cannot be written (" + std::strerror(errno) + ")");
+    ordered_json header;
+    header["step"] = scene.step();
+    header["rods"] = ordered_json::array();
+    for (size_t k = 0; k < scene.rods().size(); ++k) {
+        const Rod& rod = scene.rods()[k]->rod();
+        ordered_json r;
+        r["name"] = scene.rodNames()[k];
+        r["node_count"] = rod.nodeCount();
+        r["triangles"] = ordered_json::array();
+        for (const SurfaceTriangle& t : surfaceTriangles(rod.settings().mesh())) r["triangles"].push_back({t[0], t[1], t[2]});
+        header["rods"].push_back(std::move(r));
+    }
+    header["bodies"] = ordered_json::array();
+    for (size_t k = 0; k < scene.bodies().size(); ++k) {
+        ordered_json b;
+        b["name"] = scene.bodyNames()[k];
+        b["shape"] = shapeJson(scene.bodies()[k]->getCollisionShape(), file, scene.bodyNames()[k]);
+        header["bodies"].push_back(std::move(b));
+    }
+    // A write that fails is reported by frame() or close() (a run's error, not bad input).
+    m_out << header.dump() << '\n';
+    if (!m_out) m_errno = errno;
+    m_rotations.assign(scene.bodies().size(), btQuaternion(0, 0, 0, 1));
+}
+
+void FrameExport::frame(const Scene& scene) {
+    const double t = scene.time();
+    const std::string at = "t = " + describe(t) + " s: ";
+    ordered_json line;
+    line["t"] = finite(t, m_file, [&] { return std::string("the time"); });
+    line["rods"] = ordered_json::array();
+    for (size_t k = 0; k < scene.rods().size(); ++k) {
+        const std::vector<cga::Vec3>& x = scene.rods()[k]->rod().positions();
+        ordered_json r;
+        r["name"] = scene.rodNames()[k];
+        ordered_json& nodes = r["nodes"] = ordered_json::array();
+        for (size_t i = 0; i < x.size(); ++i) {
+            const auto what = [&] { return at + "rod '" + scene.rodNames()[k] + "' node " + std::to_string(i); };
+            nodes.push_back({finite(x[i].x, m_file, what), finite(x[i].y, m_file, what), finite(x[i].z, m_file, what)});
+        }
+        line["rods"].push_back(std::move(r));
+    }
+    line["bodies"] = ordered_json::array();
+    for (size_t k = 0; k < scene.bodies().size(); ++k) {
+        const btTransform& T = scene.bodies()[k]->getWorldTransform();
+        const auto what = [&] { return at + "body '" + scene.bodyNames()[k] + "'"; };
+        btQuaternion q = T.getRotation();
+        const double n = double(q.length());
+        if (!(n > 0) || !std::isfinite(n)) throw ExportError(m_file + ": " + what() + ": its rotation is not finite or zero");
+        q /= btScalar(n);
+        // q and -q are the same turn: keep the side of the last frame's (w >= 0 at first), so
+        // that keyframes interpolate the short way.
+        if (m_frames == 0 ? q.w() < 0 : q.dot(m_rotations[k]) < 0) q = -q;
+        ordered_json b;
+        b["name"] = scene.bodyNames()[k];
+        b["position"] = vec(T.getOrigin(), m_file, what);
+        b["rotation"] = {finite(double(q.w()), m_file, what), finite(double(q.x()), m_file, what), finite(double(q.y()), m_file, what),
+                         finite(double(q.z()), m_file, what)};
+        m_rotations[k] = q;
+        line["bodies"].push_back(std::move(b));
+    }
+    if (m_out) m_out << line.dump() << '\n';
+    if (!m_out) {
+        if (!m_errno) m_errno = errno;
+        throw ExportError(m_file + ": write failed" + (m_errno ? " (" + std::string(std::strerror(m_errno)) + ")" : std::string()));
+    }
+    ++m_frames;
+}
+
+void FrameExport::close() {
+    if (!m_out.is_open()) return;
+    if (m_out) m_out.flush();
+    if (!m_out && !m_errno) m_errno = errno;
+    m_out.close();
+    if (!m_out && !m_errno) m_errno = errno;
+    if (!m_out) throw ExportError(m_file + ": write failed" + (m_errno ? " (" + std::string(std::strerror(m_errno)) + ")" : std::string()));
 }
 
 }  // namespace cgarods::scene

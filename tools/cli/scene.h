@@ -4,10 +4,14 @@
 // Every error names the JSON path of the bad value: "rods[1].material.E: must be > 0, got -1",
 // "bodies[0].shape.type: unknown 'cube' (box, sphere, capsule, cylinder, cone, plane)",
 // "world.gravty: unknown key". The format is documented in demos/README.md.
+//
+// FrameExport writes a run back out as JSON lines (its rods' nodes and its bodies' poses, frame
+// by frame), in the same format's terms, for Blender or a script (demos/README.md, "Export").
 #pragma once
 
 #include <btBulletDynamicsCommon.h>
 
+#include <fstream>
 #include <functional>
 #include <memory>
 #include <stdexcept>
@@ -59,7 +63,10 @@ public:
 
     RodDynamicsWorld& world() { return *m_world; }
     const std::vector<std::unique_ptr<RodBody>>& rods() const { return m_rods; }
+    /// Each rod's name: the scene's, or "rod<index>" for an unnamed one (unique).
+    const std::vector<std::string>& rodNames() const { return m_rodNames; }
     const std::vector<std::unique_ptr<btRigidBody>>& bodies() const { return m_bodies; }
+    /// Each body's name: the scene's, or "body<index>" for an unnamed one (unique).
     const std::vector<std::string>& bodyNames() const { return m_bodyNames; }
     int obstacleCount() const;
     const Camera& camera() const { return m_camera; }
@@ -95,6 +102,7 @@ private:
     std::vector<std::unique_ptr<btRigidBody>> m_bodies;
     std::vector<std::string> m_bodyNames;
     std::vector<std::unique_ptr<RodBody>> m_rods;
+    std::vector<std::string> m_rodNames;
     std::shared_ptr<void> m_fcl;  // the FCL environment and its objects, when any
     int m_obstacles = 0;
     std::vector<std::function<void(double)>> m_motors;  // kinematic motions, by time
@@ -103,6 +111,37 @@ private:
     std::string m_description;
     double m_step = 1.0 / 60, m_fixedStep = 1.0 / 240, m_time = 0;
     int m_maxSubsteps = 8;
+};
+
+/// An export that cannot go on; what() names the file and the value or the write that failed.
+class ExportError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+/// A run as JSON lines (demos/README.md, "Export"): a header line with each rod's name and
+/// surface triangles (indices into its nodes) and each rigid body's name and shape in the scene
+/// format's terms, as Bullet has it; then a line per frame with the time, each rod's node
+/// positions and each body's position and rotation (world, m; unit quaternions, w first).
+class FrameExport {
+public:
+    /// Opens `file` and writes the header. Throws ExportError naming the file when it cannot be
+    /// written, or naming the body whose shape the format has no words for.
+    FrameExport(const std::string& file, const Scene& scene);
+    /// A frame line at the scene's time. Throws ExportError, writing nothing, on a number that is
+    /// not finite (naming the rod's node or the body), and on a write that failed.
+    void frame(const Scene& scene);
+    /// Flushes and closes the file. Throws ExportError naming the file if a write failed.
+    void close();
+    const std::string& file() const { return m_file; }
+    int frames() const { return m_frames; }
+
+private:
+    std::string m_file;
+    std::ofstream m_out;
+    std::vector<btQuaternion> m_rotations;  // the last frame's, to keep each one's sign continuous
+    int m_frames = 0;
+    int m_errno = 0;  // of the first write that failed
 };
 
 }  // namespace cgarods::scene

@@ -12,15 +12,30 @@
 // before deleting it (removeCollisionObject or removeRod), as with any Bullet object.
 //
 // Contact: the rod's ContactSettings::hardness (N/m per node) is set, when the body is made, to
-// m_min omega_max^2 / 4 (m_min the lightest node, omega_max the rod's highest frequency): as hard
-// as it can be without shortening the rod's stable step by more than 11%. Damping is
-// contactDampingRatio() of critical for each node; friction is Bullet's combined friction of the
-// two objects (the product of their getFriction(), 0.5 each by default).
+// m_min omega_max^2 (m_min the lightest node, omega_max the rod's highest frequency): as hard as
+// the rod's own stiffest mode, which shortens the rod's stable step by 29% at most while it
+// touches something. Damping is contactDampingRatio() of critical for each node; friction is
+// Bullet's combined friction of the two objects (the product of their getFriction(), 0.5 each by
+// default).
 //
-// Contact geometry: every surface node carries a contact sphere of contactRadius() (Bullet's
-// collision margin, in the rod's terms). The rod's surface touches other objects through these
-// spheres, so it sits contactRadius() away from what it rests on. A sharp feature narrower
-// than the node spacing can pass between the spheres (stated limitation).
+// Contact geometry: the rod's surface, both ways. Every surface node is a contact sphere of
+// contactRadius() (a skin: the gap the rod rests at, 1% of the section by default), and every
+// surface triangle is asked of Bullet's closest-point algorithms too, so a collider's edge or
+// corner that comes between nodes presses on the triangle, its force shared by the triangle's
+// nodes by their barycentric weights and its reaction on the body at the contact point.
+//
+// Depth continuity: collision detection re-evaluates the geometry every substep (a box turning
+// onto an edge, a node sliding round a corner give a new plane). A contact found deeper than its
+// spring ended the last substep, for that reason alone, would hold energy nobody put in; the part
+// that is new geometry, not motion (the old plane is kept in the body's frame, so a body that
+// moves into the rod is resisted in full), is forgiven at first and recedes at
+// penetrationRecoverySpeed(): the plane comes back to the true surface like a wall moving at that
+// speed. A rod spawned inside a body is pushed out the same way.
+//
+// Resting on the surface: a contact found again holds the force it carried (an augmented
+// Lagrangian: each substep adds half of k times the depth its spring ended with), so a steady
+// load, a heavy box on a soft rod, rests with the spring nearly relaxed: at the surface, whatever
+// the hardness that the rod's stable step allows.
 #pragma once
 
 #include <btBulletDynamicsCommon.h>
@@ -79,6 +94,9 @@ struct RodContact {
     const btCollisionObject* object = nullptr;  ///< what the node touched (a RodBody for rod-rod)
     const void* obstacle = nullptr;             ///< or, outside Bullet, the obstacle (RodObstacles)
     int node = -1;
+    /// A contact on a surface triangle between nodes (sphereTree().triangles()), or -1 for the
+    /// node's own; `node` is then the triangle's first.
+    int triangle = -1;
     btVector3 pointOnObject{0, 0, 0};  ///< at the substep start
     btVector3 normal{0, 0, 0};         ///< unit, from the object towards the node
     double penetration = 0;            ///< deepest during the substep, m (> 0: touching)
@@ -105,15 +123,22 @@ public:
 
     // --- Contact -----------------------------------------------------------------------------
 
-    /// Radius of each surface node's contact sphere, m, > 0. Usually a tenth of the section;
-    /// that is the default.
+    /// Radius of each surface node's contact sphere and the skin of the surface triangles, m,
+    /// > 0: the rod rests this far from what it lies on (less the contact's compression).
+    /// Usually 1% of the section, at most 0.5 mm; that is the default.
     void setContactRadius(double radius);
     double contactRadius() const { return m_contactRadius; }
+    /// The rod's section: the smallest extent of its rest mesh, m.
+    double section() const { return m_section; }
     /// Damping of each node's contact as a ratio of critical, 2 ratio sqrt(k m_node) with k the
     /// rod's contact hardness (Rod::contact()), >= 0. Usually 1 (no bounce, like Bullet's
     /// default restitution 0); that is the default.
     void setContactDampingRatio(double ratio);
     double contactDampingRatio() const { return m_dampingRatio; }
+    /// The speed at which a forgiven depth recedes (see the top of this file), m/s, > 0. Usually
+    /// 0.5; that is the default.
+    void setPenetrationRecoverySpeed(double speed);
+    double penetrationRecoverySpeed() const { return m_recoverySpeed; }
     /// Contact with the rod itself (surface nodes whose rest distance exceeds
     /// selfContactExclusion()). Off by default.
     void setSelfCollision(bool on) { m_selfCollision = on; }
@@ -184,17 +209,36 @@ public:
         double friction = 0;
         ContactPlane obstaclePlane{};  // in the obstacle's frame, for keepContactPlane
         bool mainPlane = false;        // the node's first contact with this object
+        // A point of surface triangle `triangle` (its nodes by `weights`; `node` its first) rather
+        // than the node alone.
+        int triangle = -1;
+        std::array<double, 3> weights{1, 0, 0};
     };
     std::vector<PendingContact>& pendingContacts() { return m_pending; }
     std::vector<RodContact>& contactsForUpdate() { return m_contacts; }
     /// Friction anchors kept from one substep to the next, in the object's frame.
     std::map<std::pair<const void*, int>, btVector3>& anchors() { return m_anchors; }
     std::map<std::pair<const void*, int>, ContactPlane>& contactPlanes() { return m_contactPlanes; }
-    /// Each touching node's deepest penetration of an object at the end of the last substep, m:
-    /// a contact found again starts no deeper (see RodSystem::step).
-    std::map<std::pair<const void*, int>, double>& contactDepths() { return m_contactDepths; }
+    /// What each contact (an object and a node, or nodeCount() + a node for the triangle contacts
+    /// nearest that node) ended the last substep with: its true plane in the object's frame (the
+    /// world for an obstacle, moved with it), the depth still forgiven and the force it holds
+    /// (see the top of this file).
+    struct ContactMemory {
+        struct Plane {
+            btVector3 localPoint, localNormal;
+            double offset;    // m
+            double pressure;  // N: the normal force the contact holds into the next substep
+        };
+        Plane planes[4];  // one per distinct normal, as the contacts are found
+        int count = 0;
+    };
+    std::map<std::pair<const void*, int>, ContactMemory>& contactMemory() { return m_contactMemory; }
+    /// How far beyond their spheres the remembered contacts' held forces reach (pressure / k, the
+    /// largest), m: collision detection looks that much further.
+    double pressureReach() const { return m_pressureReach; }
+    void setPressureReach(double reach) { m_pressureReach = reach; }
     /// Replaces a node's new main contact plane (point, normal in the frame where the object is
-    /// still) by its last one when they differ only by round-off (5% of the contact radius,
+    /// still) by its last one when they differ only by round-off (5% of the contact radius or 0.1 mm,
     /// 1.8 degrees).
     void keepContactPlane(const void* object, int node, btVector3& point, btVector3& normal) const;
     /// The world's record of the last error of this rod (empty when fine).
@@ -205,15 +249,15 @@ private:
     RodShape m_shape;
     SphereTree m_tree;
     btVector3 m_aabbMin{0, 0, 0}, m_aabbMax{0, 0, 0};
-    double m_contactRadius = 0, m_selfExclusion = 0, m_sleepingThreshold = 0.01, m_maxSpeed = 0;
-    double m_dampingRatio = 1.0;
+    double m_contactRadius = 0, m_section = 0, m_pressureReach = 0, m_selfExclusion = 0, m_sleepingThreshold = 0.01, m_maxSpeed = 0;
+    double m_dampingRatio = 1.0, m_recoverySpeed = 0.5;
     bool m_selfCollision = false;
     std::vector<RodAttachment> m_attachments;
     std::vector<PendingContact> m_pending;
     std::vector<RodContact> m_contacts;
     std::map<std::pair<const void*, int>, btVector3> m_anchors;
     std::map<std::pair<const void*, int>, ContactPlane> m_contactPlanes;
-    std::map<std::pair<const void*, int>, double> m_contactDepths;
+    std::map<std::pair<const void*, int>, ContactMemory> m_contactMemory;
 };
 
 }  // namespace CGAROD_ABI_NAMESPACE

@@ -123,6 +123,8 @@ private:
 
     void groupRods();
     void selfCollide(RodBody& rod, btScalar dt);
+    void collideCorners(RodBody& rod, const btCollisionObject* object, const btCollisionShape* shape, const btTransform& T,
+                        double ahead);
     double lookahead(const RodBody& rod, const btCollisionObject* other, btScalar dt) const;
 
     btCollisionWorld* m_world;
@@ -141,6 +143,8 @@ private:
     std::vector<std::vector<int>> m_sources;  // per rod: the pending contact of each contact coupling
     std::vector<char> m_awake;  // per rod, this substep
     std::vector<RodGroup> m_groups;
+    std::vector<int> m_scratchNodes;     // collide: candidate nodes
+    std::vector<double> m_scratchGaps;   // collide: each node's least gap to the object
     double m_substep = 0;
     std::unique_ptr<Pool> m_pool;  // null: one thread
 };

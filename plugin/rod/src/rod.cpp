@@ -413,6 +413,15 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
     const double since = m_time + m_evalAhead - m_couplingStart;
     for (NodeCoupling& c : *m_couplings) {
         const size_t i = static_cast<size_t>(c.node);
+        // The rod's side: its node, or a point of a surface triangle by its weights.
+        cga::Vec3 xr = x[i], vr = v[i];
+        if (c.onTriangle()) {
+            xr = vr = cga::Vec3{0, 0, 0};
+            for (size_t k = 0; k < 3; ++k) {
+                xr = xr + c.weights[k] * x[static_cast<size_t>(c.nodes[k])];
+                vr = vr + c.weights[k] * v[static_cast<size_t>(c.nodes[k])];
+            }
+        }
         cga::Vec3 p = c.point, vp = c.velocity;
         if (c.other) {
             p = c.otherOffset * c.normal;
@@ -433,32 +442,47 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
         const cga::Vec3 shift = p - c.point;  // the body's motion at the point since the batch began
         cga::Vec3 f{0, 0, 0};
         if (c.kind == NodeCoupling::Kind::Attachment) {
-            const cga::Vec3 d = p - x[i];
-            f = c.hardness * d + c.damping * (vp - v[i]);
+            const cga::Vec3 d = p - xr;
+            f = c.hardness * d + c.damping * (vp - vr);
             m_contactEnergy += 0.5 * c.hardness * cga::dot(d, d);
             c.penetration = std::max(c.penetration, cga::norm(d));
         } else {
+            double left = 0;  // the forgiven depth still left, receding at the recovery speed
+            if (c.offset > 0) {
+                left = std::max(0.0, c.offset - c.recoverySpeed * since);
+                if (left > 0) {
+                    p = p - left * c.normal;
+                    vp = vp + c.recoverySpeed * c.normal;
+                }
+            }
             // eq. (19) for the plane through p with normal n: d = pi . x.
             const cga::Plane plane{c.normal.x, c.normal.y, c.normal.z, cga::dot(c.normal, p)};
-            const double dist = cga::kernels::planePointDistance(plane, cga::kernels::pointFromCoordinates(x[i]));
-            const double eps = c.radius - dist;
+            const double dist = cga::kernels::planePointDistance(plane, cga::kernels::pointFromCoordinates(xr));
+            // The force the contact holds (pressure) as the spring's reach beyond its sphere:
+            // f = pressure + k eps at the surface, continuous down to zero a reach above it.
+            const double reach = c.pressure / c.hardness;
+            c.depth = c.radius - dist;
+            const double eps = c.depth + reach;
             if (eps <= 0) {
                 // A node that chatters on a hard surface keeps its friction anchor until it is
-                // clearly off (a quarter of its radius), so that static friction holds.
-                if (updateAnchors && eps < -0.25 * c.radius) c.anchored = false;
+                // clearly off (a quarter of its radius, at least 0.1 mm), so that static friction holds.
+                if (updateAnchors && eps < -std::max(0.25 * c.radius, 1e-4)) c.anchored = false;
                 c.force = f;
                 continue;
             }
             cga::Vec3 anchor = c.anchor + shift;
-            f = penaltyForce(eps, c.normal, x[i], v[i] - vp, anchor, c.anchored, c.hardness, c.damping, c.friction,
+            f = penaltyForce(eps, c.normal, xr, vr - vp, anchor, c.anchored, c.hardness, c.damping, c.friction,
                              updateAnchors, m_contactEnergy);
             if (updateAnchors) c.anchor = anchor - shift;
-            c.penetration = std::max(c.penetration, eps);
-            m_maxPenetration = std::max(m_maxPenetration, eps);
+            c.penetration = std::max(c.penetration, c.depth + left);  // the true depth
+            m_maxPenetration = std::max(m_maxPenetration, c.depth);
             ++m_contactCount;
         }
         c.force = f;
-        force[i] = force[i] + f;
+        if (c.onTriangle())
+            for (size_t k = 0; k < 3; ++k) force[static_cast<size_t>(c.nodes[k])] = force[static_cast<size_t>(c.nodes[k])] + c.weights[k] * f;
+        else
+            force[i] = force[i] + f;
         m_couplingPower += cga::dot(f, vp);
     }
 }
@@ -475,12 +499,19 @@ void Rod::kickCouplings(double weight) {
         // On the line of the node's force, so that linear and angular momentum pass exactly: about
         // the batch start's centre, where the owner applies the sum (and the body's centre then
         // moves with its final velocity, which adds no moment).
-        const cga::Vec3 L = cga::cross(m_positions[static_cast<size_t>(c.node)] - b.centre, J);
+        const cga::Vec3 L = cga::cross(couplingPoint(c) - b.centre, J);
         b.impulse = b.impulse - J;
         b.angularImpulse = b.angularImpulse - L;
         b.linearVelocity = b.linearVelocity - b.inverseMass * J;
         b.angularVelocity = b.angularVelocity - times(b.inverseInertia, L);
     }
+}
+
+cga::Vec3 Rod::couplingPoint(const NodeCoupling& c) const {
+    if (!c.onTriangle()) return m_positions[static_cast<size_t>(c.node)];
+    cga::Vec3 x{0, 0, 0};
+    for (size_t k = 0; k < 3; ++k) x = x + c.weights[k] * m_positions[static_cast<size_t>(c.nodes[k])];
+    return x;
 }
 
 void Rod::advanceCouplingBody(CouplingBody& b, double dt) {
@@ -499,13 +530,24 @@ void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupli
         // (this runs for every coupling at every substep).
         auto problem = [&](const NodeCoupling& c) -> const char* {
             if (c.node < 0 || c.node >= nodeCount()) return "node out of range";
+            if (c.onTriangle()) {
+                double sum = 0;
+                for (size_t k = 0; k < 3; ++k) {
+                    if (c.nodes[k] < 0 || c.nodes[k] >= nodeCount()) return "a triangle node out of range";
+                    if (!std::isfinite(c.weights[k]) || c.weights[k] < -1e-9) return "a triangle weight is negative or not finite";
+                    sum += c.weights[k];
+                }
+                if (std::abs(sum - 1.0) > 1e-6 || c.nodes[0] != c.node) return "triangle weights must sum to 1 and nodes[0] be the node";
+            }
             if (c.other)
                 for (int i : c.otherNodes)
                     if (i < 0 || i >= c.other->nodeCount()) return "a node of the other rod is out of range";
             if (c.body < -1 || c.body >= static_cast<int>(nBodies)) return "body index out of range";
             if (!std::isfinite(c.hardness) || !(c.hardness > 0) || !std::isfinite(c.damping) || c.damping < 0 ||
-                !std::isfinite(c.friction) || c.friction < 0 || !std::isfinite(c.radius) || c.radius < 0)
-                return "hardness must be > 0 and damping, friction and radius >= 0, all finite";
+                !std::isfinite(c.friction) || c.friction < 0 || !std::isfinite(c.radius) || c.radius < 0 ||
+                !std::isfinite(c.offset) || c.offset < 0 || !std::isfinite(c.recoverySpeed) || c.recoverySpeed < 0 ||
+                !std::isfinite(c.pressure) || c.pressure < 0)
+                return "hardness must be > 0 and damping, friction, radius, offset, recovery speed and pressure >= 0, all finite";
             if (!cga::isFinite(c.point) || !cga::isFinite(c.velocity) || !cga::isFinite(c.anchor) ||
                 (c.kind == NodeCoupling::Kind::Contact && std::abs(cga::norm(c.normal) - 1.0) > 1e-6))
                 return "point, velocity and anchor must be finite and a contact's normal of unit length";
@@ -528,11 +570,16 @@ void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupli
     if (couplings) {
         m_nodeCouplingSums.assign(m_screws.size(), {0.0, 0.0});
         for (NodeCoupling& c : *couplings) {
-            auto& sum = m_nodeCouplingSums[static_cast<size_t>(c.node)];
-            sum[0] += c.hardness;
-            sum[1] += c.damping;
+            // A triangle's spring k w w^T adds at most k w_k to node k's row (its Gershgorin
+            // bound), so the per-node sums stay an upper bound of the coupling's frequency.
+            for (size_t k = 0; k < (c.onTriangle() ? 3u : 1u); ++k) {
+                auto& sum = m_nodeCouplingSums[static_cast<size_t>(c.onTriangle() ? c.nodes[k] : c.node)];
+                const double w = c.onTriangle() ? c.weights[k] : 1.0;
+                sum[0] += c.hardness * w;
+                sum[1] += c.damping * w;
+            }
             c.impulse = c.force = cga::Vec3{0, 0, 0};
-            c.penetration = 0;
+            c.penetration = c.depth = 0;
         }
         for (size_t i = 0; i < m_screws.size(); ++i) {
             const double mass = m_settings->masses()[i];

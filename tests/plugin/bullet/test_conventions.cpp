@@ -49,12 +49,13 @@ TEST(BulletConventions, RodIsItsOwnCollisionObjectType) {
 }
 
 TEST(BulletConventions, CollisionFilteringIsHonoured) {
-    // A ball whose mask leaves out the rod's group falls through it onto the ground; one with
-    // the default filter rests on it.
+    // A small box whose mask leaves out the rod's group falls through it onto the ground; one
+    // with the default filter rests on it. (A ball on a 4 cm rod balances on a line and rolls
+    // off, as it would in life: the rod's contact is its surface, not spheres it can dip between.)
     for (bool filtered : {false, true}) {
         GroundScene s;
         s.run(0.5, 1.0 / 240);
-        btRigidBody* ball = s.body(s.shape<btSphereShape>(btScalar(0.03)), 0.1, btVector3(0, 0, 0.15));
+        btRigidBody* ball = s.body(s.shape<btBoxShape>(btVector3(0.015, 0.015, 0.015)), 0.1, btVector3(0, 0, 0.15));
         s.world.removeRigidBody(ball);
         if (filtered)
             s.world.addRigidBody(ball, 64, btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::DefaultFilter);
@@ -62,11 +63,11 @@ TEST(BulletConventions, CollisionFilteringIsHonoured) {
             s.world.addRigidBody(ball);
         s.run(1.5, 1.0 / 240);
         const double z = double(ball->getCenterOfMassPosition().z());
-        std::printf("%s ball ends at z = %.4g\n", filtered ? "filtered" : "default", z);
+        std::printf("%s box ends at z = %.4g\n", filtered ? "filtered" : "default", z);
         if (filtered)
-            EXPECT_NEAR(z, 0.03, 0.002);  // on the ground, through the rod
+            EXPECT_NEAR(z, 0.015, 0.002);  // on the ground, through the rod
         else
-            EXPECT_GT(z, 0.05);           // on the rod (dipping between its nodes)
+            EXPECT_NEAR(z, 0.04 + 0.015, 0.002);  // on the rod's top (z = 0.04)
     }
 }
 
@@ -113,14 +114,14 @@ TEST(BulletConventions, DebugDrawDrawsTheRodsSurface) {
 
 TEST(BulletConventions, RemovalIsClean) {
     GroundScene s;
-    btRigidBody* ball = s.body(s.shape<btSphereShape>(btScalar(0.03)), 0.1, btVector3(0, 0, 0.1));
+    btRigidBody* ball = s.body(s.shape<btBoxShape>(btVector3(0.015, 0.015, 0.015)), 0.1, btVector3(0, 0, 0.1));
     s.run(1.0, 1.0 / 240);
     ASSERT_GT(double(ball->getCenterOfMassPosition().z()), 0.05);  // on the rod
     s.world.removeCollisionObject(s.rod);
     EXPECT_EQ(s.world.getNumRods(), 0);
     EXPECT_EQ(s.rod->getBroadphaseHandle(), nullptr);
     s.run(1.0, 1.0 / 240);
-    EXPECT_NEAR(double(ball->getCenterOfMassPosition().z()), 0.03, 0.002);  // it fell to the ground
+    EXPECT_NEAR(double(ball->getCenterOfMassPosition().z()), 0.015, 0.002);  // it fell to the ground
     btCollisionWorld::ClosestRayResultCallback ray(btVector3(0.2, 0, 1), btVector3(0.2, 0, -1));
     s.world.rayTest(ray.m_rayFromWorld, ray.m_rayToWorld, ray);
     EXPECT_EQ(ray.m_collisionObject, s.ground);

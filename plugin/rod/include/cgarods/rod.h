@@ -161,6 +161,13 @@ struct NodeCoupling {
     enum class Kind { Contact, Attachment };
     Kind kind = Kind::Contact;
     int node = -1;
+    /// Contact: a point of the rod's surface between nodes (a surface triangle's point where a
+    /// collider's edge or corner presses in): x = sum w_k x_{nodes[k]}, and the force is shared by
+    /// the three nodes by the same weights. Unused (the point is `node`) while nodes[1] < 0;
+    /// `node` is then nodes[0] too.
+    std::array<int, 3> nodes{-1, -1, -1};
+    std::array<double, 3> weights{1, 0, 0};
+    bool onTriangle() const { return nodes[1] >= 0; }
     /// Index into the batch's CouplingBody list, or -1: the point moves with `velocity`.
     int body = -1;
     cga::Vec3 point{0, 0, 0};     ///< world, at the batch start, m
@@ -174,6 +181,16 @@ struct NodeCoupling {
     double otherOffset = 0;
     /// Contact: the node's contact sphere; it touches while closer than this to the plane, m.
     double radius = 0;
+    /// Contact: a depth forgiven at the batch start (the plane moved back along its normal by
+    /// this much, m, >= 0), which recedes at `recoverySpeed` (m/s, >= 0) during the batch: the
+    /// plane returns to the true surface like a wall moving at that speed, so a rod found inside
+    /// a body is pushed out at that speed and no faster.
+    double offset = 0, recoverySpeed = 0;
+    /// Contact: a normal force it holds at the surface, N, >= 0 (eq. 20 becomes
+    /// f = pressure + k eps, reaching pressure / k beyond the sphere so that it stays continuous):
+    /// what the contact carried in earlier batches (an augmented Lagrangian, Simo and Laursen
+    /// 1992), so that a steady load rests at the surface whatever k is.
+    double pressure = 0;
     double hardness = 0;  ///< N/m, > 0
     double damping = 0;   ///< N s/m, >= 0
     double friction = 0;  ///< Contact: Coulomb coefficient, >= 0
@@ -184,6 +201,7 @@ struct NodeCoupling {
     cga::Vec3 impulse{0, 0, 0};  ///< on the node, N s (the body gets the opposite)
     cga::Vec3 force{0, 0, 0};    ///< at the last evaluation, N
     double penetration = 0;      ///< deepest, m (Contact); stretch (Attachment)
+    double depth = 0;            ///< Contact: eps at the last evaluation, m (< 0: apart), pressure's reach not in it
 };
 
 /// Per-step figures of a rod.
@@ -302,6 +320,8 @@ public:
     static void advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt);
     /// The same for one body.
     static void advanceCouplingBody(CouplingBody& body, double dt);
+    /// The rod's point of a coupling now: its node, or its triangle's point by the weights (m).
+    cga::Vec3 couplingPoint(const NodeCoupling& coupling) const;
 
     // --- Stepping -------------------------------------------------------------------------
 

@@ -1,0 +1,271 @@
+// Penetration measured from the geometry (see cgarods/penetration.h): Bullet's GJK/EPA for convex
+// shapes, the plane's distance, triangles for concave shapes, the generalized winding number for
+// points inside a rod. Nothing here reads the rods' contacts.
+#include "cgarods/penetration.h"
+
+#include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
+#include <BulletCollision/CollisionShapes/btTriangleShape.h>
+#include <BulletCollision/NarrowPhaseCollision/btGjkEpa2.h>
+#include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "cgarods/rod_body.h"
+
+namespace cgarods {
+inline namespace CGAROD_ABI_NAMESPACE {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+btVector3 nodeAt(const RodBody& rod, int i) {
+    const cga::Vec3& x = rod.rod().position(i);
+    return btVector3(btScalar(x.x), btScalar(x.y), btScalar(x.z));
+}
+
+// The rod's surface in the world: its triangles' corners.
+struct RodSurface {
+    const RodBody* rod;
+    std::vector<std::array<btVector3, 3>> triangles;
+    std::vector<btVector3> nodes;  // surface nodes
+    btVector3 lo, hi;              // bounds of the surface nodes
+
+    explicit RodSurface(const RodBody& r) : rod(&r) {
+        lo = btVector3(BT_LARGE_FLOAT, BT_LARGE_FLOAT, BT_LARGE_FLOAT);
+        hi = -lo;
+        for (const SurfaceTriangle& t : r.sphereTree().triangles())
+            triangles.push_back({nodeAt(r, t[0]), nodeAt(r, t[1]), nodeAt(r, t[2])});
+        for (int i : r.sphereTree().surfaceNodes()) {
+            nodes.push_back(nodeAt(r, i));
+            lo.setMin(nodes.back());
+            hi.setMax(nodes.back());
+        }
+    }
+    bool inBounds(const btVector3& p) const {
+        return p.x() >= lo.x() && p.y() >= lo.y() && p.z() >= lo.z() && p.x() <= hi.x() && p.y() <= hi.y() &&
+               p.z() <= hi.z();
+    }
+    // Generalized winding number (Jacobson et al. 2013; solid angles by Van Oosterom and
+    // Strackee): +-1 inside a closed surface, 0 outside, whichever way its triangles turn.
+    bool contains(const btVector3& p) const {
+        if (!inBounds(p)) return false;
+        double w = 0;
+        for (const auto& t : triangles) {
+            const btVector3 a = t[0] - p, b = t[1] - p, c = t[2] - p;
+            const double la = a.length(), lb = b.length(), lc = c.length();
+            const double num = double(a.dot(b.cross(c)));
+            const double den = la * lb * lc + double(a.dot(b)) * lc + double(b.dot(c)) * la + double(c.dot(a)) * lb;
+            w += 2.0 * std::atan2(num, den);
+        }
+        return std::abs(w / (4 * kPi)) > 0.5;
+    }
+    // Distance from p to the surface.
+    double distance(const btVector3& p) const {
+        btVoronoiSimplexSolver solver;
+        btSubSimplexClosestResult r;
+        double best = INFINITY;
+        for (const auto& t : triangles) {
+            solver.closestPtPointTriangle(p, t[0], t[1], t[2], r);
+            best = std::min(best, double((r.m_closestPointOnSimplex - p).length()));
+        }
+        return best;
+    }
+};
+
+class Measure {
+public:
+    explicit Measure(Penetration& out) : m_out(out) {}
+
+    void record(double depth, const RodBody& rod, const btCollisionObject* object, const btVector3& point, const char* kind) {
+        if (!(depth > m_out.depth)) return;
+        m_out.depth = depth;
+        m_out.rod = &rod;
+        m_out.object = object;
+        m_out.point = point;
+        m_out.kind = kind;
+    }
+
+    // A point of a body inside the rod: as deep as its distance to the rod's surface.
+    void bodyPoint(const RodSurface& s, const btCollisionObject* object, const btVector3& p) {
+        if (s.contains(p)) record(s.distance(p), *s.rod, object, p, "body inside rod");
+    }
+
+    void convex(const RodSurface& s, const btCollisionObject* object, const btConvexShape* shape, const btTransform& T) {
+        btVector3 lo, hi;
+        shape->getAabb(T, lo, hi);
+        if (!overlaps(s, lo, hi)) return;
+        btGjkEpaSolver2::sResults r;
+        for (const btVector3& x : s.nodes) {
+            if (!inside(x, lo, hi)) continue;
+            const double d = double(btGjkEpaSolver2::SignedDistance(x, 0, shape, T, r));
+            if (d < 0 && d > -BT_LARGE_FLOAT) record(-d, *s.rod, object, x, "rod node inside body");
+        }
+        btTransform identity = btTransform::getIdentity();
+        for (const auto& t : s.triangles) {
+            btVector3 tlo = t[0], thi = t[0];
+            for (const btVector3& v : t) tlo.setMin(v), thi.setMax(v);
+            if (!boxesOverlap(tlo, thi, lo, hi)) continue;
+            btTriangleShape tri(t[0], t[1], t[2]);
+            tri.setMargin(0);
+            if (btGjkEpaSolver2::Penetration(&tri, identity, shape, T, T.getOrigin() - t[0], r))
+                record(std::abs(double(r.distance)), *s.rod, object, r.witnesses[1], "rod surface across body");
+        }
+        if (const auto* poly = dynamic_cast<const btPolyhedralConvexShape*>(shape))
+            for (int k = 0; k < poly->getNumVertices(); ++k) {
+                btVector3 v;
+                poly->getVertex(k, v);
+                bodyPoint(s, object, T * v);
+            }
+    }
+
+    void plane(const RodSurface& s, const btCollisionObject* object, const btStaticPlaneShape* shape, const btTransform& T) {
+        const btVector3 n = T.getBasis() * shape->getPlaneNormal();
+        const btScalar c = shape->getPlaneConstant() + n.dot(T.getOrigin());
+        for (const btVector3& x : s.nodes) {
+            const double d = double(n.dot(x) - c);
+            if (d < 0) record(-d, *s.rod, object, x, "rod node inside body");
+        }
+    }
+
+    // Meshes and heightfields: the triangles near the rod. A node behind its nearest triangle
+    // (the triangle's winding, a heightfield's up axis) is inside; the triangles' vertices and
+    // points along their edges inside the rod are the body inside the rod.
+    void concave(const RodSurface& s, const btCollisionObject* object, const btConcaveShape* shape, const btTransform& T) {
+        const btScalar reach = btScalar(std::max(0.05, double((s.hi - s.lo).length()) * 0.05));
+        const btVector3 pad(reach, reach, reach);
+        const btTransform toLocal = T.inverse();
+        btVector3 llo(BT_LARGE_FLOAT, BT_LARGE_FLOAT, BT_LARGE_FLOAT), lhi = -llo;
+        for (int k = 0; k < 8; ++k) {
+            const btVector3 corner((k & 1 ? s.hi : s.lo).x(), (k & 2 ? s.hi : s.lo).y(), (k & 4 ? s.hi : s.lo).z());
+            const btVector3 local = toLocal * corner;
+            llo.setMin(local), lhi.setMax(local);
+        }
+        int up = -1;
+        if (const auto* hf = dynamic_cast<const btHeightfieldTerrainShape*>(shape)) up = hf->getUpAxis();
+        struct Collect : btTriangleCallback {
+            std::vector<std::array<btVector3, 3>> triangles;
+            void processTriangle(btVector3* v, int, int) override { triangles.push_back({v[0], v[1], v[2]}); }
+        } collect;
+        shape->processAllTriangles(&collect, llo - pad, lhi + pad);
+        if (collect.triangles.empty()) return;
+        for (auto& t : collect.triangles)
+            for (btVector3& v : t) v = T * v;
+        btVoronoiSimplexSolver solver;
+        btSubSimplexClosestResult r;
+        for (const btVector3& x : s.nodes) {
+            double best = INFINITY, side = 0;
+            for (const auto& t : collect.triangles) {
+                solver.closestPtPointTriangle(x, t[0], t[1], t[2], r);
+                const btVector3 d = x - r.m_closestPointOnSimplex;
+                const double dist = double(d.length());
+                if (dist >= best) continue;
+                btVector3 n = (t[1] - t[0]).cross(t[2] - t[0]);
+                if (up >= 0) {
+                    const btVector3 upWorld = T.getBasis().getColumn(up);
+                    if (n.dot(upWorld) < 0) n = -n;
+                }
+                best = dist;
+                side = double(d.dot(n));
+            }
+            if (side < 0 && best < double(reach)) record(best, *s.rod, object, x, "rod node inside body");
+        }
+        const double spacing = std::max(1e-3, 0.25 * sectionOf(s));
+        for (const auto& t : collect.triangles)
+            for (int e = 0; e < 3; ++e) {
+                const btVector3 &a = t[static_cast<size_t>(e)], &b = t[static_cast<size_t>((e + 1) % 3)];
+                const int samples = std::min(1000, 1 + static_cast<int>(double((b - a).length()) / spacing));
+                for (int k = 0; k < samples; ++k) bodyPoint(s, object, a + (b - a) * btScalar(double(k) / samples));
+            }
+    }
+
+    void shape(const RodSurface& s, const btCollisionObject* object, const btCollisionShape* shape, const btTransform& T) {
+        if (const auto* compound = dynamic_cast<const btCompoundShape*>(shape)) {
+            for (int k = 0; k < compound->getNumChildShapes(); ++k)
+                this->shape(s, object, compound->getChildShape(k), T * compound->getChildTransform(k));
+        } else if (shape->getShapeType() == STATIC_PLANE_PROXYTYPE) {
+            plane(s, object, static_cast<const btStaticPlaneShape*>(shape), T);
+        } else if (shape->isConvex()) {
+            convex(s, object, static_cast<const btConvexShape*>(shape), T);
+        } else if (shape->isConcave()) {
+            concave(s, object, static_cast<const btConcaveShape*>(shape), T);
+        }
+    }
+
+    // Surface nodes of rod a inside rod b.
+    void rods(const RodSurface& a, const RodSurface& b) {
+        for (const btVector3& x : a.nodes)
+            if (b.contains(x)) record(b.distance(x), *a.rod, b.rod, x, "rod inside rod");
+    }
+
+private:
+    static bool inside(const btVector3& p, const btVector3& lo, const btVector3& hi) {
+        return p.x() >= lo.x() && p.y() >= lo.y() && p.z() >= lo.z() && p.x() <= hi.x() && p.y() <= hi.y() &&
+               p.z() <= hi.z();
+    }
+    static bool boxesOverlap(const btVector3& alo, const btVector3& ahi, const btVector3& blo, const btVector3& bhi) {
+        return alo.x() <= bhi.x() && alo.y() <= bhi.y() && alo.z() <= bhi.z() && blo.x() <= ahi.x() &&
+               blo.y() <= ahi.y() && blo.z() <= ahi.z();
+    }
+    static bool overlaps(const RodSurface& s, const btVector3& lo, const btVector3& hi) {
+        return boxesOverlap(s.lo, s.hi, lo, hi);
+    }
+    static double sectionOf(const RodSurface& s) {
+        const btVector3 e = s.hi - s.lo;
+        return double(std::min({e.x(), e.y(), e.z()}));
+    }
+
+    Penetration& m_out;
+};
+
+// Whether Bullet would pair the two objects at all (filter groups and masks, ignore lists,
+// contact response).
+bool mayCollide(const btCollisionObject& a, const btCollisionObject& b) {
+    const btBroadphaseProxy* pa = a.getBroadphaseHandle();
+    const btBroadphaseProxy* pb = b.getBroadphaseHandle();
+    if (!pa || !pb) return false;
+    if (!(pa->m_collisionFilterGroup & pb->m_collisionFilterMask) || !(pb->m_collisionFilterGroup & pa->m_collisionFilterMask))
+        return false;
+    if (!a.checkCollideWith(&b) || !b.checkCollideWith(&a)) return false;
+    return a.hasContactResponse() && b.hasContactResponse();
+}
+
+void measureRod(const btCollisionWorld& world, const RodBody& rod, const RodSurface& s, Penetration& out) {
+    Measure m(out);
+    const btCollisionObjectArray& objects = world.getCollisionObjectArray();
+    for (int k = 0; k < objects.size(); ++k) {
+        const btCollisionObject* o = objects[k];
+        if (o == &rod || !mayCollide(rod, *o)) continue;
+        if (const RodBody* other = RodBody::upcast(o)) {
+            const RodSurface so(*other);
+            m.rods(s, so);
+            continue;
+        }
+        m.shape(s, o, o->getCollisionShape(), o->getWorldTransform());
+    }
+}
+
+}  // namespace
+
+Penetration measurePenetration(const btCollisionWorld& world, const RodBody& rod) {
+    Penetration out;
+    if (rod.rod().failed()) return out;
+    measureRod(world, rod, RodSurface(rod), out);
+    return out;
+}
+
+Penetration measurePenetration(const btCollisionWorld& world) {
+    Penetration out;
+    const btCollisionObjectArray& objects = world.getCollisionObjectArray();
+    for (int k = 0; k < objects.size(); ++k)
+        if (const RodBody* rod = RodBody::upcast(objects[k])) {
+            const Penetration p = measurePenetration(world, *rod);
+            if (p.depth > out.depth) out = p;
+        }
+    return out;
+}
+
+}  // namespace CGAROD_ABI_NAMESPACE
+}  // namespace cgarods

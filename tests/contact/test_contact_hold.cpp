@@ -1,0 +1,175 @@
+// Contacts that hold (label contact): the scenes users build, with dynamic bodies as well as
+// static ones, and the penetration measured from the geometry (cgarods/penetration.h: node
+// positions, surface triangles, body shapes and poses), never from the contacts that collision
+// detection found. Each scene asserts the deepest true penetration over its whole run.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "cgarods/penetration.h"
+#include "scene.h"
+
+namespace cgarods::scene {
+namespace {
+
+// What a run showed, from the geometry of every frame.
+struct Figures {
+    double deepest = 0, at = 0;  // m, s
+    std::string where;
+    double maxSpeed = 0;  // fastest rod node over the run, m/s
+    std::string error;
+};
+
+std::string describe(const Scene& s, const Penetration& p) {
+    std::string what = p.kind;
+    for (size_t k = 0; k < s.bodies().size(); ++k)
+        if (s.bodies()[k].get() == p.object && !s.bodyNames()[k].empty()) what += " '" + s.bodyNames()[k] + "'";
+    char at[96];
+    std::snprintf(at, sizeof at, " at (%.3f %.3f %.3f)", double(p.point.x()), double(p.point.y()), double(p.point.z()));
+    return what + at;
+}
+
+// Runs a scene for `seconds` and measures every frame after `from` seconds.
+Figures run(Scene& s, double seconds, double from = 0) {
+    Figures f;
+    const int frames = static_cast<int>(std::lround(seconds / s.step()));
+    for (int k = 0; k < frames; ++k) {
+        s.advance();
+        f.error = s.rodError();
+        if (!f.error.empty()) break;
+        for (const auto& rod : s.rods())
+            for (int i = 0; i < rod->rod().nodeCount(); ++i) f.maxSpeed = std::max(f.maxSpeed, cga::norm(rod->rod().velocity(i)));
+        if (s.time() + 1e-9 < from) continue;
+        const Penetration p = measurePenetration(s.world());
+        if (p.depth > f.deepest) {
+            f.deepest = p.depth;
+            f.at = s.time();
+            f.where = describe(s, p);
+        }
+    }
+    return f;
+}
+
+Figures runText(const std::string& text, double seconds, double from = 0) {
+    auto s = Scene::parse(text, ".", "contact.json");
+    return run(*s, seconds, from);
+}
+
+void report(const char* name, const Figures& f) {
+    std::printf("%-34s deepest %.3g mm at %.2f s (%s); fastest node %.3g m/s%s%s\n", name, 1e3 * f.deepest, f.at,
+                f.where.c_str(), f.maxSpeed, f.error.empty() ? "" : "; error: ", f.error.c_str());
+}
+
+void expectHolds(const char* name, const Figures& f, double bound = 0.002) {
+    report(name, f);
+    EXPECT_TRUE(f.error.empty()) << name << ": " << f.error;
+    EXPECT_LE(f.deepest, bound) << name << ": " << f.where << " at " << f.at << " s";
+}
+
+const char* kGround = R"({"name": "ground", "shape": {"type": "plane", "normal": [0, 0, 1]}, "friction": 0.8})";
+
+std::string rod(const std::string& name, double length, double width, int cells, const std::string& where,
+                const std::string& extra = "", double E = 1e6) {
+    char text[1024];
+    std::snprintf(text, sizeof text,
+                  R"({"name": "%s", "mesh": {"length": %g, "width": %g, "cells_along": %d}, "material": {"E": %g, "density": 1000, "alpha": 2}, %s%s})",
+                  name.c_str(), length, width, cells, E, where.c_str(), extra.c_str());
+    return text;
+}
+
+TEST(ContactHold, DefaultDemoRodStaysOutOfTheDynamicBoxes) {
+    auto s = Scene::load((std::filesystem::path(CGAROD_DEMO_DIR) / "rod_on_boxes.json").string());
+    expectHolds("rod_on_boxes (dynamic stack)", run(*s, 6.0));
+}
+
+TEST(ContactHold, PileOfRodsOnADynamicBox) {
+    std::string rods;
+    for (int k = 0; k < 6; ++k) {
+        const bool across = k % 2;
+        char where[160];
+        std::snprintf(where, sizeof where, R"("position": [%g, %g, %g], "rotation": {"axis": [0, 0, 1], "degrees": %d})",
+                      across ? 0.0 : -0.25, across ? -0.25 : 0.0, 0.28 + 0.06 * k, across ? 90 : 0);
+        rods += (k ? ", " : "") + rod("r" + std::to_string(k), 0.5, 0.03, 5, where);
+    }
+    const std::string scene = std::string(R"({"bodies": [)") + kGround +
+                              R"(, {"name": "box", "shape": {"type": "box", "half_extents": [0.15, 0.15, 0.1]}, "mass": 5, "position": [0, 0, 0.1]}], "rods": [)" +
+                              rods + "]}";
+    expectHolds("six rods on a 5 kg box", runText(scene, 3.0));
+}
+
+TEST(ContactHold, BoxDroppedEdgeFirstAcrossACoarseRod) {
+    const std::string scene = std::string(R"({"bodies": [)") + kGround +
+                              R"(, {"name": "box", "shape": {"type": "box", "half_extents": [0.1, 0.15, 0.1]}, "mass": 5, "position": [0, 0, 0.25], "rotation": {"axis": [0, 1, 0], "degrees": 45}}], "rods": [)" +
+                              rod("rod", 1.0, 0.04, 3, R"("position": [-0.43, 0, 0.02])") + "]}";
+    expectHolds("5 kg box edge-first on a coarse rod", runText(scene, 1.5));
+}
+
+TEST(ContactHold, RodSpawnedInsideAStaticBoxIsPushedOut) {
+    // The rod's middle 30 mm into the top of a static box: out within half a second, calmly.
+    const std::string scene =
+        R"({"bodies": [{"name": "box", "shape": {"type": "box", "half_extents": [0.1, 0.2, 0.1]}, "position": [0, 0, 0.11]}], "rods": [)" +
+        rod("rod", 0.8, 0.04, 8, R"("position": [-0.4, 0, 0.2])") + "]}";
+    expectHolds("rod spawned 30 mm inside a box", runText(scene, 1.5, 0.5));
+    // Pushed out at about the recovery speed (0.5 m/s; the rod's own spring adds to it), not
+    // thrown: the push-out is over within 0.1 s.
+    const Figures out = runText(scene, 0.1);
+    report("  push-out", out);
+    EXPECT_LT(out.maxSpeed, 2.5) << "pushed out with an explosion";
+}
+
+TEST(ContactHold, FastLightBallAgainstAPinnedRod) {
+    const std::string scene =
+        R"({"world": {"fixed_step": 0.001}, "bodies": [{"name": "ball", "shape": {"type": "sphere", "radius": 0.03}, "mass": 0.1, "position": [0, -0.3, 0.5], "velocity": [0, 20, 0]}], "rods": [)" +
+        rod("rod", 0.8, 0.02, 8, R"("position": [-0.4, 0, 0.5], "pins": [{"max": [0.001, 1, 1]}, {"min": [0.799, -1, -1]}], "sleeping": false)", "",
+            1e7) +
+        "]}";
+    expectHolds("0.1 kg ball at 20 m/s", runText(scene, 0.2));
+}
+
+TEST(ContactHold, RodOverABoxEdgeOnACoarseMesh) {
+    // The box's edge at x = 0 falls between the rod's nodes (quadratic, 1/6 m apart).
+    const std::string scene =
+        R"({"bodies": [{"name": "box", "shape": {"type": "box", "half_extents": [0.3, 0.2, 0.1]}, "position": [-0.3, 0, 0.1]}], "rods": [)" +
+        rod("rod", 1.0, 0.04, 3, R"("position": [-0.58, 0, 0.225])", "", 3e6) + "]}";
+    expectHolds("rod over a box edge, coarse mesh", runText(scene, 2.0));
+}
+
+TEST(ContactHold, RodOverAThinFin) {
+    const std::string scene =
+        R"({"bodies": [{"name": "fin", "shape": {"type": "box", "half_extents": [0.005, 0.2, 0.15]}, "position": [0, 0, 0.15]}], "rods": [)" +
+        rod("rod", 0.8, 0.04, 4, R"("position": [-0.35, 0, 0.35])", "", 3e6) + "]}";
+    expectHolds("rod over a 1 cm fin", runText(scene, 1.5));
+}
+
+TEST(ContactHold, HeavyBoxOnASoftRod) {
+    const std::string scene = std::string(R"({"bodies": [)") + kGround +
+                              R"(, {"name": "box", "shape": {"type": "box", "half_extents": [0.1, 0.1, 0.1]}, "mass": 10, "position": [0, 0, 0.142]}], "rods": [)" +
+                              rod("rod", 0.8, 0.04, 8, R"("position": [-0.4, 0, 0.02])") + "]}";
+    expectHolds("10 kg box on a soft rod", runText(scene, 2.0));
+}
+
+TEST(ContactHold, RoundShapesPressingARod) {
+    // Each 2 kg, set down 2 mm above the rod's top (z = 0.04): the cone apex down (Bullet's cone
+    // keeps its 0.04 m collision margin round the apex).
+    struct Presser {
+        const char* shape;
+        double z;
+    } pressers[] = {{R"({"type": "sphere", "radius": 0.05})", 0.092},
+                    {R"({"type": "capsule", "radius": 0.03, "height": 0.2, "axis": "y"})", 0.072},
+                    {R"({"type": "cone", "radius": 0.05, "height": 0.1, "axis": "z"})", 0.132}};
+    for (const Presser& presser : pressers) {
+        const char* shape = presser.shape;
+        char where[128];
+        std::snprintf(where, sizeof where, R"("position": [0, 0, %g], "rotation": {"axis": [1, 0, 0], "degrees": 180})", presser.z);
+        const std::string body = std::string(R"({"name": "presser", "shape": )") + shape + R"(, "mass": 2, )" + where + "}";
+        const std::string scene = std::string(R"({"bodies": [)") + kGround + ", " + body + R"(], "rods": [)" +
+                                  rod("rod", 0.8, 0.04, 8, R"("position": [-0.4, 0, 0.02])") + "]}";
+        expectHolds(shape, runText(scene, 1.0));
+    }
+}
+
+}  // namespace
+}  // namespace cgarods::scene
