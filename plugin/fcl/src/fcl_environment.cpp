@@ -1,8 +1,11 @@
 // The FCL environment of the rods: FCL's dynamic AABB tree, the rods' sphere trees descended
-// against its candidates, FCL's distance and collide queries at the leaves.
+// against its candidates, FCL's distance and collide queries at the leaves: each surface node's
+// contact sphere, each surface triangle (FCL's GJK and EPA with the triangle as a TriangleP) and a
+// polyhedron's corners, as RodSystem::collide does against Bullet's shapes.
 #include "cgarods/fcl_environment.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -39,6 +42,199 @@ bool contactsOf(const fcl::CollisionObjectd& probe, const fcl::CollisionObjectd&
 double boundingRadius(const fcl::CollisionObjectd& o) {
     const fcl::AABBd& box = o.getAABB();
     return 0.5 * (box.max_ - box.min_).norm();
+}
+
+// Below this distance (m) FCL's nearest points have no usable direction: the collide query's
+// depth and normal are asked instead.
+constexpr double kTouching = 1e-9;
+
+using Triangle = std::array<Eigen::Vector3d, 3>;
+
+// The point of triangle q nearest to p and its barycentric weights (Ericson, Real-Time Collision
+// Detection 5.1.5). Weights not finite for a degenerate triangle.
+struct OnTriangle {
+    Eigen::Vector3d point;
+    std::array<double, 3> weights;
+};
+
+OnTriangle closestOnTriangle(const Eigen::Vector3d& p, const Triangle& q) {
+    const Eigen::Vector3d &a = q[0], &b = q[1], &c = q[2];
+    const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+    if (d1 <= 0 && d2 <= 0) return {a, {1, 0, 0}};
+    const Eigen::Vector3d bp = p - b;
+    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+    if (d3 >= 0 && d4 <= d3) return {b, {0, 1, 0}};
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+        const double v = d1 / (d1 - d3);
+        return {a + v * ab, {1 - v, v, 0}};
+    }
+    const Eigen::Vector3d cp = p - c;
+    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+    if (d6 >= 0 && d5 <= d6) return {c, {0, 0, 1}};
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+        const double w = d2 / (d2 - d6);
+        return {a + w * ac, {1 - w, 0, w}};
+    }
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) {
+        const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return {b + w * (c - b), {0, 1 - w, w}};
+    }
+    const double v = vb / (va + vb + vc), w = vc / (va + vb + vc);
+    return {a + v * ab + w * ac, {1 - v - w, v, w}};
+}
+
+// A rod triangle's nearest points with an object, in the object's frame: the point on the
+// object, the point on the triangle, the unit normal from the object towards the triangle and
+// the distance (negative: the depth).
+struct TriangleHit {
+    Eigen::Vector3d onObject, onTriangle, normal;
+    double distance;
+};
+
+// One hit per distinct normal, the nearest, up to four (as the Bullet side keeps them: an edge
+// between two faces gives both, neighbouring mesh triangles the same face twice).
+void addTriangleHit(std::vector<TriangleHit>& hits, const TriangleHit& h) {
+    if (!h.normal.allFinite() || !std::isfinite(h.distance)) return;
+    for (TriangleHit& k : hits)
+        if (k.normal.dot(h.normal) > 0.95) {
+            if (h.distance < k.distance) k = h;
+            return;
+        }
+    if (hits.size() < 4) hits.push_back(h);
+}
+
+// FCL's collide query of a shape (at the origin) and a triangle touching it: EPA's depth and
+// normal. FCL 0.7's own solver reports the normal from the triangle into the shape and the depth
+// negative, the point midway between the two surfaces. False when EPA fails.
+template <class Shape>
+bool touchingTriangle(const fcl::detail::GJKSolver_indep<double>& solver, const Shape& s, const Triangle& q, TriangleHit& hit) {
+    Eigen::Vector3d point, n;
+    double depth = 0;
+    if (!solver.shapeTriangleIntersect(s, fcl::Transform3d::Identity(), q[0], q[1], q[2], &point, &depth, &n)) return false;
+    depth = std::abs(depth);
+    if (!(n.norm() > 0.5) || !std::isfinite(depth) || !point.allFinite()) return false;
+    const Eigen::Vector3d u = -n.normalized();
+    hit = {point + 0.5 * depth * u, point - 0.5 * depth * u, u, -depth};
+    return true;
+}
+
+// A convex shape (at the origin) against a rod triangle q (in the shape's frame): FCL's own
+// GJK for the nearest points of the shape and the TriangleP (FCL's distance and collide queries
+// take no TriangleP in 0.7: their function tables have no entry for it), EPA when they touch.
+template <class Shape>
+void convexAgainstTriangle(const fcl::detail::GJKSolver_indep<double>& solver, const Shape& s, const Triangle& q,
+                           double ahead, std::vector<TriangleHit>& hits) {
+    try {
+        double d = -1;
+        Eigen::Vector3d onShape, onTriangle;
+        if (solver.shapeTriangleDistance(s, fcl::Transform3d::Identity(), q[0], q[1], q[2], &d, &onShape, &onTriangle) &&
+            d > kTouching) {
+            if (d <= ahead) addTriangleHit(hits, {onShape, onTriangle, (onTriangle - onShape) / d, d});
+            return;
+        }
+        TriangleHit hit;
+        if (touchingTriangle(solver, s, q, hit)) addTriangleHit(hits, hit);
+    } catch (const std::exception&) {  // as for the nodes: no contact with it this substep
+    }
+}
+
+// A sphere (radius R at the origin) against a rod triangle, in closed form: FCL's
+// sphereTriangleIntersect takes the last edge within reach rather than the nearest point.
+void sphereAgainstTriangle(double R, const Triangle& q, double ahead, std::vector<TriangleHit>& hits) {
+    const OnTriangle on = closestOnTriangle(Eigen::Vector3d::Zero(), q);
+    const double len = on.point.norm();
+    if (!(len > 1e-12) || len - R > ahead) return;
+    const Eigen::Vector3d u = on.point / len;
+    addTriangleHit(hits, {R * u, on.point, u, len - R});
+}
+
+// A mesh against a rod triangle q (in the mesh's frame; [lo, hi] its box in the world, grown by
+// the look-ahead): the mesh triangles in that box (FCL's collide query of the box), each against
+// q by FCL's triangle-triangle distance, or, where they cross, by FCL's EPA with the mesh
+// triangle as a TriangleP. Nothing when the mesh is not a BVHModel<BV>.
+template <class BV>
+void meshAgainstTriangle(const fcl::detail::GJKSolver_indep<double>& solver, const fcl::CollisionObjectd& object,
+                         const Triangle& q, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double ahead,
+                         std::vector<TriangleHit>& hits) {
+    const auto* model = dynamic_cast<const fcl::BVHModel<BV>*>(object.collisionGeometry().get());
+    if (!model) return;
+    constexpr size_t kMostTriangles = 64;  // in the box of one rod triangle
+    fcl::CollisionObjectd box(std::make_shared<fcl::Boxd>(hi - lo), fcl::Transform3d(Eigen::Translation3d(0.5 * (lo + hi))));
+    box.computeAABB();
+    fcl::CollisionResultd inBox;
+    try {
+        fcl::collide(&object, &box, fcl::CollisionRequestd(kMostTriangles, false), inBox);
+    } catch (const std::exception&) {
+        return;
+    }
+    const Eigen::Vector3d face = (q[1] - q[0]).cross(q[2] - q[0]);  // outward
+    const Eigen::Vector3d rod[3] = {q[0], q[1], q[2]};
+    for (size_t k = 0; k < inBox.numContacts(); ++k) {
+        const fcl::Contactd& c = inBox.getContact(k);
+        const intptr_t id = c.o1 == model ? c.b1 : c.b2;
+        if (id < 0 || id >= model->num_tris) continue;
+        const fcl::Triangle& t = model->tri_indices[id];
+        const Eigen::Vector3d mesh[3] = {model->vertices[t[0]], model->vertices[t[1]], model->vertices[t[2]]};
+        Eigen::Vector3d onMesh, onRod;
+        const double d = fcl::detail::TriangleDistance<double>::triDistance(mesh, rod, onMesh, onRod);
+        if (!(d <= ahead)) continue;
+        if (d > kTouching) {
+            addTriangleHit(hits, {onMesh, onRod, (onRod - onMesh) / d, d});
+            continue;
+        }
+        // Crossing. A mesh has no inside: EPA's least way out may be through the mesh to its far
+        // side, which would pull the rod through; only a normal into the rod's face is kept.
+        TriangleHit hit;
+        try {
+            if (!touchingTriangle(solver, fcl::TriangleP<double>(mesh[0], mesh[1], mesh[2]), q, hit)) continue;
+        } catch (const std::exception&) {
+            continue;
+        }
+        if (hit.normal.dot(face) < 0) addTriangleHit(hits, hit);
+    }
+}
+
+// The rod triangle q (in the object's frame) against the object: its hits, nearest per normal.
+// [lo, hi]: q's box in the world grown by the look-ahead (for meshes). Planes and half-spaces
+// have no edges between the nodes and get none, as on the Bullet side; so does an octree or a
+// mesh of a BV type not listed here (their nodes' spheres still touch them).
+void triangleHits(const fcl::detail::GJKSolver_indep<double>& solver, const fcl::CollisionObjectd& object,
+                  const Triangle& q, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double ahead,
+                  std::vector<TriangleHit>& hits) {
+    const fcl::CollisionGeometryd* g = object.collisionGeometry().get();
+    switch (object.getNodeType()) {
+        case fcl::GEOM_SPHERE: sphereAgainstTriangle(static_cast<const fcl::Sphered*>(g)->radius, q, ahead, hits); break;
+        case fcl::GEOM_BOX: convexAgainstTriangle(solver, *static_cast<const fcl::Boxd*>(g), q, ahead, hits); break;
+        case fcl::GEOM_CAPSULE: convexAgainstTriangle(solver, *static_cast<const fcl::Capsuled*>(g), q, ahead, hits); break;
+        case fcl::GEOM_CYLINDER: convexAgainstTriangle(solver, *static_cast<const fcl::Cylinderd*>(g), q, ahead, hits); break;
+        case fcl::GEOM_CONE: convexAgainstTriangle(solver, *static_cast<const fcl::Coned*>(g), q, ahead, hits); break;
+        case fcl::GEOM_CONVEX: convexAgainstTriangle(solver, *static_cast<const fcl::Convexd*>(g), q, ahead, hits); break;
+        case fcl::GEOM_ELLIPSOID: convexAgainstTriangle(solver, *static_cast<const fcl::Ellipsoidd*>(g), q, ahead, hits); break;
+        case fcl::BV_OBBRSS: meshAgainstTriangle<fcl::OBBRSSd>(solver, object, q, lo, hi, ahead, hits); break;
+        case fcl::BV_OBB: meshAgainstTriangle<fcl::OBBd>(solver, object, q, lo, hi, ahead, hits); break;
+        case fcl::BV_RSS: meshAgainstTriangle<fcl::RSSd>(solver, object, q, lo, hi, ahead, hits); break;
+        case fcl::BV_kIOS: meshAgainstTriangle<fcl::kIOSd>(solver, object, q, lo, hi, ahead, hits); break;
+        case fcl::BV_AABB: meshAgainstTriangle<fcl::AABBd>(solver, object, q, lo, hi, ahead, hits); break;
+        default: break;
+    }
+}
+
+// A polyhedron's corners in its own frame (a box's eight, a convex shape's vertices), or none.
+std::vector<Eigen::Vector3d> cornersOf(const fcl::CollisionObjectd& object) {
+    const fcl::CollisionGeometryd* g = object.collisionGeometry().get();
+    std::vector<Eigen::Vector3d> corners;
+    if (object.getNodeType() == fcl::GEOM_BOX) {
+        const Eigen::Vector3d h = 0.5 * static_cast<const fcl::Boxd*>(g)->side;
+        for (int k = 0; k < 8; ++k) corners.emplace_back(k & 1 ? h.x() : -h.x(), k & 2 ? h.y() : -h.y(), k & 4 ? h.z() : -h.z());
+    } else if (object.getNodeType() == fcl::GEOM_CONVEX) {
+        const auto& vertices = static_cast<const fcl::Convexd*>(g)->getVertices();
+        corners.assign(vertices.begin(), vertices.end());
+    }
+    return corners;
 }
 
 }  // namespace
@@ -137,12 +333,18 @@ void FclEnvironment::collide(RodBody& rod, double dt) {
         m_setUp = true;
     }
     const bool awake = rod.isActive();
-    // The rod's AABB, grown by what the fastest kinematic object covers in the substep.
+    const double r = rod.contactRadius();
+    // The look-ahead beyond the contact spheres, as for Bullet's objects (RodSystem::lookahead):
+    // what the rod and the object cover in the substep and a little more, at least half a
+    // millimetre (a resting contact is still found after a substep's jitter), and as far as the
+    // rod's held contact forces reach.
+    const double reach = std::max(r, 5e-4) + rod.pressureReach();
+    auto objectSpeed = [](const Obstacle& o) { return o.linear.norm() + o.angular.norm() * boundingRadius(*o.object); };
+    // The rod's AABB, grown by what the fastest kinematic object covers in the substep and the reach.
     double fastest = 0;
     for (const auto& o : m_obstacles)
-        if (o->object && o->kinematic)
-            fastest = std::max(fastest, o->linear.norm() + o->angular.norm() * boundingRadius(*o->object));
-    const double grow = 1.5 * dt * fastest;
+        if (o->object && o->kinematic) fastest = std::max(fastest, objectSpeed(*o));
+    const double grow = 1.5 * dt * fastest + reach;
     const Eigen::Vector3d lo = Eigen::Vector3d(double(rod.aabbMin().x()), double(rod.aabbMin().y()), double(rod.aabbMin().z())).array() - grow;
     const Eigen::Vector3d hi = Eigen::Vector3d(double(rod.aabbMax().x()), double(rod.aabbMax().y()), double(rod.aabbMax().z())).array() + grow;
     fcl::CollisionObjectd query(std::make_shared<fcl::Boxd>(hi - lo), fcl::Transform3d(Eigen::Translation3d(0.5 * (lo + hi))));
@@ -153,12 +355,13 @@ void FclEnvironment::collide(RodBody& rod, double dt) {
 
     const Rod& state = rod.rod();
     const SphereTree& tree = rod.sphereTree();
-    const double r = rod.contactRadius();
     fcl::CollisionObjectd probe(std::make_shared<fcl::Sphered>(r));
+    const fcl::detail::GJKSolver_indep<double> solver;
+    std::vector<double> gaps;  // each node's least gap (distance less the skin) to the object
     for (fcl::CollisionObjectd* object : candidates) {
         const Obstacle& o = *static_cast<const Obstacle*>(object->getUserData());
         if (!awake && !o.kinematic) continue;  // a sleeping rod only minds what moves
-        const double ahead = 1.5 * dt * (rod.maxNodeSpeed() + o.linear.norm() + o.angular.norm() * boundingRadius(*object)) + 0.1 * r;
+        const double ahead = 1.5 * dt * (rod.maxNodeSpeed() + objectSpeed(o)) + reach;
         fcl::CollisionObjectd inflated(std::make_shared<fcl::Sphered>(r + ahead));
         const fcl::AABBd& box = object->getAABB();
         const cga::Vec3 boxLo = vec3(box.min_.array() - (r + ahead)), boxHi = vec3(box.max_.array() + (r + ahead));
@@ -172,10 +375,22 @@ void FclEnvironment::collide(RodBody& rod, double dt) {
         const fcl::NODE_TYPE type = object->getNodeType();
         const bool closedForm = type == fcl::GEOM_SPHERE || type == fcl::GEOM_BOX || type == fcl::GEOM_CAPSULE ||
                                 type == fcl::GEOM_CYLINDER;
+        gaps.assign(static_cast<size_t>(state.nodeCount()), INFINITY);
+        // A contact of the object's world point p and normal n (towards the rod), moving with it.
+        auto contact = [&](int node, const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
+            RodBody::PendingContact pc{nullptr, node, bt(p), bt(n), nullptr, -1, -1};
+            pc.obstacle = &o;
+            pc.velocity = bt(o.linear + o.angular.cross(p - origin));
+            pc.friction = o.friction;
+            return pc;
+        };
+
+        // Each candidate node's contact sphere.
         for (int i : nodes) {
             const Eigen::Vector3d x = eigen(state.position(i));
             std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> hits;  // point on the object, normal to the node
-            auto addHit = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
+            auto addHit = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n, double gap) {
+                gaps[static_cast<size_t>(i)] = std::min(gaps[static_cast<size_t>(i)], gap);
                 for (const auto& h : hits)
                     if (h.second.dot(n) > 0.95) return;  // the same face again (neighbouring triangles)
                 if (hits.size() < 4) hits.emplace_back(p, n);
@@ -199,7 +414,7 @@ void FclEnvironment::collide(RodBody& rod, double dt) {
                     const double len = d.norm();
                     if (len - r > ahead) continue;
                     touching = touching || len <= r;
-                    addHit(c.pos, len > 1e-9 ? Eigen::Vector3d(d / len) : Eigen::Vector3d(c.normal.normalized()));
+                    addHit(c.pos, len > 1e-9 ? Eigen::Vector3d(d / len) : Eigen::Vector3d(c.normal.normalized()), len - r);
                 }
             } else {
                 probe.setTranslation(x);
@@ -209,8 +424,8 @@ void FclEnvironment::collide(RodBody& rod, double dt) {
                 // closed forms; libccd's GJK was 40 um off against a sphere. libccd for the rest.
                 // Unsigned: a touching node's depth comes from the collide query (FCL's signed
                 // distance asserts on contacts without depth, and libccd's EPA can throw).
-                const fcl::GJKSolverType solver = closedForm ? fcl::GST_INDEP : fcl::GST_LIBCCD;
-                fcl::DistanceRequestd request(true, false, 0.0, 0.0, 1e-9, solver);
+                const fcl::GJKSolverType gjk = closedForm ? fcl::GST_INDEP : fcl::GST_LIBCCD;
+                fcl::DistanceRequestd request(true, false, 0.0, 0.0, 1e-9, gjk);
                 fcl::DistanceResultd distance;
                 try {
                     fcl::distance(&probe, object, request, distance);
@@ -218,9 +433,9 @@ void FclEnvironment::collide(RodBody& rod, double dt) {
                     distance.min_distance = 0;
                 }
                 if (distance.min_distance > ahead) continue;
-                if (distance.min_distance > 1e-9) {
+                if (distance.min_distance > kTouching) {
                     const Eigen::Vector3d p = distance.nearest_points[1], d = x - p;
-                    if (d.norm() > 1e-12) addHit(p, d.normalized());
+                    if (d.norm() > 1e-12) addHit(p, d.normalized(), distance.min_distance);
                 } else {
                     touching = true;
                     fcl::CollisionResultd contacts;
@@ -230,7 +445,7 @@ void FclEnvironment::collide(RodBody& rod, double dt) {
                         const Eigen::Vector3d n = -c.normal;  // FCL's points from the probe into the object
                         if (!(n.norm() > 0.5) || !std::isfinite(c.penetration_depth)) continue;
                         const Eigen::Vector3d u = n.normalized();
-                        addHit(x - u * (r - c.penetration_depth), u);
+                        addHit(x - u * (r - c.penetration_depth), u, -c.penetration_depth);
                     }
                 }
             }
@@ -239,15 +454,83 @@ void FclEnvironment::collide(RodBody& rod, double dt) {
                 // The node's main plane, in the object's frame, kept while it moves only by round-off.
                 btVector3 localPoint = bt(toLocal * hits[k].first), localNormal = bt(toLocal.linear() * hits[k].second);
                 if (k == 0) rod.keepContactPlane(&o, i, localPoint, localNormal);
-                const Eigen::Vector3d p = pose * eigenOf(localPoint), n = pose.linear() * eigenOf(localNormal);
-                RodBody::PendingContact pc{nullptr, i, bt(p), bt(n), nullptr, -1, -1};
-                pc.obstacle = &o;
-                pc.velocity = bt(o.linear + o.angular.cross(p - origin));
-                pc.friction = o.friction;
+                RodBody::PendingContact pc = contact(i, pose * eigenOf(localPoint), pose.linear() * eigenOf(localNormal));
                 pc.obstaclePlane = {localPoint, localNormal};
                 pc.mainPlane = k == 0;
                 rod.pendingContacts().push_back(pc);
             }
+        }
+
+        // The surface triangles against the object, as against Bullet's shapes
+        // (RodSystem::collide): an edge or corner of it between the nodes (a sphere or cylinder
+        // bulging between them, a box's edge across the rod, a thin fin, a cone's apex) is nearer
+        // to a triangle than to any of its corners. A triangle's hit is kept only when its gap
+        // (distance less the skin) is below the least of its corners' by more than a quarter of
+        // the skin; its force is shared by the corners by the weights of its point on the triangle.
+        const double tolerance = 0.25 * r;
+        std::vector<TriangleHit> hits;
+        if (type != fcl::GEOM_PLANE && type != fcl::GEOM_HALFSPACE)
+            tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, boxLo, boxHi); },
+                       [&](const SphereTree::Node& leaf) {
+                           for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
+                               const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
+                               double cornerGap = INFINITY;
+                               for (int i : tri) cornerGap = std::min(cornerGap, gaps[static_cast<size_t>(i)]);
+                               Triangle q;  // in the object's frame
+                               Eigen::Vector3d triLo = Eigen::Vector3d::Constant(INFINITY), triHi = -triLo;
+                               for (size_t k = 0; k < 3; ++k) {
+                                   const Eigen::Vector3d x = eigen(state.position(tri[k]));
+                                   triLo = triLo.cwiseMin(x), triHi = triHi.cwiseMax(x);
+                                   q[k] = toLocal * x;
+                               }
+                               hits.clear();
+                               triangleHits(solver, *object, q, triLo.array() - ahead, triHi.array() + ahead, ahead, hits);
+                               for (const TriangleHit& h : hits) {
+                                   const double gap = h.distance - r;
+                                   if (!(gap < cornerGap - tolerance)) continue;  // its corners touch first
+                                   const OnTriangle on = closestOnTriangle(h.onTriangle, q);
+                                   const double sum = on.weights[0] + on.weights[1] + on.weights[2];
+                                   if (!(sum > 0) || !std::isfinite(sum)) continue;  // a degenerate triangle
+                                   if (gap <= 0 && !awake) rod.activate();  // a moving object touched it
+                                   RodBody::PendingContact pc = contact(tri[0], pose * h.onObject, pose.linear() * h.normal);
+                                   pc.triangle = t;
+                                   for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(on.weights[w], 0.0, 1.0) / sum;
+                                   rod.pendingContacts().push_back(pc);
+                               }
+                           }
+                       });
+
+        // A polyhedron's corners against the triangles, as RodSystem::collideCorners does for
+        // Bullet's boxes and hulls: a corner that pokes into the rod's surface presses the
+        // triangle it is under (GJK's least separation of a flat triangle and the body may slide
+        // the triangle sideways off the corner instead).
+        const double deepest = 0.5 * rod.section();
+        for (const Eigen::Vector3d& local : cornersOf(*object)) {
+            const Eigen::Vector3d corner = pose * local;
+            const cga::Vec3 c = vec3(corner), span{deepest + ahead, deepest + ahead, deepest + ahead};
+            tree.query([&](const cga::Vec3& centre, double radius) { return sphereTouchesBox(centre, radius, c - span, c + span); },
+                       [&](const SphereTree::Node& leaf) {
+                           for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
+                               const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
+                               const Triangle x = {eigen(state.position(tri[0])), eigen(state.position(tri[1])),
+                                                   eigen(state.position(tri[2]))};
+                               Eigen::Vector3d face = (x[1] - x[0]).cross(x[2] - x[0]);  // outward
+                               if (!(face.squaredNorm() > 0)) continue;
+                               face.normalize();
+                               const OnTriangle on = closestOnTriangle(corner, x);
+                               // Only a corner under the triangle's interior, behind it (inside the
+                               // rod) or within the look-ahead in front of it.
+                               const double height = face.dot(corner - on.point);
+                               bool interior = true;
+                               for (double w : on.weights) interior = interior && w > 1e-6;
+                               if (!interior || height > ahead + r || height < -deepest) continue;
+                               // The contact normal from the body towards the rod: into the rod's face.
+                               RodBody::PendingContact pc = contact(tri[0], corner, -face);
+                               pc.triangle = t;
+                               pc.weights = on.weights;
+                               rod.pendingContacts().push_back(pc);
+                           }
+                       });
         }
     }
 }

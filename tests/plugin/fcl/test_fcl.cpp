@@ -117,6 +117,9 @@ TEST(Fcl, EveryGeometryStopsAFallingRod) {
 // the node positions agree within 1% of the rod's thickness (0.4 mm) when it has come to rest.
 // The rod is laid down from 1 cm, so that it lands softly: from higher it hops sideways as it
 // lands (its Kuhn-split mesh shears), which is sensitive to the last bit of contact geometry.
+// 6 s: with the rod's surface contact (triangles, held contact force) the rod draped over the
+// sphere still rocks at 4 s on either back-end (fastest node 7.1 mm/s with FCL, 8.0 with Bullet);
+// both are asleep by 5.5 s.
 std::vector<cga::Vec3> dropOnBoth(bool useFcl, const std::function<std::shared_ptr<fcl::CollisionObjectd>()>& fclObject,
                                   const std::function<btRigidBody*(Scene&)>& bulletBody, double top) {
     Scene scene;
@@ -127,7 +130,7 @@ std::vector<cga::Vec3> dropOnBoth(bool useFcl, const std::function<std::shared_p
         bulletBody(scene);
     RodBody* rod = scene.rod(softRod(), at(0, 0, top + 0.02 + 0.004 + 0.01));
     rod->setFriction(1);  // combined 0.5 with either's default 0.5
-    scene.run(4.0, 1.0 / 240);
+    scene.run(6.0, 1.0 / 240);
     EXPECT_FALSE(rod->rod().failed()) << rod->rod().error();
     EXPECT_FALSE(rod->contacts().empty());
     double fastest = 0;
@@ -176,6 +179,71 @@ TEST(Fcl, SameScenesAsBulletShapesAgree) {
         const double d = largestDifference(withFcl, withBullet);
         std::printf("fcl against bullet, %-6s: largest node difference %.3g mm (1%% of the thickness: 0.4 mm)\n", c.name, 1e3 * d);
         EXPECT_LT(d, 0.01 * 0.04);
+    }
+}
+
+// Two fins under the rod (1 cm thick, their tops at z = 0.1), each midway between two of the
+// rod's cross-sections of nodes (5 cm apart): no node's sphere reaches them, only the rod's
+// surface triangles do, against FCL's boxes, the same boxes as FCL meshes (12 triangles each) and
+// Bullet's boxes. With the node spheres alone the rod fell between them. It rests on them at
+// Bullet's height (its mean within a quarter of the skin, 0.1 mm). Not compared: where it ends
+// along and across them, nor its rest: carried by triangle contacts alone the rod still rocks on
+// the fins after 4 s (3 to 6 cm/s at its fastest node) and creeps sideways, on Bullet's boxes as
+// on FCL's.
+enum class Fins { FclBoxes, FclMeshes, BulletBoxes };
+
+struct FinRest {
+    cga::Vec3 mean{0, 0, 0};
+    int nodeContacts = 0, triangleContacts = 0;
+};
+
+// A box's surface as a mesh: 12 counter-clockwise triangles.
+TriangleMesh boxMesh(const cga::Vec3& lo, const cga::Vec3& hi) {
+    TriangleMesh m;
+    for (int k = 0; k < 8; ++k) m.vertices.push_back({k & 1 ? hi.x : lo.x, k & 2 ? hi.y : lo.y, k & 4 ? hi.z : lo.z});
+    const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (const auto& q : quads) {
+        m.triangles.push_back({q[0], q[1], q[2]});
+        m.triangles.push_back({q[0], q[2], q[3]});
+    }
+    return m;
+}
+
+FinRest restOnFins(Fins fins) {
+    Scene scene;
+    FclEnvironment env(scene.world.rodSystem());
+    for (double x : {-0.175, 0.175}) {
+        if (fins == Fins::FclBoxes)
+            env.add(object(std::make_shared<fcl::Boxd>(0.01, 0.2, 0.1), pose(x, 0, 0.05)));
+        else if (fins == Fins::FclMeshes)
+            env.add(object(fclMesh(boxMesh({x - 0.005, -0.1, 0}, {x + 0.005, 0.1, 0.1})), pose(0, 0, 0)));
+        else
+            scene.body(scene.shape<btBoxShape>(btVector3(0.005, 0.1, 0.05)), 0, btVector3(btScalar(x), 0, 0.05));
+    }
+    RodBody* rod = scene.rod(softRod(), at(0, 0, 0.1 + 0.02 + 0.004 + 0.01));
+    rod->setFriction(1);
+    scene.run(4.0, 1.0 / 240);
+    EXPECT_FALSE(rod->rod().failed()) << rod->rod().error();
+    FinRest f;
+    f.mean = meanPosition(rod->rod());
+    for (const RodContact& c : rod->contacts()) ++(c.triangle >= 0 ? f.triangleContacts : f.nodeContacts);
+    const char* name = fins == Fins::FclBoxes ? "fcl boxes" : fins == Fins::FclMeshes ? "fcl meshes" : "bullet boxes";
+    std::printf("fins, %-12s: rod's mean (%.5f %.5f %.5f), contacts: %d of nodes, %d of triangles\n", name, f.mean.x,
+                f.mean.y, f.mean.z, f.nodeContacts, f.triangleContacts);
+    return f;
+}
+
+TEST(Fcl, FinsBetweenNodesHoldTheRodAsBulletsDo) {
+    const FinRest bullet = restOnFins(Fins::BulletBoxes);
+    for (Fins fins : {Fins::FclBoxes, Fins::FclMeshes}) {
+        SCOPED_TRACE(fins == Fins::FclBoxes ? "boxes" : "meshes");
+        const FinRest f = restOnFins(fins);
+        std::printf("fcl against bullet, fins  : mean height difference %.3g mm (a quarter of the skin: 0.1 mm)\n",
+                    1e3 * (f.mean.z - bullet.mean.z));
+        EXPECT_GT(f.mean.z, 0.1);  // on the fins, not between them
+        EXPECT_GT(f.triangleContacts, 0);
+        EXPECT_EQ(f.nodeContacts, 0);
+        EXPECT_NEAR(f.mean.z, bullet.mean.z, 0.25 * 4e-4);
     }
 }
 

@@ -11,8 +11,17 @@
 // tested against the tree; for each candidate the rod's sphere tree is descended against the
 // candidate's AABB, and each candidate surface node's contact sphere is asked of FCL's distance
 // query (nearest points; signed distance) or, when it touches, of FCL's collide query (depth,
-// normal, point). The contacts go through the same response as the rods' Bullet contacts. An
-// environment with no objects runs no FCL code at all; a sleeping rod is tested against the
+// normal, point). Each candidate surface triangle is asked too, as against Bullet's shapes (see
+// rod_body.h), so that an edge, corner or bulge of the object between the nodes presses on the
+// triangle: FCL's own GJK (nearest points) and EPA (depth and normal) for the shapes, with the
+// triangle as a TriangleP (FCL 0.7's distance and collide queries take no TriangleP), a closed
+// form for the sphere, and for a mesh each of its triangles near the rod's by FCL's
+// triangle-triangle distance (EPA where they cross). A triangle's hit is kept only where the
+// triangle is nearer than its corners' nodes by more than a quarter of the skin. A box's or
+// convex shape's corners that poke into the rod's surface press the triangles they are under.
+// Planes and half-spaces have nodes' contacts only, as on the Bullet side; so do octrees. The
+// contacts go through the same response as the rods' Bullet contacts, with the same look-ahead.
+// An environment with no objects runs no FCL code at all; a sleeping rod is tested against the
 // kinematic objects only, which wake it when they touch it.
 //
 // A kinematic object's velocity is its change of pose between two setTransform calls over the
