@@ -165,6 +165,9 @@ endif()
 if(TARGET cgarods_scene)
     cgarods_test_suite(contact_tests contact cgarods_scene contact)
     target_compile_definitions(contact_tests PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
+    if(TARGET cgarods_fcl)
+        target_compile_definitions(contact_tests PRIVATE CGAROD_CONTACT_WITH_FCL)
+    endif()
 endif()
 
 # ---- stress_tests: tests/stress/*.cpp (label stress): the stress suite's short variant ------

@@ -247,7 +247,58 @@ void measureRod(const btCollisionWorld& world, const RodBody& rod, const RodSurf
     }
 }
 
+// The least surface distance of the rod to a shape (see surfaceGap).
+double gapTo(const RodSurface& s, const btCollisionShape* shape, const btTransform& T) {
+    double best = INFINITY;
+    if (const auto* compound = dynamic_cast<const btCompoundShape*>(shape)) {
+        for (int k = 0; k < compound->getNumChildShapes(); ++k)
+            best = std::min(best, gapTo(s, compound->getChildShape(k), T * compound->getChildTransform(k)));
+    } else if (shape->getShapeType() == STATIC_PLANE_PROXYTYPE) {
+        const auto* plane = static_cast<const btStaticPlaneShape*>(shape);
+        const btVector3 n = T.getBasis() * plane->getPlaneNormal();
+        const btScalar c = plane->getPlaneConstant() + n.dot(T.getOrigin());
+        for (const btVector3& x : s.nodes) best = std::min(best, double(n.dot(x) - c));
+    } else if (shape->isConvex()) {
+        const auto* convex = static_cast<const btConvexShape*>(shape);
+        btGjkEpaSolver2::sResults r;
+        for (const auto& t : s.triangles) {
+            btTriangleShape tri(t[0], t[1], t[2]);
+            tri.setMargin(0);
+            // (GJK's distance is between the shapes without their margins; Bullet collides with them.)
+            if (btGjkEpaSolver2::Distance(&tri, btTransform::getIdentity(), convex, T, T.getOrigin() - t[0], r))
+                best = std::min(best, double(r.distance) - double(convex->getMargin()));
+            else if (btGjkEpaSolver2::Penetration(&tri, btTransform::getIdentity(), convex, T, T.getOrigin() - t[0], r))
+                best = std::min(best, -std::abs(double(r.distance)));
+        }
+    } else if (shape->isConcave()) {
+        struct Collect : btTriangleCallback {
+            std::vector<std::array<btVector3, 3>> triangles;
+            void processTriangle(btVector3* v, int, int) override { triangles.push_back({v[0], v[1], v[2]}); }
+        } collect;
+        const btTransform toLocal = T.inverse();
+        btVector3 lo(BT_LARGE_FLOAT, BT_LARGE_FLOAT, BT_LARGE_FLOAT), hi = -lo;
+        for (int k = 0; k < 8; ++k) {
+            const btVector3 corner((k & 1 ? s.hi : s.lo).x(), (k & 2 ? s.hi : s.lo).y(), (k & 4 ? s.hi : s.lo).z());
+            lo.setMin(toLocal * corner), hi.setMax(toLocal * corner);
+        }
+        const btVector3 pad(btScalar(0.05), btScalar(0.05), btScalar(0.05));
+        static_cast<const btConcaveShape*>(shape)->processAllTriangles(&collect, lo - pad, hi + pad);
+        btVoronoiSimplexSolver solver;
+        btSubSimplexClosestResult r;
+        for (const btVector3& x : s.nodes)
+            for (const auto& t : collect.triangles) {
+                solver.closestPtPointTriangle(x, T * t[0], T * t[1], T * t[2], r);
+                best = std::min(best, double((x - r.m_closestPointOnSimplex).length()));
+            }
+    }
+    return best;
+}
+
 }  // namespace
+
+double surfaceGap(const RodBody& rod, const btCollisionObject& object) {
+    return gapTo(RodSurface(rod), object.getCollisionShape(), object.getWorldTransform());
+}
 
 Penetration measurePenetration(const btCollisionWorld& world, const RodBody& rod) {
     Penetration out;

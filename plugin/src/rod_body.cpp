@@ -70,16 +70,16 @@ RodBody::RodBody(std::shared_ptr<const RodSettings> settings, const btTransform&
 
     Rod& rod = *m_rod;
     m_tree = SphereTree(surfaceTriangles(rod.settings().mesh()), rod.positions());
-    // Contact as hard as the rod's own stiffest mode: k = m_min omega_max^2 on the lightest node
-    // raises the highest frequency by sqrt(2), so the rod's stable step shrinks by 29% at most
-    // while it touches something, whatever the step. (A quarter of that, 11%, left a 2 kg ball
-    // 1.2 mm deep in a rubber rod; the held force of rod_body.h takes a steady load off the
-    // spring, the hardness is what an impact meets.)
+    // Contact half as hard as the rod's own stiffest mode: k = m_min omega_max^2 / 2 on the
+    // lightest node raises the highest frequency by sqrt(1.5), so the rod's stable step shrinks
+    // by 18% at most while it touches something, whatever the step. (Half of that, with 11%,
+    // left a cone's apex 2 mm deep in a rubber rod; the held force of rod_body.h takes a steady
+    // load off the spring, the hardness is what an impact meets.)
     const auto& masses = rod.settings().masses();
     const double mMin = *std::min_element(masses.begin(), masses.end());
     ContactSettings contact = rod.contact();
     const double omega = rod.settings().maxAngularFrequency();
-    if (omega > 0) contact.hardness = mMin * omega * omega;
+    if (omega > 0) contact.hardness = 0.5 * mMin * omega * omega;
     rod.setContact(contact);
     // Default contact radius: 1% of the section (the smallest extent of the rest mesh), at most
     // 0.5 mm: the rod rests on its surface (issue: a tenth of the section left a visible gap).

@@ -223,7 +223,12 @@ void forgiveNewGeometry(RodBody& rod, const RodBody::PendingContact& p, NodeCoup
             if (cga::dot(normal, c.normal) < 0.9) continue;  // another face
             found = true;
             carried = std::max(0.0, c.radius - cga::dot(normal, x - point) - it->second.planes[k].offset);
-            c.pressure = it->second.planes[k].pressure;
+            // The held force only where the contact is the same one: the same node, or the same
+            // triangle, on the same face (18 degrees) near where it was (a tenth of the section).
+            const cga::Vec3 moved = point - c.point;
+            if (p.triangle == it->second.planes[k].triangle && cga::dot(normal, c.normal) > 0.95 &&
+                cga::dot(moved, moved) < 0.01 * rod.section() * rod.section())
+                c.pressure = it->second.planes[k].pressure;
         }
     }
     c.offset = std::max(0.0, depth - carried);
@@ -231,6 +236,9 @@ void forgiveNewGeometry(RodBody& rod, const RodBody::PendingContact& p, NodeCoup
 }
 
 constexpr double kPressureGain = 0.1;
+// A light body's contacts together: at most this share of the rod's omega_max^2 (see
+// softenLightBodies).
+constexpr double kLightShare = 0.1;
 
 // The force a contact holds into the next substep: what it held, plus half of k times the depth
 // its spring ended with (less when it ended apart), never below zero: Uzawa's update of an
@@ -245,6 +253,7 @@ void rememberContact(RodBody& rod, const RodBody::PendingContact& p, const NodeC
     RodBody::ContactMemory::Plane& plane = m.planes[m.count++];
     plane.offset = std::max(0.0, c.offset - c.recoverySpeed * dt);
     plane.pressure = nextPressure(c);
+    plane.triangle = p.triangle;
     rod.setPressureReach(std::max(rod.pressureReach(), plane.pressure / c.hardness));
     if (p.object) {
         plane.localPoint = p.localPoint;
@@ -432,34 +441,96 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
     if (!algorithm) return;
     btVoronoiSimplexSolver barycentric;
     const double tolerance = 0.25 * r;
-    tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, boxLo, boxHi); },
+    const bool compound = other->getCollisionShape()->isCompound();
+    const btConvexShape* convex = other->getCollisionShape()->isConvex()
+                                      ? static_cast<const btConvexShape*>(other->getCollisionShape())
+                                      : nullptr;
+    const btTransform& T = other->getWorldTransform();
+    const bool round = convex && !other->getCollisionShape()->isPolyhedral();
+    // A box's features are probed one by one below (corners, edges); GJK's single point per
+    // triangle would jump about a face lying flat on it.
+    if (other->getCollisionShape()->getShapeType() != BOX_SHAPE_PROXYTYPE) tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, boxLo, boxHi); },
                [&](const SphereTree::Node& leaf) {
                    for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
                        const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
-                       double cornerGap = INFINITY;
-                       for (int i : tri) cornerGap = std::min(cornerGap, gaps[static_cast<size_t>(i)]);
+                       // A feature is new only where the triangle is nearer than its corners'
+                       // contacts make it (their gaps interpolated at the point, a corner out
+                       // of reach counting as the look-ahead): a flat face under the triangle is
+                       // the corners' already.
+                       std::array<double, 3> cornerGaps;
+                       for (size_t k = 0; k < 3; ++k) cornerGaps[k] = std::min(double(ahead), gaps[static_cast<size_t>(tri[k])]);
+                       // Against a round body (no edges, no corners) the triangle is new only
+                       // where it is nearer than all its corners: its surface bulges between
+                       // nodes but never comes down on a touching corner's triangle unseen.
+                       auto isNew = [&](double gap, const btScalar* w) {
+                           if (round) return gap < std::min({cornerGaps[0], cornerGaps[1], cornerGaps[2]}) - tolerance;
+                           return gap < double(w[0]) * cornerGaps[0] + double(w[1]) * cornerGaps[1] + double(w[2]) * cornerGaps[2] - tolerance;
+                       };
                        btVector3 v[3];
                        for (int k = 0; k < 3; ++k) v[k] = toBt(rodState.position(tri[static_cast<size_t>(k)]));
-                       triangle.m_vertices1[0] = v[0], triangle.m_vertices1[1] = v[1], triangle.m_vertices1[2] = v[2];
-                       NodeQueryResult result(&probeWrap, other, btScalar(ahead));
-                       algorithm->processCollision(&probeWrap, other, info, &result);
-                       for (int k = 0; k < result.count(); ++k) {
-                           const NodeQueryResult::Hit& h = result.hit(k);
-                           // The triangle's own gap is its distance less the skin.
-                           const double gap = double(h.distance) - r;
-                           if (!(gap < cornerGap - tolerance)) continue;  // its corners touch first
-                           wake(gap);
-                           const btVector3 onTriangle = h.pointOnObject + h.normal * h.distance;
+                       btVector3 face = (v[1] - v[0]).cross(v[2] - v[0]);
+                       if (!(face.length2() > btScalar(0))) continue;
+                       face.normalize();
+                       // A round body's deepest point through the face (its support point along
+                       // the inward normal) when it lies over the triangle: the push is then into
+                       // the face, where GJK/EPA's least separation of a flat triangle may slide
+                       // it sideways instead. (A polyhedron's support point jumps between its
+                       // corners as it rocks; its corners are probed one by one below.)
+                       if (round) {
+                           const btVector3 s = T * convex->localGetSupportingVertex(T.getBasis().transpose() * -face);
                            btSubSimplexClosestResult bc;
-                           barycentric.closestPtPointTriangle(onTriangle, v[0], v[1], v[2], bc);
-                           RodBody::PendingContact pc{object, tri[0], toLocal * h.pointOnObject, toLocal.getBasis() * h.normal,
-                                                      nullptr, -1, -1};
-                           pc.triangle = t;
-                           for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(double(bc.m_barycentricCoords[w]), 0.0, 1.0);
-                           const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
-                           if (!(sum > 0)) continue;
-                           for (double& w : pc.weights) w /= sum;
-                           rod.pendingContacts().push_back(pc);
+                           barycentric.closestPtPointTriangle(s, v[0], v[1], v[2], bc);
+                           const double height = double(face.dot(s - v[0]));  // < 0: inside
+                           bool over = true;
+                           for (int k = 0; k < 3; ++k) over = over && bc.m_barycentricCoords[k] > btScalar(1e-6);
+                           const double gap = height - r;
+                           if (over && gap < ahead && height > -0.5 * rod.section()) {
+                               if (isNew(gap, bc.m_barycentricCoords)) {
+                                   wake(gap);
+                                   RodBody::PendingContact pc{object, tri[0], toLocal * s, toLocal.getBasis() * -face, nullptr, -1, -1};
+                                   pc.triangle = t;
+                                   for (size_t w = 0; w < 3; ++w) pc.weights[w] = double(bc.m_barycentricCoords[w]);
+                                   rod.pendingContacts().push_back(pc);
+                               }
+                               continue;
+                           }
+                       }
+                       // The triangle as it is; where its nearest point is a corner (which the
+                       // node's own contact holds) a second time shrunk by a tenth towards its
+                       // centre, so that a touching corner does not hide an edge coming down
+                       // between nodes (GJK reports one nearest point per triangle).
+                       const btVector3 centre = (v[0] + v[1] + v[2]) / btScalar(3);
+                       for (int pass = 0; pass < 2; ++pass) {
+                           const btScalar scale = pass == 0 ? btScalar(1) : btScalar(0.9);
+                           for (int k = 0; k < 3; ++k) triangle.m_vertices1[k] = centre + (v[k] - centre) * scale;
+                           NodeQueryResult result(&probeWrap, other, btScalar(ahead));
+                           algorithm->processCollision(&probeWrap, other, info, &result);
+                           bool atCorner = false;
+                           for (int k = 0; k < result.count(); ++k) {
+                               const NodeQueryResult::Hit& h = result.hit(k);
+                               // The triangle's own gap is its distance less the skin.
+                               const double gap = double(h.distance) - r;
+                               // Against a compound, only a push into the triangle's face (within
+                               // 60 degrees of its inward normal; the triangles are outward): a
+                               // sideways one is an internal face, the seam of two children.
+                               if (compound && !(h.normal.dot(-face) > btScalar(0.5))) continue;
+                               const btVector3 onTriangle = h.pointOnObject + h.normal * h.distance;
+                               btSubSimplexClosestResult bc;
+                               barycentric.closestPtPointTriangle(onTriangle, v[0], v[1], v[2], bc);
+                               const btScalar* w = bc.m_barycentricCoords;
+                               atCorner = atCorner || std::max({w[0], w[1], w[2]}) > btScalar(0.95);
+                               if (!isNew(gap, w)) continue;  // its corners touch first
+                               wake(gap);
+                               RodBody::PendingContact pc{object, tri[0], toLocal * h.pointOnObject,
+                                                          toLocal.getBasis() * h.normal, nullptr, -1, -1};
+                               pc.triangle = t;
+                               for (size_t k2 = 0; k2 < 3; ++k2) pc.weights[k2] = std::clamp(double(w[k2]), 0.0, 1.0);
+                               const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
+                               if (!(sum > 0)) continue;
+                               for (double& x : pc.weights) x /= sum;
+                               rod.pendingContacts().push_back(pc);
+                           }
+                           if (!atCorner || round) break;
                        }
                    }
                });
@@ -485,7 +556,11 @@ void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, co
     if (!poly) return;
     const Rod& state = rod.rod();
     const SphereTree& tree = rod.sphereTree();
-    const double r = rod.contactRadius(), deepest = 0.5 * rod.section();
+    // Features are probed up to a tenth of the section (at least 2 mm) behind the face: an edge
+    // or corner is found as it comes (the look-ahead), and a deep overlap (a rod spawned inside a
+    // box) is the nodes' to resolve, where an edge through the rod's middle would push its faces
+    // every way.
+    const double r = rod.contactRadius(), deepest = std::max(0.1 * rod.section(), 2e-3);
     const btTransform toLocal = object->getWorldTransform().inverse();
     btVoronoiSimplexSolver closest;
     for (int v = 0; v < poly->getNumVertices(); ++v) {
@@ -511,11 +586,77 @@ void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, co
                            bool interior = true;
                            for (int k = 0; k < 3; ++k) interior = interior && bc.m_barycentricCoords[k] > btScalar(1e-6);
                            if (!interior || height > ahead + r || height < -deepest) continue;
+                           // Only where the corner comes nearer than the triangle's nodes do (their
+                           // gaps interpolated there): a box lying flat on nodes is theirs.
+                           const double gap = height - r;
+                           double nodesGap = 0;
+                           for (size_t k = 0; k < 3; ++k)
+                               nodesGap += double(bc.m_barycentricCoords[k]) *
+                                           std::min(ahead, m_scratchGaps[static_cast<size_t>(tri[k])]);
+                           if (!(gap < nodesGap - 0.25 * r)) continue;
                            // The contact normal from the body towards the rod: into the rod's face.
                            RodBody::PendingContact pc{object, tri[0], toLocal * corner, toLocal.getBasis() * -face, nullptr, -1, -1};
                            pc.triangle = t;
                            for (size_t w = 0; w < 3; ++w) pc.weights[w] = double(bc.m_barycentricCoords[w]);
                            rod.pendingContacts().push_back(pc);
+                       }
+                   });
+    }
+    // A box's edges where they cross a triangle's footprint (its prism along the face normal):
+    // the points where an edge enters and leaves it, behind the face or within the look-ahead in
+    // front (a fin's top edges across a coarse rod, a box's edge across it). The edge's own ends
+    // inside the footprint are the corners above. The height along an edge is linear, so its
+    // deepest point over the triangle is one of these two.
+    if (shape->getShapeType() != BOX_SHAPE_PROXYTYPE) return;
+    for (int e = 0; e < poly->getNumEdges(); ++e) {
+        btVector3 la, lb;
+        poly->getEdge(e, la, lb);
+        const btVector3 a = T * la, b = T * lb;
+        cga::Vec3 lo = toVec3(a), hi = lo;
+        const cga::Vec3 cb = toVec3(b);
+        lo = {std::min(lo.x, cb.x), std::min(lo.y, cb.y), std::min(lo.z, cb.z)};
+        hi = {std::max(hi.x, cb.x), std::max(hi.y, cb.y), std::max(hi.z, cb.z)};
+        const cga::Vec3 reach{deepest + ahead, deepest + ahead, deepest + ahead};
+        tree.query([&](const cga::Vec3& centre, double radius) { return sphereTouchesBox(centre, radius, lo - reach, hi + reach); },
+                   [&](const SphereTree::Node& leaf) {
+                       for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
+                           const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
+                           btVector3 x[3];
+                           for (int k = 0; k < 3; ++k) x[k] = toBt(state.position(tri[static_cast<size_t>(k)]));
+                           btVector3 face = (x[1] - x[0]).cross(x[2] - x[0]);
+                           if (!(face.length2() > btScalar(0))) continue;
+                           face.normalize();
+                           // Clip the edge to the prism: inside every side plane of the triangle.
+                           double t0 = 0, t1 = 1;
+                           for (int k = 0; k < 3 && t0 <= t1; ++k) {
+                               const btVector3& p = x[k];
+                               const btVector3 inward = face.cross(x[(k + 1) % 3] - p);  // towards the inside
+                               const double da = double(inward.dot(a - p)), db = double(inward.dot(b - p));
+                               if (da < 0 && db < 0) t1 = -1;
+                               else if (da < 0) t0 = std::max(t0, da / (da - db));
+                               else if (db < 0) t1 = std::min(t1, da / (da - db));
+                           }
+                           if (!(t0 <= t1)) continue;
+                           for (double tc : {t0, t1}) {
+                               if (tc <= 1e-9 || tc >= 1 - 1e-9) continue;  // an end: a corner's
+                               const btVector3 point = a + (b - a) * btScalar(tc);
+                               const double height = double(face.dot(point - x[0]));
+                               if (height > ahead + r || height < -deepest) continue;
+                               btSubSimplexClosestResult bc;
+                               closest.closestPtPointTriangle(point, x[0], x[1], x[2], bc);
+                               double nodesGap = 0;
+                               for (size_t k = 0; k < 3; ++k)
+                                   nodesGap += double(bc.m_barycentricCoords[k]) *
+                                               std::min(ahead, m_scratchGaps[static_cast<size_t>(tri[k])]);
+                               if (!(height - r < nodesGap - 0.25 * r)) continue;
+                               RodBody::PendingContact pc{object, tri[0], toLocal * point, toLocal.getBasis() * -face, nullptr, -1, -1};
+                               pc.triangle = t;
+                               for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(double(bc.m_barycentricCoords[w]), 0.0, 1.0);
+                               const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
+                               if (!(sum > 0)) continue;
+                               for (double& w : pc.weights) w /= sum;
+                               rod.pendingContacts().push_back(pc);
+                           }
                        }
                    });
     }
@@ -617,6 +758,66 @@ void RodSystem::refit(btScalar dt) {
     for (RodBody* rod : m_rods) fastestRod = std::max(fastestRod, rod->maxNodeSpeed());
     for (RodBody* rod : m_rods)
         if (rod->isActive()) rod->refit(double(dt), std::max(m_maxRigidSpeed, fastestRod));
+}
+
+// The effective lever of a coupling on its body: the body's inverse mass plus its inverse
+// inertia at the lever arm (bounded by the largest row sum of I^-1), 1/kg.
+double bodyWeight(const CouplingBody& b, const cga::Vec3& point) {
+    double inertiaBound = 0;
+    for (size_t r = 0; r < 3; ++r)
+        inertiaBound = std::max(inertiaBound, std::abs(b.inverseInertia[3 * r]) + std::abs(b.inverseInertia[3 * r + 1]) +
+                                                  std::abs(b.inverseInertia[3 * r + 2]));
+    const cga::Vec3 arm = point - b.centre;
+    return b.inverseMass + cga::dot(arm, arm) * inertiaBound;
+}
+
+// A light body on a stiff rod: its contacts together would oscillate at omega^2 = sum k w (w the
+// body's weight above), far above the rod's own highest frequency, and the rod would take that
+// many more steps (a 0.1 kg box on a steel bar: 20,000 a substep). Their hardness is scaled down
+// so that the sum stays within a tenth of omega_max^2 of the stiffest rod touching the body: the
+// rod's stable step shrinks by 5% at most for it. The held force of rod_body.h carries a
+// steady load all the same; only an impact meets the softer spring.
+void RodSystem::softenLightBodies() {
+    // Per body: sum k w, sum c w and the limit of the first.
+    std::vector<double>& sums = m_scratchGaps;
+    sums.assign(3 * m_bodies.size(), 0.0);
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        if (!m_awake[k]) continue;
+        const double omega = m_rods[k]->rod().settings().maxAngularFrequency();
+        for (const NodeCoupling& c : m_couplings[k]) {
+            if (c.body < 0 || c.kind != NodeCoupling::Kind::Contact) continue;
+            const size_t b = static_cast<size_t>(c.body);
+            const double w = bodyWeight(m_bodies[b], c.point);
+            sums[3 * b] += c.hardness * w;
+            sums[3 * b + 1] += c.damping * w;
+            sums[3 * b + 2] = std::max(sums[3 * b + 2], kLightShare * omega * omega);
+        }
+    }
+    // The scale may fall at once but rise by 5% a substep only: a spring made harder at the depth
+    // it holds puts energy in (contacts come and go as a body settles, and with them the sum).
+    std::unordered_map<const btCollisionObject*, double> scales;
+    std::vector<double> bodyScale(m_bodies.size(), 1.0);
+    for (size_t b = 0; b < m_bodies.size(); ++b) {
+        const double rate = sums[3 * b], limit = sums[3 * b + 2];
+        double scale = rate > limit ? limit / rate : 1.0;
+        const auto last = m_bodyScales.find(m_bodyObjects[b]);
+        if (last != m_bodyScales.end()) scale = std::min(scale, 1.05 * last->second);
+        bodyScale[b] = scale;
+        if (scale < 1.0) scales.emplace(m_bodyObjects[b], scale);
+    }
+    m_bodyScales = std::move(scales);
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        if (!m_awake[k]) continue;
+        for (NodeCoupling& c : m_couplings[k]) {
+            if (c.body < 0 || c.kind != NodeCoupling::Kind::Contact) continue;
+            const size_t b = static_cast<size_t>(c.body);
+            c.hardness *= bodyScale[b];
+            // The body's side of the damping no more than critical for the springs it then has
+            // together (2 sqrt(sum k w), in the same rate terms).
+            const double damping = 2.0 * std::sqrt(bodyScale[b] * sums[3 * b]);
+            if (sums[3 * b + 1] > damping) c.damping *= damping / sums[3 * b + 1];
+        }
+    }
 }
 
 // Groups of awake rods that share nothing: rods that touch or are attached to the same rigid
@@ -853,6 +1054,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
     }
     m_lastRodSteps = 0;
     if (std::find(m_awake.begin(), m_awake.end(), 1) == m_awake.end()) return;
+    softenLightBodies();
     {
         BT_PROFILE("cgarods: rod steps");
         for (size_t k = 0; k < m_rods.size(); ++k) {
@@ -927,9 +1129,17 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
             for (size_t n = 0; n < m_sources[k].size(); ++n) {  // the contacts come first, then attachments
                 const NodeCoupling& c = m_couplings[k][n];
                 const RodBody::PendingContact& src = pending[static_cast<size_t>(m_sources[k][n])];
-                if (c.penetration > 0)
-                    contacts.push_back({src.object, src.obstacle, c.node, src.triangle, toBt(c.point), toBt(c.normal),
-                                        c.penetration, toBt(c.impulse)});
+                // Touching, or carrying force from its reach (the held force of rod_body.h).
+                if (c.penetration > 0 || !(c.impulse.x == 0 && c.impulse.y == 0 && c.impulse.z == 0)) {
+                    RodContact report{src.object, src.obstacle, c.node, src.triangle};
+                    report.nodes = c.onTriangle() ? c.nodes : std::array<int, 3>{c.node, -1, -1};
+                    report.weights = c.weights;
+                    report.pointOnObject = toBt(c.point);
+                    report.normal = toBt(c.normal);
+                    report.penetration = std::max(0.0, c.penetration);
+                    report.impulse = toBt(c.impulse);
+                    contacts.push_back(report);
+                }
                 if (!src.otherRod) rememberContact(rod, src, c, dt);
                 // Friction anchors carry over for the nodes' own contacts only: a triangle's contact
                 // point is not the same material point from one substep to the next (its weights

@@ -315,7 +315,10 @@ int run(const std::string& file, const RunOptions& o) {
     const bool terminal = isatty(fileno(stdout));
     const auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
-    double maxPenetration = 0;
+    // The deepest penetration over the run, measured from the geometry every frame (its cost is
+    // timed and left out of the wall time: it is the command's check, not the simulation).
+    cgarods::Penetration deepest;
+    double deepestAt = 0, measureSeconds = 0;
     int lastReport = -1;
     std::string exportError;  // the export's failure, which stops the run
     auto captureFrame = [&] {
@@ -336,11 +339,17 @@ int run(const std::string& file, const RunOptions& o) {
     for (int f = 1; f <= frames && exportError.empty(); ++f) {
         scene->advance();
         captureFrame();
-        maxPenetration = std::max(maxPenetration, scene->maxPenetration());
         cgarods::StageProfiler::Zone zone("cgarods run: statistics and progress");
+        const auto measureStart = std::chrono::steady_clock::now();
+        const cgarods::Penetration now = scene->penetration();
+        measureSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - measureStart).count();
+        if (now.depth > deepest.depth) {
+            deepest = now;
+            deepestAt = scene->time();
+        }
         if (stats)
-            stats << scene->time() << ',' << scene->kineticEnergy() << ',' << scene->elasticEnergy() << ','
-                  << scene->maxPenetration() << ',' << scene->world().rodSystem().lastRodSteps() << '\n';
+            stats << scene->time() << ',' << scene->kineticEnergy() << ',' << scene->elasticEnergy() << ',' << now.depth << ','
+                  << scene->world().rodSystem().lastRodSteps() << '\n';
         if (!scene->rodError().empty()) break;
         // Progress: a bar with the ETA on a terminal, a line every 10% otherwise.
         const int percent = 100 * f / std::max(1, frames);
@@ -355,7 +364,7 @@ int run(const std::string& file, const RunOptions& o) {
         }
     }
     if (terminal) std::printf("\n");
-    const double wall = elapsed();
+    const double wall = elapsed() - measureSeconds;
     const std::string error = scene->rodError();
     // The files: the video closed, the sheet written, the export flushed (its write errors found).
     std::string fileError;
@@ -376,8 +385,14 @@ int run(const std::string& file, const RunOptions& o) {
     std::printf("summary: %.3g s simulated in %d steps (%.6g s each), wall %.2f s, real-time factor %.3g\n", scene->time(),
                 static_cast<int>(std::lround(scene->time() / scene->step())), scene->step(), wall,
                 wall > 0 ? scene->time() / wall : 0.0);
-    std::printf("energy: kinetic %.6g J, elastic %.6g J; deepest rod contact %.3g mm\n", scene->kineticEnergy(),
-                scene->elasticEnergy(), 1e3 * maxPenetration);
+    std::printf("energy: kinetic %.6g J, elastic %.6g J\n", scene->kineticEnergy(), scene->elasticEnergy());
+    if (deepest.rod)
+        std::printf("deepest penetration %.3g mm at t = %.3g s (%s), measured from the geometry every frame (%.2f s, not "
+                    "in the wall time)\n",
+                    1e3 * deepest.depth, deepestAt, scene->describe(deepest).c_str(), measureSeconds);
+    else
+        std::printf("deepest penetration 0 mm: nothing overlapped in any frame (measured from the geometry, %.2f s)\n",
+                    measureSeconds);
     for (const auto& capture : captures) std::printf("%s\n", capture->summary().c_str());
     if (exporter && exportError.empty())
         std::printf("exported %d frames of %zu rods and %zu bodies to %s\n", exporter->frames(), scene->rods().size(),

@@ -606,11 +606,20 @@ double Scene::elasticEnergy() const {
     return e;
 }
 
-double Scene::maxPenetration() const {
-    double p = 0;
-    for (const auto& rod : m_rods)
-        for (const RodContact& c : rod->contacts()) p = std::max(p, c.penetration);
-    return p;
+Penetration Scene::penetration() const { return measurePenetration(*m_world); }
+
+std::string Scene::describe(const Penetration& p) const {
+    if (!p.rod) return "nothing overlaps";
+    auto nameOf = [&](const btCollisionObject* o) -> std::string {
+        for (size_t k = 0; k < m_rods.size(); ++k)
+            if (m_rods[k].get() == o) return "rod '" + m_rodNames[k] + "'";
+        for (size_t k = 0; k < m_bodies.size(); ++k)
+            if (m_bodies[k].get() == o) return "body '" + m_bodyNames[k] + "'";
+        return "an obstacle";
+    };
+    char at[96];
+    std::snprintf(at, sizeof at, " at (%.3f %.3f %.3f)", double(p.point.x()), double(p.point.y()), double(p.point.z()));
+    return nameOf(p.rod) + ": " + p.kind + ", " + nameOf(p.object) + at;
 }
 
 std::string Scene::rodError() const {

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "cgarods/penetration.h"
 #include "cgarods/rod_world.h"
 
 namespace cgarods::scene {
@@ -81,8 +82,11 @@ public:
     /// Total kinetic energy of rods and rigid bodies, and the rods' elastic energy, J.
     double kineticEnergy() const;
     double elasticEnergy() const;
-    /// Deepest rod contact of the last frame, m.
-    double maxPenetration() const;
+    /// The deepest overlap of rods with what they touch now, measured from the geometry
+    /// (cgarods/penetration.h), and where, in words ("rod 'rod' surface across body 'middle' at
+    /// (x y z)").
+    Penetration penetration() const;
+    std::string describe(const Penetration& p) const;
     /// The first rod error, or empty.
     std::string rodError() const;
 

@@ -365,8 +365,9 @@ void runStiffness(const StiffnessCase& p, CaseResult& r) {
     scene.world.rodSystem().setMaxRodSteps(p.maxRodSteps);
     auto settings = makeSettings(spec, p.integrator);
     scene.body(std::make_unique<btBoxShape>(btVector3(1, 1, btScalar(0.05))), 0, btVector3(0, 0, btScalar(-0.05)));
-    // The rod's section is centred on its axis; its contact spheres (a tenth of the section) rest on the box.
-    const double radius = 0.1 * spec.height;
+    // The rod's section is centred on its axis; its contact skin (the rod body's contact radius)
+    // rests on the box.
+    const double radius = RodBody(settings).contactRadius();
     const double axisZ = 0.5 * spec.height + radius + 2e-4;
     RodBody* rodBody = scene.addRod(settings, btVector3(btScalar(-0.5 * spec.length), 0, btScalar(axisZ)));
     const double half = 0.02;

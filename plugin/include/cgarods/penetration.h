@@ -39,6 +39,11 @@ struct Penetration {
 Penetration measurePenetration(const btCollisionWorld& world);
 /// The deepest overlap of one rod with anything in the world it may collide with.
 Penetration measurePenetration(const btCollisionWorld& world, const RodBody& rod);
+/// The least distance between the rod's surface and an object, m (negative: they overlap that
+/// deep): the gap a resting rod leaves. Convex shapes by GJK against every surface triangle,
+/// planes by the nodes' distance, meshes and heightfields by the nodes' distance to the nearest
+/// triangle. INFINITY when they are farther apart than the rod's extent.
+double surfaceGap(const RodBody& rod, const btCollisionObject& object);
 
 }  // namespace CGAROD_ABI_NAMESPACE
 }  // namespace cgarods

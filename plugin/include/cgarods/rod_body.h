@@ -12,9 +12,10 @@
 // before deleting it (removeCollisionObject or removeRod), as with any Bullet object.
 //
 // Contact: the rod's ContactSettings::hardness (N/m per node) is set, when the body is made, to
-// m_min omega_max^2 (m_min the lightest node, omega_max the rod's highest frequency): as hard as
-// the rod's own stiffest mode, which shortens the rod's stable step by 29% at most while it
-// touches something. Damping is contactDampingRatio() of critical for each node; friction is
+// m_min omega_max^2 / 2 (m_min the lightest node, omega_max the rod's highest frequency): half as
+// hard as the rod's own stiffest mode, which shortens the rod's stable step by 18% at most while
+// it touches something (contacts with a light body are softer still: RodSystem scales them so
+// that together they stay within a tenth of omega_max^2). Damping is contactDampingRatio() of critical for each node; friction is
 // Bullet's combined friction of the two objects (the product of their getFriction(), 0.5 each by
 // default).
 //
@@ -97,6 +98,10 @@ struct RodContact {
     /// A contact on a surface triangle between nodes (sphereTree().triangles()), or -1 for the
     /// node's own; `node` is then the triangle's first.
     int triangle = -1;
+    /// The rod's nodes that share the contact and their weights (the node alone: {node, -1, -1},
+    /// {1, 0, 0}); the contact point on the rod is sum weights[k] x[nodes[k]].
+    std::array<int, 3> nodes{-1, -1, -1};
+    std::array<double, 3> weights{1, 0, 0};
     btVector3 pointOnObject{0, 0, 0};  ///< at the substep start
     btVector3 normal{0, 0, 0};         ///< unit, from the object towards the node
     double penetration = 0;            ///< deepest during the substep, m (> 0: touching)
@@ -228,6 +233,7 @@ public:
             btVector3 localPoint, localNormal;
             double offset;    // m
             double pressure;  // N: the normal force the contact holds into the next substep
+            int triangle;     // the surface triangle of a contact between nodes, or -1
         };
         Plane planes[4];  // one per distinct normal, as the contacts are found
         int count = 0;

@@ -32,6 +32,7 @@
 
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "cgarods/config.h"
@@ -122,6 +123,7 @@ private:
     struct Pool;
 
     void groupRods();
+    void softenLightBodies();
     void selfCollide(RodBody& rod, btScalar dt);
     void collideCorners(RodBody& rod, const btCollisionObject* object, const btCollisionShape* shape, const btTransform& T,
                         double ahead);
@@ -143,6 +145,7 @@ private:
     std::vector<std::vector<int>> m_sources;  // per rod: the pending contact of each contact coupling
     std::vector<char> m_awake;  // per rod, this substep
     std::vector<RodGroup> m_groups;
+    std::unordered_map<const btCollisionObject*, double> m_bodyScales;  // softenLightBodies, last substep
     std::vector<int> m_scratchNodes;     // collide: candidate nodes
     std::vector<double> m_scratchGaps;   // collide: each node's least gap to the object
     double m_substep = 0;

@@ -3,6 +3,8 @@
 
 #include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
 
+#include "cgarods/penetration.h"
+
 namespace cgarods::test {
 namespace {
 
@@ -11,6 +13,8 @@ namespace {
 // centre and its fastest node.
 struct RestResult {
     double maxPenetration = 0, minClearance = INFINITY, maxSpeed = 0, centreSpeed = 0;
+    double truePenetration = 0;  // deepest over the run, from the geometry (cgarods/penetration.h)
+    double gap = INFINITY;       // the rod's surface from the collider at the end
     cga::Vec3 centre{0, 0, 0};
     bool touching = false, failed = false;
     std::string error;
@@ -27,13 +31,15 @@ struct ClearanceCallback : btCollisionWorld::ContactResultCallback {
 
 // Drops the soft rod (0.6 x 0.04 x 0.04 m, contact radius 4 mm) from 0.15 m above `top` onto a
 // static collider and runs 10 s at Bullet's 1/240 s substeps.
-RestResult dropOnto(Scene& scene, btCollisionObject* collider, double top, double seconds = 10.0) {
-    RodBody* rod = scene.rod(softRod(), at(0, 0, top + 0.15));
+RestResult dropOnto(Scene& scene, btCollisionObject* collider, double top, double seconds = 10.0, double y = 0) {
+    RodBody* rod = scene.rod(softRod(), at(0, y, top + 0.15));  // (the mesh spans y in [0, 0.04])
     rod->setFriction(1);  // with the collider's default 0.5: Bullet's combined friction 0.5
     RestResult r;
     scene.run(seconds, 1.0 / 240, [&] {
         for (const RodContact& c : rod->contacts()) r.maxPenetration = std::max(r.maxPenetration, c.penetration);
+        r.truePenetration = std::max(r.truePenetration, measurePenetration(scene.world, *rod).depth);
     });
+    r.gap = surfaceGap(*rod, *collider);
     const Rod& state = rod->rod();
     r.centre = meanPosition(state);
     cga::Vec3 momentum{0, 0, 0};
@@ -60,17 +66,20 @@ RestResult dropOnto(Scene& scene, btCollisionObject* collider, double top, doubl
 }
 
 // Every collider below holds the rod for 10 s: it ends at rest (its centre slower than 5 mm/s,
-// no node faster than 5 cm/s: against float Bullet the rod may still rock on a cylinder's crest
-// at 3 cm/s) touching it, with no node's centre inside it (the clearance reported by Bullet's
-// own contactPairTest), and its contact spheres never sank more than 3/4 of their radius (3 mm).
+// no node faster than 5 cm/s) touching it, with no node's centre inside it (the clearance
+// reported by Bullet's own contactPairTest), its surface never more than 2 mm into the collider
+// over the whole run (measured from the geometry) and resting on it: a gap of at most 0.8 mm
+// (2% of the 4 cm section; issue 9's rest gap), contacts (their skin included) at most 3 mm deep.
 void expectRests(const RestResult& r, double top, const char* what) {
     SCOPED_TRACE(what);
-    std::printf("%-11s max penetration %.3g mm, least node clearance %.3g mm, centre (%.3g %.3g %.4g) at %.2g m/s, max node "
-                "speed %.3g m/s\n",
-                what, 1e3 * r.maxPenetration, 1e3 * r.minClearance, r.centre.x, r.centre.y, r.centre.z, r.centreSpeed,
-                r.maxSpeed);
+    std::printf("%-11s max penetration %.3g mm (true %.3g mm), rest gap %.3g mm, least node clearance %.3g mm, centre (%.3g "
+                "%.3g %.4g) at %.2g m/s, max node speed %.3g m/s\n",
+                what, 1e3 * r.maxPenetration, 1e3 * r.truePenetration, 1e3 * r.gap, 1e3 * r.minClearance, r.centre.x,
+                r.centre.y, r.centre.z, r.centreSpeed, r.maxSpeed);
     EXPECT_FALSE(r.failed) << r.error;
     EXPECT_LT(r.maxPenetration, 0.003);
+    EXPECT_LT(r.truePenetration, 0.002);
+    EXPECT_LT(std::abs(r.gap), 0.0008);
     EXPECT_GT(r.minClearance, 0.0);   // no tunnelling: every node outside the collider
     EXPECT_TRUE(r.touching);          // resting on it
     EXPECT_LT(r.centre.z, top + 0.04);
@@ -96,21 +105,34 @@ TEST(BulletContact, RodRestsOnSphere) {
     expectRests(dropOnto(scene, c, 0.3), 0.3, "sphere");
 }
 
-// The round shapes lie with their axes along x, under the rod's length (a rod across a round
-// top balances on a line, unstably, and slides off as any body would). Along it, the rod's hop
-// as it lands (2 cm) is on a slope of about 6 degrees (radius 0.2 m), which friction 0.5 holds.
+// The round shapes lie in pairs with their axes along x, 2 cm apart, the rod in the groove
+// between them: a rod across a round top balances on a line, unstably, and one along a single
+// crest rocks on its 4 cm wide face and rolls off once the rocking passes the face's edge (it
+// did with warped elements; it rested only on the 4 mm node spheres of the old contact model).
 const btQuaternion kAxisZToX(btVector3(0, 1, 0), btScalar(M_PI / 2));
+
+// The groove's floor: where a 4 cm rod touches both (its bottom corners on the two crests).
+double grooveTop(double radius, double gap) {
+    const double centre = radius + 0.5 * gap;  // each axis from the groove's middle
+    return std::sqrt(radius * radius - (centre - 0.02) * (centre - 0.02));
+}
 
 TEST(BulletContact, RodRestsOnCapsule) {
     Scene scene;
-    auto* c = scene.body(scene.shape<btCapsuleShapeZ>(btScalar(0.2), btScalar(0.8)), 0, btVector3(0, 0, 0), kAxisZToX);
-    expectRests(dropOnto(scene, c, 0.2), 0.2, "capsule");
+    auto* shape = scene.shape<btCapsuleShapeZ>(btScalar(0.2), btScalar(0.8));
+    auto* c = scene.body(shape, 0, btVector3(0, -0.21, 0), kAxisZToX);
+    scene.body(shape, 0, btVector3(0, 0.21, 0), kAxisZToX);
+    const double top = grooveTop(0.2, 0.02);
+    expectRests(dropOnto(scene, c, top, 10.0, -0.02), top, "capsule");
 }
 
 TEST(BulletContact, RodRestsOnCylinder) {
     Scene scene;
-    auto* c = scene.body(scene.shape<btCylinderShapeZ>(btVector3(0.2, 0.2, 0.4)), 0, btVector3(0, 0, 0), kAxisZToX);
-    expectRests(dropOnto(scene, c, 0.2), 0.2, "cylinder");
+    auto* shape = scene.shape<btCylinderShapeZ>(btVector3(0.2, 0.2, 0.4));
+    auto* c = scene.body(shape, 0, btVector3(0, -0.21, 0), kAxisZToX);
+    scene.body(shape, 0, btVector3(0, 0.21, 0), kAxisZToX);
+    const double top = grooveTop(0.2, 0.02);
+    expectRests(dropOnto(scene, c, top, 10.0, -0.02), top, "cylinder");
 }
 
 TEST(BulletContact, RodRestsOnCone) {

@@ -69,16 +69,19 @@ TEST(BulletCoupling, BallRestsOnPinnedRodWithTheStaticSag) {
     ASSERT_FALSE(rod->rod().failed()) << rod->rod().error();
     EXPECT_LT(ball->getLinearVelocity().length(), 2e-2);  // (float Bullet: 1 cm/s of chatter)
 
-    // The static reference: the ball's weight on the touched nodes, by their last impulses.
+    // The static reference: the ball's weight on the touched nodes, by their last impulses (a
+    // contact on a surface triangle shares its impulse by the triangle's weights).
     std::vector<int> nodes;
     std::vector<double> share;
     double total = 0;
     for (const RodContact& c : rod->contacts())
-        if (c.object == ball) {
-            nodes.push_back(c.node);
-            share.push_back(double(c.impulse.z()));
-            total += double(c.impulse.z());
-        }
+        if (c.object == ball)
+            for (size_t k = 0; k < 3; ++k) {
+                if (c.nodes[k] < 0) continue;
+                nodes.push_back(c.nodes[k]);
+                share.push_back(c.weights[k] * double(c.impulse.z()));
+                total += c.weights[k] * double(c.impulse.z());
+            }
     ASSERT_FALSE(nodes.empty());
     Rod reference(settings, cga::Motor{});
     reference.pin(ends(reference));
@@ -99,11 +102,16 @@ TEST(BulletCoupling, BallRestsOnPinnedRodWithTheStaticSag) {
     std::printf("mid sag: simulated %.5g m, static %.5g m (ball's part %.5g m, %zu nodes), error %.2f%% of the ball's part\n",
                 simulated, expected, ballPart, nodes.size(), 100 * std::abs(simulated - expected) / std::abs(ballPart));
     EXPECT_LT(std::abs(simulated - expected), 0.05 * std::abs(ballPart));
-    // It rests on the nodes' contact spheres, none inside it (it dips between the nodes).
+    // It rests on the rod's surface: every contact point on the rod (a node, or a point of a
+    // triangle) no more than 0.1 mm into the ball and at most 0.5 mm from it (the rest gap).
     for (const RodContact& c : rod->contacts()) {
-        const double d = cga::norm(v3(ball->getCenterOfMassPosition()) - rod->rod().position(c.node));
-        EXPECT_GT(d, 0.05);
-        EXPECT_LT(d, 0.05 + rod->contactRadius() + 0.001);
+        if (c.object != ball) continue;
+        cga::Vec3 x{0, 0, 0};
+        for (size_t k = 0; k < 3; ++k)
+            if (c.nodes[k] >= 0) x = x + c.weights[k] * rod->rod().position(c.nodes[k]);
+        const double d = cga::norm(v3(ball->getCenterOfMassPosition()) - x);
+        EXPECT_GT(d, 0.05 - 1e-4);
+        EXPECT_LT(d, 0.05 + 5e-4);
     }
 }
 
