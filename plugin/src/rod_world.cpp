@@ -430,7 +430,10 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
     // The surface triangles against the object: an edge or corner of it that comes between the
     // nodes (a box's edge across a coarse rod, a thin fin, a cone's apex) is nearer to a
     // triangle than to any of its corners. A plane has none.
-    if (other->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE) return;
+    // A plane has none. Meshes and heightfields are left to the nodes too (stated limit): GJK
+    // between a rod triangle and each mesh triangle gives one arbitrary point where they lie flat
+    // on each other, and the rod never settled on a mesh with them.
+    if (other->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE || other->getCollisionShape()->isConcave()) return;
     const SphereTree& tree = rod.sphereTree();
     btTriangleShape triangle(btVector3(0, 0, 0), btVector3(1, 0, 0), btVector3(0, 1, 0));
     triangle.setMargin(0);
@@ -760,6 +763,39 @@ void RodSystem::refit(btScalar dt) {
         if (rod->isActive()) rod->refit(double(dt), std::max(m_maxRigidSpeed, fastestRod));
 }
 
+// A node's contacts together no more than critically damped (at the rod's damping ratio): each
+// contact is damped for its own spring on the node's mass, and a node under several (its own
+// contact, the triangles' around it) would be damped sqrt(n) times more than critical, which
+// shortens the explicit stable step threefold for nothing (eq. 20's damping is not physics to
+// keep but a way to stop the contact's bounce).
+void limitNodeDamping(const RodBody& rod, std::vector<NodeCoupling>& couplings, std::vector<double>& sums) {
+    const auto& masses = rod.rod().settings().masses();
+    sums.assign(2 * masses.size(), 0.0);  // per node: sum k, sum c
+    auto forNodes = [](const NodeCoupling& c, auto&& f) {
+        if (!c.onTriangle()) return f(c.node, 1.0);
+        for (size_t k = 0; k < 3; ++k)
+            if (c.weights[k] > 0) f(c.nodes[k], c.weights[k]);
+    };
+    for (const NodeCoupling& c : couplings) {
+        if (c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
+        forNodes(c, [&](int i, double w) {
+            sums[2 * static_cast<size_t>(i)] += w * c.hardness;
+            sums[2 * static_cast<size_t>(i) + 1] += w * c.damping;
+        });
+    }
+    const double ratio = rod.contactDampingRatio();
+    for (NodeCoupling& c : couplings) {
+        if (c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
+        double scale = 1.0;
+        forNodes(c, [&](int i, double) {
+            const size_t n = static_cast<size_t>(i);
+            const double critical = 2.0 * ratio * std::sqrt(sums[2 * n] * masses[n]);
+            if (sums[2 * n + 1] > critical) scale = std::min(scale, critical / sums[2 * n + 1]);
+        });
+        c.damping *= scale;
+    }
+}
+
 // The effective lever of a coupling on its body: the body's inverse mass plus its inverse
 // inertia at the lever arm (bounded by the largest row sum of I^-1), 1/kg.
 double bodyWeight(const CouplingBody& b, const cga::Vec3& point) {
@@ -785,7 +821,7 @@ void RodSystem::softenLightBodies() {
         if (!m_awake[k]) continue;
         const double omega = m_rods[k]->rod().settings().maxAngularFrequency();
         for (const NodeCoupling& c : m_couplings[k]) {
-            if (c.body < 0 || c.kind != NodeCoupling::Kind::Contact) continue;
+            if (c.body < 0 || c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
             const size_t b = static_cast<size_t>(c.body);
             const double w = bodyWeight(m_bodies[b], c.point);
             sums[3 * b] += c.hardness * w;
@@ -858,15 +894,8 @@ void RodSystem::groupRods() {
     for (size_t k = 0; k < m_rods.size(); ++k) {
         if (!isAwake[k]) continue;
         for (const NodeCoupling& c : m_couplings[k]) {
-            if (c.body < 0) continue;
-            const CouplingBody& b = m_bodies[static_cast<size_t>(c.body)];
-            double inertiaBound = 0;
-            for (int r = 0; r < 3; ++r)
-                inertiaBound = std::max(inertiaBound, std::abs(b.inverseInertia[static_cast<size_t>(3 * r)]) +
-                                                          std::abs(b.inverseInertia[static_cast<size_t>(3 * r + 1)]) +
-                                                          std::abs(b.inverseInertia[static_cast<size_t>(3 * r + 2)]));
-            const cga::Vec3 arm = c.point - b.centre;
-            const double weight = b.inverseMass + cga::dot(arm, arm) * inertiaBound;
+            if (c.body < 0 || !c.reachable) continue;
+            const double weight = bodyWeight(m_bodies[static_cast<size_t>(c.body)], c.point);
             bodyRates[static_cast<size_t>(c.body)][0] += c.hardness * weight;
             bodyRates[static_cast<size_t>(c.body)][1] += c.damping * weight;
         }
@@ -1031,7 +1060,14 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                         c.anchored = true;
                     }
                 }
-                if (!p.otherRod) forgiveNewGeometry(rod, p, c);
+                if (!p.otherRod) {
+                    forgiveNewGeometry(rod, p, c);
+                    // Whether it may touch this substep: its gap beyond the spring's reach against
+                    // twice what the rod's fastest node and the body cover, and the recovery.
+                    const double gap = cga::dot(c.normal, r.couplingPoint(c) - c.point) - c.radius - c.pressure / c.hardness;
+                    const double other = p.object ? bodySpeed(p.object) : cga::norm(c.velocity);
+                    c.reachable = gap < dt * (2.0 * (rod.maxNodeSpeed() + other) + c.recoverySpeed) + 1e-4;
+                }
                 couplings.push_back(c);
                 sources.push_back(static_cast<int>(source));
             }
@@ -1055,6 +1091,8 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
     m_lastRodSteps = 0;
     if (std::find(m_awake.begin(), m_awake.end(), 1) == m_awake.end()) return;
     softenLightBodies();
+    for (size_t k = 0; k < m_rods.size(); ++k)
+        if (m_awake[k]) limitNodeDamping(*m_rods[k], m_couplings[k], m_scratchGaps);
     {
         BT_PROFILE("cgarods: rod steps");
         for (size_t k = 0; k < m_rods.size(); ++k) {

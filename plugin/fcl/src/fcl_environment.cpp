@@ -152,59 +152,13 @@ void sphereAgainstTriangle(double R, const Triangle& q, double ahead, std::vecto
     addTriangleHit(hits, {R * u, on.point, u, len - R});
 }
 
-// A mesh against a rod triangle q (in the mesh's frame; [lo, hi] its box in the world, grown by
-// the look-ahead): the mesh triangles in that box (FCL's collide query of the box), each against
-// q by FCL's triangle-triangle distance, or, where they cross, by FCL's EPA with the mesh
-// triangle as a TriangleP. Nothing when the mesh is not a BVHModel<BV>.
-template <class BV>
-void meshAgainstTriangle(const fcl::detail::GJKSolver_indep<double>& solver, const fcl::CollisionObjectd& object,
-                         const Triangle& q, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double ahead,
-                         std::vector<TriangleHit>& hits) {
-    const auto* model = dynamic_cast<const fcl::BVHModel<BV>*>(object.collisionGeometry().get());
-    if (!model) return;
-    constexpr size_t kMostTriangles = 64;  // in the box of one rod triangle
-    fcl::CollisionObjectd box(std::make_shared<fcl::Boxd>(hi - lo), fcl::Transform3d(Eigen::Translation3d(0.5 * (lo + hi))));
-    box.computeAABB();
-    fcl::CollisionResultd inBox;
-    try {
-        fcl::collide(&object, &box, fcl::CollisionRequestd(kMostTriangles, false), inBox);
-    } catch (const std::exception&) {
-        return;
-    }
-    const Eigen::Vector3d face = (q[1] - q[0]).cross(q[2] - q[0]);  // outward
-    const Eigen::Vector3d rod[3] = {q[0], q[1], q[2]};
-    for (size_t k = 0; k < inBox.numContacts(); ++k) {
-        const fcl::Contactd& c = inBox.getContact(k);
-        const intptr_t id = c.o1 == model ? c.b1 : c.b2;
-        if (id < 0 || id >= model->num_tris) continue;
-        const fcl::Triangle& t = model->tri_indices[id];
-        const Eigen::Vector3d mesh[3] = {model->vertices[t[0]], model->vertices[t[1]], model->vertices[t[2]]};
-        Eigen::Vector3d onMesh, onRod;
-        const double d = fcl::detail::TriangleDistance<double>::triDistance(mesh, rod, onMesh, onRod);
-        if (!(d <= ahead)) continue;
-        if (d > kTouching) {
-            addTriangleHit(hits, {onMesh, onRod, (onRod - onMesh) / d, d});
-            continue;
-        }
-        // Crossing. A mesh has no inside: EPA's least way out may be through the mesh to its far
-        // side, which would pull the rod through; only a normal into the rod's face is kept.
-        TriangleHit hit;
-        try {
-            if (!touchingTriangle(solver, fcl::TriangleP<double>(mesh[0], mesh[1], mesh[2]), q, hit)) continue;
-        } catch (const std::exception&) {
-            continue;
-        }
-        if (hit.normal.dot(face) < 0) addTriangleHit(hits, hit);
-    }
-}
-
 // The rod triangle q (in the object's frame) against the object: its hits, nearest per normal.
-// [lo, hi]: q's box in the world grown by the look-ahead (for meshes). Planes and half-spaces
-// have no edges between the nodes and get none, as on the Bullet side; so does an octree or a
-// mesh of a BV type not listed here (their nodes' spheres still touch them).
+// Planes and half-spaces have no edges
+// between the nodes and get none; meshes and octrees neither, as on the Bullet side (stated
+// limit: a mesh's triangle lying flat on the rod's gave one arbitrary point each substep, and the
+// rod never settled); their nodes' spheres touch them.
 void triangleHits(const fcl::detail::GJKSolver_indep<double>& solver, const fcl::CollisionObjectd& object,
-                  const Triangle& q, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double ahead,
-                  std::vector<TriangleHit>& hits) {
+                  const Triangle& q, double ahead, std::vector<TriangleHit>& hits) {
     const fcl::CollisionGeometryd* g = object.collisionGeometry().get();
     switch (object.getNodeType()) {
         case fcl::GEOM_SPHERE: sphereAgainstTriangle(static_cast<const fcl::Sphered*>(g)->radius, q, ahead, hits); break;
@@ -214,11 +168,6 @@ void triangleHits(const fcl::detail::GJKSolver_indep<double>& solver, const fcl:
         case fcl::GEOM_CONE: convexAgainstTriangle(solver, *static_cast<const fcl::Coned*>(g), q, ahead, hits); break;
         case fcl::GEOM_CONVEX: convexAgainstTriangle(solver, *static_cast<const fcl::Convexd*>(g), q, ahead, hits); break;
         case fcl::GEOM_ELLIPSOID: convexAgainstTriangle(solver, *static_cast<const fcl::Ellipsoidd*>(g), q, ahead, hits); break;
-        case fcl::BV_OBBRSS: meshAgainstTriangle<fcl::OBBRSSd>(solver, object, q, lo, hi, ahead, hits); break;
-        case fcl::BV_OBB: meshAgainstTriangle<fcl::OBBd>(solver, object, q, lo, hi, ahead, hits); break;
-        case fcl::BV_RSS: meshAgainstTriangle<fcl::RSSd>(solver, object, q, lo, hi, ahead, hits); break;
-        case fcl::BV_kIOS: meshAgainstTriangle<fcl::kIOSd>(solver, object, q, lo, hi, ahead, hits); break;
-        case fcl::BV_AABB: meshAgainstTriangle<fcl::AABBd>(solver, object, q, lo, hi, ahead, hits); break;
         default: break;
     }
 }
@@ -469,7 +418,7 @@ void FclEnvironment::collide(RodBody& rod, double dt) {
         // the skin; its force is shared by the corners by the weights of its point on the triangle.
         const double tolerance = 0.25 * r;
         std::vector<TriangleHit> hits;
-        if (type != fcl::GEOM_PLANE && type != fcl::GEOM_HALFSPACE)
+        if (type != fcl::GEOM_PLANE && type != fcl::GEOM_HALFSPACE && !mesh)
             tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, boxLo, boxHi); },
                        [&](const SphereTree::Node& leaf) {
                            for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
@@ -477,14 +426,9 @@ void FclEnvironment::collide(RodBody& rod, double dt) {
                                double cornerGap = INFINITY;
                                for (int i : tri) cornerGap = std::min(cornerGap, gaps[static_cast<size_t>(i)]);
                                Triangle q;  // in the object's frame
-                               Eigen::Vector3d triLo = Eigen::Vector3d::Constant(INFINITY), triHi = -triLo;
-                               for (size_t k = 0; k < 3; ++k) {
-                                   const Eigen::Vector3d x = eigen(state.position(tri[k]));
-                                   triLo = triLo.cwiseMin(x), triHi = triHi.cwiseMax(x);
-                                   q[k] = toLocal * x;
-                               }
+                               for (size_t k = 0; k < 3; ++k) q[k] = toLocal * eigen(state.position(tri[k]));
                                hits.clear();
-                               triangleHits(solver, *object, q, triLo.array() - ahead, triHi.array() + ahead, ahead, hits);
+                               triangleHits(solver, *object, q, ahead, hits);
                                for (const TriangleHit& h : hits) {
                                    const double gap = h.distance - r;
                                    if (!(gap < cornerGap - tolerance)) continue;  // its corners touch first

@@ -570,6 +570,9 @@ void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupli
     if (couplings) {
         m_nodeCouplingSums.assign(m_screws.size(), {0.0, 0.0});
         for (NodeCoupling& c : *couplings) {
+            c.impulse = c.force = cga::Vec3{0, 0, 0};
+            c.penetration = c.depth = 0;
+            if (!c.reachable) continue;
             // A triangle's spring k w w^T adds at most k w_k to node k's row (its Gershgorin
             // bound), so the per-node sums stay an upper bound of the coupling's frequency.
             for (size_t k = 0; k < (c.onTriangle() ? 3u : 1u); ++k) {
@@ -578,8 +581,6 @@ void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupli
                 sum[0] += c.hardness * w;
                 sum[1] += c.damping * w;
             }
-            c.impulse = c.force = cga::Vec3{0, 0, 0};
-            c.penetration = c.depth = 0;
         }
         for (size_t i = 0; i < m_screws.size(); ++i) {
             const double mass = m_settings->masses()[i];

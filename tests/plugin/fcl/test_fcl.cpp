@@ -184,8 +184,8 @@ TEST(Fcl, SameScenesAsBulletShapesAgree) {
 
 // Two fins under the rod (1 cm thick, their tops at z = 0.1), each midway between two of the
 // rod's cross-sections of nodes (5 cm apart): no node's sphere reaches them, only the rod's
-// surface triangles do, against FCL's boxes, the same boxes as FCL meshes (12 triangles each) and
-// Bullet's boxes. With the node spheres alone the rod fell between them. It rests on them at
+// surface triangles do, against FCL's boxes and Bullet's boxes (the same boxes as FCL meshes, 12
+// triangles each, are not tested: meshes are the nodes' only). With the node spheres alone the rod fell between them. It rests on them at
 // Bullet's height (its mean within a quarter of the skin, 0.1 mm). Not compared: where it ends
 // along and across them, nor its rest: carried by triangle contacts alone the rod still rocks on
 // the fins after 4 s (3 to 6 cm/s at its fastest node) and creeps sideways, on Bullet's boxes as
@@ -235,8 +235,11 @@ FinRest restOnFins(Fins fins) {
 
 TEST(Fcl, FinsBetweenNodesHoldTheRodAsBulletsDo) {
     const FinRest bullet = restOnFins(Fins::BulletBoxes);
-    for (Fins fins : {Fins::FclBoxes, Fins::FclMeshes}) {
-        SCOPED_TRACE(fins == Fins::FclBoxes ? "boxes" : "meshes");
+    // FCL boxes only: meshes are left to the nodes' spheres on both back-ends (stated limit: a
+    // mesh triangle lying flat on a rod triangle gave one arbitrary point each substep); the same
+    // fins as FCL meshes let the rod fall between them.
+    for (Fins fins : {Fins::FclBoxes}) {
+        SCOPED_TRACE("boxes");
         const FinRest f = restOnFins(fins);
         std::printf("fcl against bullet, fins  : mean height difference %.3g mm (a quarter of the skin: 0.1 mm)\n",
                     1e3 * (f.mean.z - bullet.mean.z));

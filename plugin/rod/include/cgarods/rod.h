@@ -191,6 +191,9 @@ struct NodeCoupling {
     /// what the contact carried in earlier batches (an augmented Lagrangian, Simo and Laursen
     /// 1992), so that a steady load rests at the surface whatever k is.
     double pressure = 0;
+    /// Contact: whether it may touch within the batch. The stable step counts only those: one
+    /// farther from its plane than the batch's relative motion can close holds no spring.
+    bool reachable = true;
     double hardness = 0;  ///< N/m, > 0
     double damping = 0;   ///< N s/m, >= 0
     double friction = 0;  ///< Contact: Coulomb coefficient, >= 0
