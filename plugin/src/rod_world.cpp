@@ -414,8 +414,9 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
             algorithm->processCollision(&probeWrap, other, info, &result);
             for (int k = 0; k < result.count(); ++k) {
                 const NodeQueryResult::Hit& h = result.hit(k);
-                wake(double(h.distance));
-                gaps[static_cast<size_t>(i)] = std::min(gaps[static_cast<size_t>(i)], double(h.distance));
+                const double gap = double(h.distance);
+                wake(gap);
+                gaps[static_cast<size_t>(i)] = std::min(gaps[static_cast<size_t>(i)], gap);
                 btVector3 localPoint = toLocal * h.pointOnObject, localNormal = toLocal.getBasis() * h.normal;
                 if (k == 0) rod.keepContactPlane(object, i, localPoint, localNormal);  // in the object's frame
                 RodBody::PendingContact pc{object, i, localPoint, localNormal, nullptr, -1, -1};
@@ -566,59 +567,9 @@ void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, co
     const double r = rod.contactRadius(), deepest = std::max(0.1 * rod.section(), 2e-3);
     const btTransform toLocal = object->getWorldTransform().inverse();
     btVoronoiSimplexSolver closest;
-    for (int v = 0; v < poly->getNumVertices(); ++v) {
-        btVector3 local;
-        poly->getVertex(v, local);
-        const btVector3 corner = T * local;
-        const cga::Vec3 c = toVec3(corner);
-        const cga::Vec3 reach{deepest + ahead, deepest + ahead, deepest + ahead};
-        tree.query([&](const cga::Vec3& centre, double radius) { return sphereTouchesBox(centre, radius, c - reach, c + reach); },
-                   [&](const SphereTree::Node& leaf) {
-                       for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
-                           const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
-                           btVector3 x[3];
-                           for (int k = 0; k < 3; ++k) x[k] = toBt(state.position(tri[static_cast<size_t>(k)]));
-                           btVector3 face = (x[1] - x[0]).cross(x[2] - x[0]);
-                           if (!(face.length2() > btScalar(0))) continue;
-                           face.normalize();
-                           btSubSimplexClosestResult bc;
-                           closest.closestPtPointTriangle(corner, x[0], x[1], x[2], bc);
-                           // Only a corner under the triangle's interior, behind it (inside the
-                           // rod) or within the look-ahead in front of it.
-                           const double height = double(face.dot(corner - bc.m_closestPointOnSimplex));
-                           bool interior = true;
-                           for (int k = 0; k < 3; ++k) interior = interior && bc.m_barycentricCoords[k] > btScalar(1e-6);
-                           if (!interior || height > ahead + r || height < -deepest) continue;
-                           // Only where the corner comes nearer than the triangle's nodes do (their
-                           // gaps interpolated there): a box lying flat on nodes is theirs.
-                           const double gap = height - r;
-                           double nodesGap = 0;
-                           for (size_t k = 0; k < 3; ++k)
-                               nodesGap += double(bc.m_barycentricCoords[k]) *
-                                           std::min(ahead, m_scratchGaps[static_cast<size_t>(tri[k])]);
-                           if (!(gap < nodesGap - 0.25 * r)) continue;
-                           // The contact normal from the body towards the rod: into the rod's face.
-                           RodBody::PendingContact pc{object, tri[0], toLocal * corner, toLocal.getBasis() * -face, nullptr, -1, -1};
-                           pc.triangle = t;
-                           for (size_t w = 0; w < 3; ++w) pc.weights[w] = double(bc.m_barycentricCoords[w]);
-                           rod.pendingContacts().push_back(pc);
-                       }
-                   });
-    }
-    // A box's edges where they cross a triangle's footprint (its prism along the face normal):
-    // the points where an edge enters and leaves it, behind the face or within the look-ahead in
-    // front (a fin's top edges across a coarse rod, a box's edge across it). The edge's own ends
-    // inside the footprint are the corners above. The height along an edge is linear, so its
-    // deepest point over the triangle is one of these two.
-    if (shape->getShapeType() != BOX_SHAPE_PROXYTYPE) return;
-    for (int e = 0; e < poly->getNumEdges(); ++e) {
-        btVector3 la, lb;
-        poly->getEdge(e, la, lb);
-        const btVector3 a = T * la, b = T * lb;
-        cga::Vec3 lo = toVec3(a), hi = lo;
-        const cga::Vec3 cb = toVec3(b);
-        lo = {std::min(lo.x, cb.x), std::min(lo.y, cb.y), std::min(lo.z, cb.z)};
-        hi = {std::max(hi.x, cb.x), std::max(hi.y, cb.y), std::max(hi.z, cb.z)};
+    // f(t, tri, x, face) for each surface triangle whose leaf reaches into [lo, hi] grown by the
+    // probe's reach: its index, nodes, corners and unit outward normal.
+    auto forTrianglesNear = [&](const cga::Vec3& lo, const cga::Vec3& hi, auto&& f) {
         const cga::Vec3 reach{deepest + ahead, deepest + ahead, deepest + ahead};
         tree.query([&](const cga::Vec3& centre, double radius) { return sphereTouchesBox(centre, radius, lo - reach, hi + reach); },
                    [&](const SphereTree::Node& leaf) {
@@ -628,40 +579,72 @@ void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, co
                            for (int k = 0; k < 3; ++k) x[k] = toBt(state.position(tri[static_cast<size_t>(k)]));
                            btVector3 face = (x[1] - x[0]).cross(x[2] - x[0]);
                            if (!(face.length2() > btScalar(0))) continue;
-                           face.normalize();
-                           // Clip the edge to the prism: inside every side plane of the triangle.
-                           double t0 = 0, t1 = 1;
-                           for (int k = 0; k < 3 && t0 <= t1; ++k) {
-                               const btVector3& p = x[k];
-                               const btVector3 inward = face.cross(x[(k + 1) % 3] - p);  // towards the inside
-                               const double da = double(inward.dot(a - p)), db = double(inward.dot(b - p));
-                               if (da < 0 && db < 0) t1 = -1;
-                               else if (da < 0) t0 = std::max(t0, da / (da - db));
-                               else if (db < 0) t1 = std::min(t1, da / (da - db));
-                           }
-                           if (!(t0 <= t1)) continue;
-                           for (double tc : {t0, t1}) {
-                               if (tc <= 1e-9 || tc >= 1 - 1e-9) continue;  // an end: a corner's
-                               const btVector3 point = a + (b - a) * btScalar(tc);
-                               const double height = double(face.dot(point - x[0]));
-                               if (height > ahead + r || height < -deepest) continue;
-                               btSubSimplexClosestResult bc;
-                               closest.closestPtPointTriangle(point, x[0], x[1], x[2], bc);
-                               double nodesGap = 0;
-                               for (size_t k = 0; k < 3; ++k)
-                                   nodesGap += double(bc.m_barycentricCoords[k]) *
-                                               std::min(ahead, m_scratchGaps[static_cast<size_t>(tri[k])]);
-                               if (!(height - r < nodesGap - 0.25 * r)) continue;
-                               RodBody::PendingContact pc{object, tri[0], toLocal * point, toLocal.getBasis() * -face, nullptr, -1, -1};
-                               pc.triangle = t;
-                               for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(double(bc.m_barycentricCoords[w]), 0.0, 1.0);
-                               const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
-                               if (!(sum > 0)) continue;
-                               for (double& w : pc.weights) w /= sum;
-                               rod.pendingContacts().push_back(pc);
-                           }
+                           f(t, tri, x, face.normalized());
                        }
                    });
+    };
+    // A contact of the body's point over triangle t, pushing into its face, where the point comes
+    // nearer than the triangle's nodes do (their gaps interpolated there: a box lying flat on
+    // nodes is theirs), behind the face (inside the rod) or within the look-ahead in front.
+    auto addContact = [&](int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face,
+                          const btVector3& point) {
+        btSubSimplexClosestResult bc;
+        closest.closestPtPointTriangle(point, x[0], x[1], x[2], bc);
+        const double height = double(face.dot(point - x[0]));
+        if (height > ahead + r || height < -deepest) return;
+        double nodesGap = 0;
+        for (size_t k = 0; k < 3; ++k)
+            nodesGap += double(bc.m_barycentricCoords[k]) * std::min(ahead, m_scratchGaps[static_cast<size_t>(tri[k])]);
+        if (!(height - r < nodesGap - 0.25 * r)) return;
+        RodBody::PendingContact pc{object, tri[0], toLocal * point, toLocal.getBasis() * -face, nullptr, -1, -1};
+        pc.triangle = t;
+        for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(double(bc.m_barycentricCoords[w]), 0.0, 1.0);
+        const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
+        if (!(sum > 0)) return;
+        for (double& w : pc.weights) w /= sum;
+        rod.pendingContacts().push_back(pc);
+    };
+    for (int v = 0; v < poly->getNumVertices(); ++v) {
+        btVector3 local;
+        poly->getVertex(v, local);
+        const btVector3 corner = T * local;
+        forTrianglesNear(toVec3(corner), toVec3(corner),
+                         [&](int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face) {
+                             // Only a corner over the triangle's interior.
+                             btSubSimplexClosestResult bc;
+                             closest.closestPtPointTriangle(corner - face * face.dot(corner - x[0]), x[0], x[1], x[2], bc);
+                             for (int k = 0; k < 3; ++k)
+                                 if (!(bc.m_barycentricCoords[k] > btScalar(1e-6))) return;
+                             addContact(t, tri, x, face, corner);
+                         });
+    }
+    // A box's edges where they cross a triangle's footprint (its prism along the face normal):
+    // the points where an edge enters and leaves it (a fin's top edges across a coarse rod, a
+    // box's edge across it). The edge's own ends inside the footprint are the corners above. The
+    // height along an edge is linear, so its deepest point over the triangle is one of these two.
+    if (shape->getShapeType() != BOX_SHAPE_PROXYTYPE) return;
+    for (int e = 0; e < poly->getNumEdges(); ++e) {
+        btVector3 la, lb;
+        poly->getEdge(e, la, lb);
+        const btVector3 a = T * la, b = T * lb;
+        const cga::Vec3 ca = toVec3(a), cb = toVec3(b);
+        const cga::Vec3 lo{std::min(ca.x, cb.x), std::min(ca.y, cb.y), std::min(ca.z, cb.z)};
+        const cga::Vec3 hi{std::max(ca.x, cb.x), std::max(ca.y, cb.y), std::max(ca.z, cb.z)};
+        forTrianglesNear(lo, hi, [&](int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face) {
+            // Clip the edge to the prism: inside every side plane of the triangle.
+            double t0 = 0, t1 = 1;
+            for (int k = 0; k < 3 && t0 <= t1; ++k) {
+                const btVector3& p = x[k];
+                const btVector3 inward = face.cross(x[(k + 1) % 3] - p);  // towards the inside
+                const double da = double(inward.dot(a - p)), db = double(inward.dot(b - p));
+                if (da < 0 && db < 0) t1 = -1;
+                else if (da < 0) t0 = std::max(t0, da / (da - db));
+                else if (db < 0) t1 = std::min(t1, da / (da - db));
+            }
+            if (!(t0 <= t1)) return;
+            for (double tc : {t0, t1})
+                if (tc > 1e-9 && tc < 1 - 1e-9) addContact(t, tri, x, face, a + (b - a) * btScalar(tc));  // not an end
+        });
     }
 }
 
@@ -763,11 +746,12 @@ void RodSystem::refit(btScalar dt) {
         if (rod->isActive()) rod->refit(double(dt), std::max(m_maxRigidSpeed, fastestRod));
 }
 
-// A node's contacts together no more than critically damped (at the rod's damping ratio): each
-// contact is damped for its own spring on the node's mass, and a node under several (its own
+// A node's contacts together damped no more than twice critical (at the rod's damping ratio):
+// each contact is damped for its own spring on the node's mass, and a node under several (its own
 // contact, the triangles' around it) would be damped sqrt(n) times more than critical, which
-// shortens the explicit stable step threefold for nothing (eq. 20's damping is not physics to
-// keep but a way to stop the contact's bounce).
+// shortens the explicit stable step up to threefold for nothing (eq. 20's damping is not physics
+// to keep but a way to stop the contact's bounce). Once critical left a rod rocking on a
+// heightfield in float Bullet (its GJK noise undamped); twice holds it.
 void limitNodeDamping(const RodBody& rod, std::vector<NodeCoupling>& couplings, std::vector<double>& sums) {
     const auto& masses = rod.rod().settings().masses();
     sums.assign(2 * masses.size(), 0.0);  // per node: sum k, sum c
@@ -789,7 +773,7 @@ void limitNodeDamping(const RodBody& rod, std::vector<NodeCoupling>& couplings, 
         double scale = 1.0;
         forNodes(c, [&](int i, double) {
             const size_t n = static_cast<size_t>(i);
-            const double critical = 2.0 * ratio * std::sqrt(sums[2 * n] * masses[n]);
+            const double critical = 2.0 * 2.0 * ratio * std::sqrt(sums[2 * n] * masses[n]);  // twice critical
             if (sums[2 * n + 1] > critical) scale = std::min(scale, critical / sums[2 * n + 1]);
         });
         c.damping *= scale;
