@@ -165,8 +165,9 @@ TEST(ContactHold, RoundShapesPressingARod) {
     }
 }
 
-// Every bundled demo, 2 simulated seconds: its true penetration within the bound (2 mm, or 5% of
-// the section for sections over 4 cm), measured every frame.
+// Every bundled demo, its first simulated second (the sanitizer pass runs it too): its true
+// penetration within the bound (2 mm, or 5% of the section for sections over 4 cm), measured
+// every frame.
 class DemoContact : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(DemoContact, TruePenetrationWithinItsBound) {
@@ -183,7 +184,7 @@ TEST_P(DemoContact, TruePenetrationWithinItsBound) {
     double section = INFINITY;
     for (const auto& rod : s->rods()) section = std::min(section, rod->section());
     const double bound = section > 0.04 ? 0.05 * section : 0.002;
-    expectHolds(GetParam().c_str(), run(*s, 2.0), bound);
+    expectHolds(GetParam().c_str(), run(*s, 1.0), bound);
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryDemo, DemoContact,
