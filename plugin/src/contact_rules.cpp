@@ -1,0 +1,227 @@
+// The rods' contact rules (see contact_rules.h and rod_body.h): contact memory, depth continuity
+// without a ratchet, the held force, a node's damping, light bodies' softened contacts.
+#include "contact_rules.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+#include "cgarods/rod_world.h"
+#include "convert.h"
+
+namespace cgarods {
+inline namespace CGAROD_ABI_NAMESPACE {
+
+namespace {
+
+const void* contactObject(const RodBody::PendingContact& p) {
+    return p.object ? static_cast<const void*>(p.object) : p.obstacle;
+}
+
+// The world plane of a remembered contact (a body's moved with it since; an obstacle's kept in
+// the world, moved with it when remembered).
+void rememberedPlane(const RodBody::PendingContact& p, const RodBody::ContactMemory::Plane& m, cga::Vec3& point,
+                     cga::Vec3& normal) {
+    if (p.object) {
+        const btTransform& T = p.object->getWorldTransform();
+        point = toVec3(T * m.localPoint);
+        normal = toVec3(T.getBasis() * m.localNormal);
+    } else {
+        point = toVec3(m.localPoint);
+        normal = toVec3(m.localNormal);
+    }
+}
+
+constexpr double kPressureGain = 0.1;
+// A light body's contacts together: at most this share of the rod's omega_max^2 (see
+// softenLightBodies).
+constexpr double kLightShare = 0.1;
+
+// The force a contact holds into the next substep: what it held, plus a tenth of k times the depth
+// its spring ended with (less when it ended apart), never below zero: Uzawa's update of an
+// augmented Lagrangian at a tenth of a step, which converges on the contact force within tens of
+// substeps without stiffening the spring (the rod's stable step does not change).
+double nextPressure(const NodeCoupling& c) { return std::max(0.0, c.pressure + kPressureGain * c.hardness * c.depth); }
+
+}  // namespace
+
+namespace detail {
+
+bool isFixed(const btCollisionObject* object) { return object->isStaticObject() && !object->isKinematicObject(); }
+
+double bodySpeed(const btCollisionObject* object) {
+    if (isFixed(object)) return 0;  // cheap, and most objects of a big scene are
+    const btRigidBody* body = btRigidBody::upcast(object);
+    if (!body || !body->isActive()) return 0;
+    btVector3 centre;
+    btScalar radius;
+    body->getCollisionShape()->getBoundingSphere(centre, radius);
+    return double(body->getLinearVelocity().length()) + double(body->getAngularVelocity().length()) * double(radius);
+}
+
+// The key of a contact's memory and friction anchor: its node, or for a point of a surface
+// triangle nodeCount() plus the triangle's nearest node (a collider's edge moving along the rod
+// passes from triangle to triangle and keeps its memory).
+int memoryKey(const RodBody& rod, const RodBody::PendingContact& p) {
+    if (p.triangle < 0) return p.node;
+    const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
+    const size_t k = static_cast<size_t>(std::max_element(p.weights.begin(), p.weights.end()) - p.weights.begin());
+    return rod.rod().nodeCount() + tri[k];
+}
+
+// Depth continuity (see rod_body.h): the new contact's spring starts as deep as the remembered
+// one would be now (its plane moved with its body, less what it still forgave), not deeper: the
+// rest is new geometry, forgiven, and recedes at the recovery speed. A contact with nothing
+// remembered starts at the surface, its depth receding likewise.
+void forgiveNewGeometry(RodBody& rod, const RodBody::PendingContact& p, NodeCoupling& c) {
+    const cga::Vec3 x = rod.rod().couplingPoint(c);
+    const double depth = c.radius - cga::dot(c.normal, x - c.point);
+    double carried = 0;  // the remembered spring's depth now
+    const auto& memory = rod.contactMemory();
+    std::array<int, 3> keys{memoryKey(rod, p), -1, -1};
+    if (p.triangle >= 0) {
+        const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
+        for (size_t k = 0, n = 1; k < 3; ++k)
+            if (rod.rod().nodeCount() + tri[k] != keys[0]) keys[n++] = rod.rod().nodeCount() + tri[k];
+    }
+    bool found = false;
+    for (int key : keys) {
+        if (key < 0 || found) continue;
+        const auto it = memory.find({contactObject(p), key});
+        if (it == memory.end()) continue;
+        for (int k = 0; k < it->second.count && !found; ++k) {
+            cga::Vec3 point, normal;
+            rememberedPlane(p, it->second.planes[k], point, normal);
+            if (cga::dot(normal, c.normal) < 0.9) continue;  // another face
+            found = true;
+            carried = std::max(0.0, c.radius - cga::dot(normal, x - point) - it->second.planes[k].offset);
+            // The held force only where the contact is the same one: the same node, or the same
+            // triangle, on the same face (18 degrees) near where it was (a tenth of the section).
+            const cga::Vec3 moved = point - c.point;
+            if (p.triangle == it->second.planes[k].triangle && cga::dot(normal, c.normal) > 0.95 &&
+                cga::dot(moved, moved) < 0.01 * rod.section() * rod.section())
+                c.pressure = it->second.planes[k].pressure;
+        }
+    }
+    c.offset = std::max(0.0, depth - carried);
+    c.recoverySpeed = rod.penetrationRecoverySpeed();
+}
+
+// Remembers a contact's true plane and what it still forgives at the substep's end.
+void rememberContact(RodBody& rod, const RodBody::PendingContact& p, const NodeCoupling& c, double dt) {
+    RodBody::ContactMemory& m = rod.contactMemory()[{contactObject(p), memoryKey(rod, p)}];
+    if (m.count >= 4) return;
+    RodBody::ContactMemory::Plane& plane = m.planes[m.count++];
+    plane.offset = std::max(0.0, c.offset - c.recoverySpeed * dt);
+    plane.pressure = nextPressure(c);
+    plane.triangle = p.triangle;
+    rod.setPressureReach(std::max(rod.pressureReach(), plane.pressure / c.hardness));
+    if (p.object) {
+        plane.localPoint = p.localPoint;
+        plane.localNormal = p.localNormal;
+    } else {
+        plane.localPoint = toBt(c.point + dt * c.velocity);
+        plane.localNormal = toBt(c.normal);
+    }
+}
+
+// A node's contacts together damped no more than twice critical (at the rod's damping ratio):
+// each contact is damped for its own spring on the node's mass, and a node under several (its own
+// contact, the triangles' around it) would be damped sqrt(n) times more than critical, which
+// shortens the explicit stable step up to threefold for nothing (eq. 20's damping is not physics
+// to keep but a way to stop the contact's bounce). Once critical left a rod rocking on a
+// heightfield in float Bullet (its GJK noise undamped); twice holds it.
+void limitNodeDamping(const RodBody& rod, std::vector<NodeCoupling>& couplings, std::vector<double>& sums) {
+    const auto& masses = rod.rod().settings().masses();
+    sums.assign(2 * masses.size(), 0.0);  // per node: sum k, sum c
+    auto forNodes = [](const NodeCoupling& c, auto&& f) {
+        if (!c.onTriangle()) return f(c.node, 1.0);
+        for (size_t k = 0; k < 3; ++k)
+            if (c.weights[k] > 0) f(c.nodes[k], c.weights[k]);
+    };
+    for (const NodeCoupling& c : couplings) {
+        if (c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
+        forNodes(c, [&](int i, double w) {
+            sums[2 * static_cast<size_t>(i)] += w * c.hardness;
+            sums[2 * static_cast<size_t>(i) + 1] += w * c.damping;
+        });
+    }
+    const double ratio = rod.contactDampingRatio();
+    for (NodeCoupling& c : couplings) {
+        if (c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
+        double scale = 1.0;
+        forNodes(c, [&](int i, double) {
+            const size_t n = static_cast<size_t>(i);
+            const double critical = 2.0 * 2.0 * ratio * std::sqrt(sums[2 * n] * masses[n]);  // twice critical
+            if (sums[2 * n + 1] > critical) scale = std::min(scale, critical / sums[2 * n + 1]);
+        });
+        c.damping *= scale;
+    }
+}
+
+// The effective lever of a coupling on its body: the body's inverse mass plus its inverse
+// inertia at the lever arm (bounded by the largest row sum of I^-1), 1/kg.
+double bodyWeight(const CouplingBody& b, const cga::Vec3& point) {
+    double inertiaBound = 0;
+    for (size_t r = 0; r < 3; ++r)
+        inertiaBound = std::max(inertiaBound, std::abs(b.inverseInertia[3 * r]) + std::abs(b.inverseInertia[3 * r + 1]) +
+                                                  std::abs(b.inverseInertia[3 * r + 2]));
+    const cga::Vec3 arm = point - b.centre;
+    return b.inverseMass + cga::dot(arm, arm) * inertiaBound;
+}
+
+}  // namespace detail
+
+using namespace detail;
+
+// A light body on a stiff rod: its contacts together would oscillate at omega^2 = sum k w (w the
+// body's weight above), far above the rod's own highest frequency, and the rod would take that
+// many more steps (a 0.1 kg box on a steel bar: 20,000 a substep). Their hardness is scaled down
+// so that the sum stays within a tenth of omega_max^2 of the stiffest rod touching the body: the
+// rod's stable step shrinks by 5% at most for it. The held force of rod_body.h carries a
+// steady load all the same; only an impact meets the softer spring.
+void RodSystem::softenLightBodies() {
+    // Per body: sum k w, sum c w and the limit of the first.
+    std::vector<double>& sums = m_scratchGaps;
+    sums.assign(3 * m_bodies.size(), 0.0);
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        if (!m_awake[k]) continue;
+        const double omega = m_rods[k]->rod().settings().maxAngularFrequency();
+        for (const NodeCoupling& c : m_couplings[k]) {
+            if (c.body < 0 || c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
+            const size_t b = static_cast<size_t>(c.body);
+            const double w = bodyWeight(m_bodies[b], c.point);
+            sums[3 * b] += c.hardness * w;
+            sums[3 * b + 1] += c.damping * w;
+            sums[3 * b + 2] = std::max(sums[3 * b + 2], kLightShare * omega * omega);
+        }
+    }
+    // The scale may fall at once but rise by 5% a substep only: a spring made harder at the depth
+    // it holds puts energy in (contacts come and go as a body settles, and with them the sum).
+    std::unordered_map<const btCollisionObject*, double> scales;
+    std::vector<double> bodyScale(m_bodies.size(), 1.0);
+    for (size_t b = 0; b < m_bodies.size(); ++b) {
+        const double rate = sums[3 * b], limit = sums[3 * b + 2];
+        double scale = rate > limit ? limit / rate : 1.0;
+        const auto last = m_bodyScales.find(m_bodyObjects[b]);
+        if (last != m_bodyScales.end()) scale = std::min(scale, 1.05 * last->second);
+        bodyScale[b] = scale;
+        if (scale < 1.0) scales.emplace(m_bodyObjects[b], scale);
+    }
+    m_bodyScales = std::move(scales);
+    for (size_t k = 0; k < m_rods.size(); ++k) {
+        if (!m_awake[k]) continue;
+        for (NodeCoupling& c : m_couplings[k]) {
+            if (c.body < 0 || c.kind != NodeCoupling::Kind::Contact) continue;
+            const size_t b = static_cast<size_t>(c.body);
+            c.hardness *= bodyScale[b];
+            // The body's side of the damping no more than critical for the springs it then has
+            // together (2 sqrt(sum k w), in the same rate terms).
+            const double damping = 2.0 * std::sqrt(bodyScale[b] * sums[3 * b]);
+            if (sums[3 * b + 1] > damping) c.damping *= damping / sums[3 * b + 1];
+        }
+    }
+}
+
+}  // namespace CGAROD_ABI_NAMESPACE
+}  // namespace cgarods

@@ -1,0 +1,46 @@
+// The rods' contact rules and geometry shared by the world's stages (private to the plugin):
+// which objects are fixed and how fast they move, the nearest point of a surface triangle, and
+// the rules of rod_body.h's contacts (their memory from one substep to the next, depth
+// continuity, the held force, a node's damping). The collision detection that finds contacts is
+// rod_collision.cpp, the stages that step them rod_world.cpp.
+#pragma once
+
+#include <btBulletDynamicsCommon.h>
+
+#include <array>
+#include <vector>
+
+#include "cgarods/rod_body.h"
+
+namespace cgarods {
+inline namespace CGAROD_ABI_NAMESPACE {
+namespace detail {
+
+/// Static and not kinematic (Bullet keeps CF_STATIC_OBJECT on a mass-0 body made kinematic).
+bool isFixed(const btCollisionObject* object);
+/// Fastest point of a rigid body (linear speed plus spin times its bounding radius), m/s.
+double bodySpeed(const btCollisionObject* object);
+
+/// The point of a rod's surface triangle nearest to x, its barycentric weights, the distance
+/// (negative behind the triangle) and the contact normal.
+struct SurfacePoint {
+    cga::Vec3 point, normal;
+    std::array<double, 3> weights;
+    double distance;  // negative behind the triangle
+};
+SurfacePoint closestOnTriangle(const Rod& rod, const SurfaceTriangle& tri, const cga::Vec3& x);
+
+/// The key of a contact's memory and friction anchor (see rod_body.h's ContactMemory).
+int memoryKey(const RodBody& rod, const RodBody::PendingContact& p);
+/// Depth continuity: the forgiven depth and the held force of a new coupling from its memory.
+void forgiveNewGeometry(RodBody& rod, const RodBody::PendingContact& p, NodeCoupling& c);
+/// Remembers a contact's true plane, what it still forgives and the force it holds.
+void rememberContact(RodBody& rod, const RodBody::PendingContact& p, const NodeCoupling& c, double dt);
+/// A node's contacts together damped no more than twice critical (`sums`: scratch).
+void limitNodeDamping(const RodBody& rod, std::vector<NodeCoupling>& couplings, std::vector<double>& sums);
+/// The effective lever of a coupling on its body, 1/kg.
+double bodyWeight(const CouplingBody& b, const cga::Vec3& point);
+
+}  // namespace detail
+}  // namespace CGAROD_ABI_NAMESPACE
+}  // namespace cgarods

@@ -1,0 +1,472 @@
+// The rods' collision detection (see rod_world.h): a rod against a Bullet object (its nodes'
+// spheres, its surface triangles, a box's corners and edges) and a rod against a rod; what it
+// finds waits as the rods' pending contacts for the substep's couplings (rod_world.cpp).
+#include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
+#include <BulletCollision/CollisionDispatch/btManifoldResult.h>
+#include <BulletCollision/CollisionShapes/btTriangleShape.h>
+#include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "cgarods/rod_world.h"
+#include "contact_rules.h"
+#include "convert.h"
+
+namespace cgarods {
+inline namespace CGAROD_ABI_NAMESPACE {
+
+namespace {
+
+// The closest points of one node's contact sphere (body 0) and an object (body 1), as Bullet's
+// closest-point algorithms report them: up to four, one per distinct normal (a node in a concave
+// corner touches several faces; neighbouring triangles report the same face twice).
+class NodeQueryResult : public btManifoldResult {
+public:
+    struct Hit {
+        btVector3 pointOnObject, normal;  // normal: from the object towards the node
+        btScalar distance;
+    };
+
+    NodeQueryResult(const btCollisionObjectWrapper* sphere, const btCollisionObjectWrapper* object, btScalar threshold)
+        : btManifoldResult(sphere, object), m_threshold(threshold) {
+        m_closestPointDistanceThreshold = threshold;
+    }
+
+    void addContactPoint(const btVector3& normalOnBInWorld, const btVector3& pointInWorld, btScalar depth) override {
+        if (depth > m_threshold) return;
+        // Bullet reports the point on its body B and the normal from B towards A; an algorithm
+        // that runs swapped (the object first) has the sphere as B.
+        const bool swapped = m_manifoldPtr && m_manifoldPtr->getBody0() != m_body0Wrap->getCollisionObject();
+        const btVector3 n = swapped ? -normalOnBInWorld : normalOnBInWorld;
+        const btVector3 p = swapped ? pointInWorld + normalOnBInWorld * depth : pointInWorld;
+        if (!(n.length2() > btScalar(0.25))) return;  // no usable normal
+        for (int k = 0; k < m_count; ++k)
+            if (m_hits[k].normal.dot(n) > btScalar(0.95)) {
+                if (depth < m_hits[k].distance) m_hits[k] = {p, n.normalized(), depth};
+                return;
+            }
+        if (m_count < 4) m_hits[m_count++] = {p, n.normalized(), depth};
+    }
+
+    int count() const { return m_count; }
+    const Hit& hit(int k) const { return m_hits[k]; }
+
+private:
+    btScalar m_threshold;
+    Hit m_hits[4];
+    int m_count = 0;
+};
+
+}  // namespace
+
+namespace detail {
+
+// The point of a rod's surface triangle nearest to x (Ericson, Real-Time Collision Detection
+// 5.1.5), its barycentric weights, the distance, and the contact normal: from the point towards
+// x, or the triangle's outward normal when x is behind it or on it.
+
+SurfacePoint closestOnTriangle(const Rod& rod, const SurfaceTriangle& tri, const cga::Vec3& x) {
+    const cga::Vec3 &a = rod.position(tri[0]), &b = rod.position(tri[1]), &c = rod.position(tri[2]);
+    const cga::Vec3 ab = b - a, ac = c - a, ap = x - a;
+    std::array<double, 3> w{1, 0, 0};
+    const double d1 = cga::dot(ab, ap), d2 = cga::dot(ac, ap);
+    const cga::Vec3 bp = x - b, cp = x - c;
+    const double d3 = cga::dot(ab, bp), d4 = cga::dot(ac, bp), d5 = cga::dot(ab, cp), d6 = cga::dot(ac, cp);
+    const double vc = d1 * d4 - d3 * d2, vb = d5 * d2 - d1 * d6, va = d3 * d6 - d5 * d4;
+    if (d1 <= 0 && d2 <= 0) {
+        w = {1, 0, 0};
+    } else if (d3 >= 0 && d4 <= d3) {
+        w = {0, 1, 0};
+    } else if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+        const double v = d1 / (d1 - d3);
+        w = {1 - v, v, 0};
+    } else if (d6 >= 0 && d5 <= d6) {
+        w = {0, 0, 1};
+    } else if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+        const double v = d2 / (d2 - d6);
+        w = {1 - v, 0, v};
+    } else if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+        const double v = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        w = {0, 1 - v, v};
+    } else {
+        const double denom = 1.0 / (va + vb + vc);
+        const double v = vb * denom, u = vc * denom;
+        w = {1 - v - u, v, u};
+    }
+    SurfacePoint sp;
+    sp.weights = w;
+    sp.point = w[0] * a + w[1] * b + w[2] * c;
+    cga::Vec3 face = cga::cross(ab, ac);
+    const double faceNorm = cga::norm(face);
+    face = faceNorm > 0 ? (1.0 / faceNorm) * face : cga::Vec3{0, 0, 1};
+    const cga::Vec3 d = x - sp.point;
+    const double dist = cga::norm(d);
+    const bool behind = cga::dot(d, face) < 0;
+    sp.distance = behind ? -dist : dist;
+    sp.normal = behind || !(dist > 1e-12) ? face : (1.0 / dist) * d;
+    return sp;
+}
+
+}  // namespace detail
+
+using namespace detail;
+
+void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info) {
+    BT_PROFILE("cgarods: rod collision");
+    const btCollisionObject* object = other->getCollisionObject();
+    const double ahead = lookahead(rod, object, info.m_timeStep);
+    const double r = rod.contactRadius();
+    btVector3 lo, hi;
+    other->getCollisionShape()->getAabb(other->getWorldTransform(), lo, hi);
+    const cga::Vec3 grow{r + ahead, r + ahead, r + ahead};
+    const cga::Vec3 boxLo = toVec3(lo) - grow, boxHi = toVec3(hi) + grow;
+
+    // Candidates: the nodes of the tree's leaves that reach into the object's box.
+    const Rod& rodState = rod.rod();
+    std::vector<int>& candidates = m_scratchNodes;
+    candidates.clear();
+    rod.sphereTree().nodesTouchingBox(boxLo, boxHi, r, rodState.positions(), candidates);  // may be none: a fin between nodes
+    const btTransform toLocal = object->getWorldTransform().inverse();
+    auto wake = [&](double distance) {
+        // A moving body that touches a sleeping rod wakes it (Bullet wakes a sleeping body that
+        // a kinematic one touches in the same way).
+        if (distance <= 0 && !rod.isActive() && object->isActive() && !isFixed(object)) rod.activate();
+    };
+
+    // Each candidate's contact sphere against the object, by Bullet's closest-point algorithm for
+    // the pair (one algorithm serves all the rod's nodes against this object). Each node's least
+    // gap is kept for the triangles below.
+    std::vector<double>& gaps = m_scratchGaps;
+    gaps.assign(static_cast<size_t>(rodState.nodeCount()), INFINITY);
+    {
+        btSphereShape sphere{btScalar(r)};
+        btCollisionObject probe;
+        probe.setCollisionShape(&sphere);
+        btCollisionObjectWrapper probeWrap(nullptr, &sphere, &probe, probe.getWorldTransform(), -1, -1);
+        btCollisionAlgorithm* algorithm = m_dispatcher->findAlgorithm(&probeWrap, other, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
+        if (!algorithm) return;
+        for (int i : candidates) {
+            probe.getWorldTransform().setOrigin(toBt(rodState.position(i)));
+            NodeQueryResult result(&probeWrap, other, btScalar(ahead));
+            algorithm->processCollision(&probeWrap, other, info, &result);
+            for (int k = 0; k < result.count(); ++k) {
+                const NodeQueryResult::Hit& h = result.hit(k);
+                const double gap = double(h.distance);
+                wake(gap);
+                gaps[static_cast<size_t>(i)] = std::min(gaps[static_cast<size_t>(i)], gap);
+                btVector3 localPoint = toLocal * h.pointOnObject, localNormal = toLocal.getBasis() * h.normal;
+                if (k == 0) rod.keepContactPlane(object, i, localPoint, localNormal);  // in the object's frame
+                RodBody::PendingContact pc{object, i, localPoint, localNormal, nullptr, -1, -1};
+                pc.mainPlane = k == 0;
+                rod.pendingContacts().push_back(pc);
+            }
+        }
+        algorithm->~btCollisionAlgorithm();
+        m_dispatcher->freeCollisionAlgorithm(algorithm);
+    }
+
+    // The surface triangles against the object: an edge or corner of it that comes between the
+    // nodes (a box's edge across a coarse rod, a thin fin, a cone's apex) is nearer to a
+    // triangle than to any of its corners. A plane has none.
+    // A plane has none. Meshes and heightfields are left to the nodes too (stated limit): GJK
+    // between a rod triangle and each mesh triangle gives one arbitrary point where they lie flat
+    // on each other, and the rod never settled on a mesh with them.
+    if (other->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE || other->getCollisionShape()->isConcave()) return;
+    const SphereTree& tree = rod.sphereTree();
+    btTriangleShape triangle(btVector3(0, 0, 0), btVector3(1, 0, 0), btVector3(0, 1, 0));
+    triangle.setMargin(0);
+    btCollisionObject probe;
+    probe.setCollisionShape(&triangle);
+    btCollisionObjectWrapper probeWrap(nullptr, &triangle, &probe, probe.getWorldTransform(), -1, -1);
+    btCollisionAlgorithm* algorithm = m_dispatcher->findAlgorithm(&probeWrap, other, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
+    if (!algorithm) return;
+    btVoronoiSimplexSolver barycentric;
+    const double tolerance = 0.25 * r;
+    const bool compound = other->getCollisionShape()->isCompound();
+    const btConvexShape* convex = other->getCollisionShape()->isConvex()
+                                      ? static_cast<const btConvexShape*>(other->getCollisionShape())
+                                      : nullptr;
+    const btTransform& T = other->getWorldTransform();
+    const bool round = convex && !other->getCollisionShape()->isPolyhedral();
+    // A box's features are probed one by one below (corners, edges); GJK's single point per
+    // triangle would jump about a face lying flat on it.
+    if (other->getCollisionShape()->getShapeType() != BOX_SHAPE_PROXYTYPE) tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, boxLo, boxHi); },
+               [&](const SphereTree::Node& leaf) {
+                   for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
+                       const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
+                       // A feature is new only where the triangle is nearer than its corners'
+                       // contacts make it (their gaps interpolated at the point, a corner out
+                       // of reach counting as the look-ahead): a flat face under the triangle is
+                       // the corners' already.
+                       std::array<double, 3> cornerGaps;
+                       for (size_t k = 0; k < 3; ++k) cornerGaps[k] = std::min(double(ahead), gaps[static_cast<size_t>(tri[k])]);
+                       // Against a round body (no edges, no corners) the triangle is new only
+                       // where it is nearer than all its corners: its surface bulges between
+                       // nodes but never comes down on a touching corner's triangle unseen.
+                       auto isNew = [&](double gap, const btScalar* w) {
+                           if (round) return gap < std::min({cornerGaps[0], cornerGaps[1], cornerGaps[2]}) - tolerance;
+                           return gap < double(w[0]) * cornerGaps[0] + double(w[1]) * cornerGaps[1] + double(w[2]) * cornerGaps[2] - tolerance;
+                       };
+                       btVector3 v[3];
+                       for (int k = 0; k < 3; ++k) v[k] = toBt(rodState.position(tri[static_cast<size_t>(k)]));
+                       btVector3 face = (v[1] - v[0]).cross(v[2] - v[0]);
+                       if (!(face.length2() > btScalar(0))) continue;
+                       face.normalize();
+                       // A round body's deepest point through the face (its support point along
+                       // the inward normal) when it lies over the triangle: the push is then into
+                       // the face, where GJK/EPA's least separation of a flat triangle may slide
+                       // it sideways instead. (A polyhedron's support point jumps between its
+                       // corners as it rocks; its corners are probed one by one below.)
+                       if (round) {
+                           const btVector3 s = T * convex->localGetSupportingVertex(T.getBasis().transpose() * -face);
+                           btSubSimplexClosestResult bc;
+                           barycentric.closestPtPointTriangle(s, v[0], v[1], v[2], bc);
+                           const double height = double(face.dot(s - v[0]));  // < 0: inside
+                           bool over = true;
+                           for (int k = 0; k < 3; ++k) over = over && bc.m_barycentricCoords[k] > btScalar(1e-6);
+                           const double gap = height - r;
+                           if (over && gap < ahead && height > -0.5 * rod.section()) {
+                               if (isNew(gap, bc.m_barycentricCoords)) {
+                                   wake(gap);
+                                   RodBody::PendingContact pc{object, tri[0], toLocal * s, toLocal.getBasis() * -face, nullptr, -1, -1};
+                                   pc.triangle = t;
+                                   for (size_t w = 0; w < 3; ++w) pc.weights[w] = double(bc.m_barycentricCoords[w]);
+                                   rod.pendingContacts().push_back(pc);
+                               }
+                               continue;
+                           }
+                       }
+                       // The triangle as it is; where its nearest point is a corner (which the
+                       // node's own contact holds) a second time shrunk by a tenth towards its
+                       // centre, so that a touching corner does not hide an edge coming down
+                       // between nodes (GJK reports one nearest point per triangle).
+                       const btVector3 centre = (v[0] + v[1] + v[2]) / btScalar(3);
+                       for (int pass = 0; pass < 2; ++pass) {
+                           const btScalar scale = pass == 0 ? btScalar(1) : btScalar(0.9);
+                           for (int k = 0; k < 3; ++k) triangle.m_vertices1[k] = centre + (v[k] - centre) * scale;
+                           NodeQueryResult result(&probeWrap, other, btScalar(ahead));
+                           algorithm->processCollision(&probeWrap, other, info, &result);
+                           bool atCorner = false;
+                           for (int k = 0; k < result.count(); ++k) {
+                               const NodeQueryResult::Hit& h = result.hit(k);
+                               // The triangle's own gap is its distance less the skin.
+                               const double gap = double(h.distance) - r;
+                               // Against a compound, only a push into the triangle's face (within
+                               // 60 degrees of its inward normal; the triangles are outward): a
+                               // sideways one is an internal face, the seam of two children.
+                               if (compound && !(h.normal.dot(-face) > btScalar(0.5))) continue;
+                               const btVector3 onTriangle = h.pointOnObject + h.normal * h.distance;
+                               btSubSimplexClosestResult bc;
+                               barycentric.closestPtPointTriangle(onTriangle, v[0], v[1], v[2], bc);
+                               const btScalar* w = bc.m_barycentricCoords;
+                               atCorner = atCorner || std::max({w[0], w[1], w[2]}) > btScalar(0.95);
+                               if (!isNew(gap, w)) continue;  // its corners touch first
+                               wake(gap);
+                               RodBody::PendingContact pc{object, tri[0], toLocal * h.pointOnObject,
+                                                          toLocal.getBasis() * h.normal, nullptr, -1, -1};
+                               pc.triangle = t;
+                               for (size_t k2 = 0; k2 < 3; ++k2) pc.weights[k2] = std::clamp(double(w[k2]), 0.0, 1.0);
+                               const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
+                               if (!(sum > 0)) continue;
+                               for (double& x : pc.weights) x /= sum;
+                               rod.pendingContacts().push_back(pc);
+                           }
+                           if (!atCorner || round) break;
+                       }
+                   }
+               });
+    algorithm->~btCollisionAlgorithm();
+    m_dispatcher->freeCollisionAlgorithm(algorithm);
+
+    // A polyhedron's corners against the triangles: a corner that pokes into the rod's surface
+    // presses the triangle it is under (GJK's least separation of a flat triangle and the body
+    // may slide the triangle sideways off the corner instead).
+    collideCorners(rod, object, other->getCollisionShape(), other->getWorldTransform(), ahead);
+}
+
+void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, const btCollisionShape* shape,
+                               const btTransform& T, double ahead) {
+    if (const auto* compound = dynamic_cast<const btCompoundShape*>(shape)) {
+        for (int k = 0; k < compound->getNumChildShapes(); ++k)
+            collideCorners(rod, object, compound->getChildShape(k), T * compound->getChildTransform(k), ahead);
+        return;
+    }
+    const auto* poly = shape->getShapeType() == BOX_SHAPE_PROXYTYPE || shape->getShapeType() == CONVEX_HULL_SHAPE_PROXYTYPE
+                           ? static_cast<const btPolyhedralConvexShape*>(shape)
+                           : nullptr;
+    if (!poly) return;
+    const Rod& state = rod.rod();
+    const SphereTree& tree = rod.sphereTree();
+    // Features are probed up to a tenth of the section (at least 2 mm) behind the face: an edge
+    // or corner is found as it comes (the look-ahead), and a deep overlap (a rod spawned inside a
+    // box) is the nodes' to resolve, where an edge through the rod's middle would push its faces
+    // every way.
+    const double r = rod.contactRadius(), deepest = std::max(0.1 * rod.section(), 2e-3);
+    const btTransform toLocal = object->getWorldTransform().inverse();
+    btVoronoiSimplexSolver closest;
+    // f(t, tri, x, face) for each surface triangle whose leaf reaches into [lo, hi] grown by the
+    // probe's reach: its index, nodes, corners and unit outward normal.
+    auto forTrianglesNear = [&](const cga::Vec3& lo, const cga::Vec3& hi, auto&& f) {
+        const cga::Vec3 reach{deepest + ahead, deepest + ahead, deepest + ahead};
+        tree.query([&](const cga::Vec3& centre, double radius) { return sphereTouchesBox(centre, radius, lo - reach, hi + reach); },
+                   [&](const SphereTree::Node& leaf) {
+                       for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
+                           const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
+                           btVector3 x[3];
+                           for (int k = 0; k < 3; ++k) x[k] = toBt(state.position(tri[static_cast<size_t>(k)]));
+                           btVector3 face = (x[1] - x[0]).cross(x[2] - x[0]);
+                           if (!(face.length2() > btScalar(0))) continue;
+                           f(t, tri, x, face.normalized());
+                       }
+                   });
+    };
+    // A contact of the body's point over triangle t, pushing into its face, where the point comes
+    // nearer than the triangle's nodes do (their gaps interpolated there: a box lying flat on
+    // nodes is theirs), behind the face (inside the rod) or within the look-ahead in front.
+    auto addContact = [&](int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face,
+                          const btVector3& point) {
+        btSubSimplexClosestResult bc;
+        closest.closestPtPointTriangle(point, x[0], x[1], x[2], bc);
+        const double height = double(face.dot(point - x[0]));
+        if (height > ahead + r || height < -deepest) return;
+        double nodesGap = 0;
+        for (size_t k = 0; k < 3; ++k)
+            nodesGap += double(bc.m_barycentricCoords[k]) * std::min(ahead, m_scratchGaps[static_cast<size_t>(tri[k])]);
+        if (!(height - r < nodesGap - 0.25 * r)) return;
+        RodBody::PendingContact pc{object, tri[0], toLocal * point, toLocal.getBasis() * -face, nullptr, -1, -1};
+        pc.triangle = t;
+        for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(double(bc.m_barycentricCoords[w]), 0.0, 1.0);
+        const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
+        if (!(sum > 0)) return;
+        for (double& w : pc.weights) w /= sum;
+        rod.pendingContacts().push_back(pc);
+    };
+    for (int v = 0; v < poly->getNumVertices(); ++v) {
+        btVector3 local;
+        poly->getVertex(v, local);
+        const btVector3 corner = T * local;
+        forTrianglesNear(toVec3(corner), toVec3(corner),
+                         [&](int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face) {
+                             // Only a corner over the triangle's interior.
+                             btSubSimplexClosestResult bc;
+                             closest.closestPtPointTriangle(corner - face * face.dot(corner - x[0]), x[0], x[1], x[2], bc);
+                             for (int k = 0; k < 3; ++k)
+                                 if (!(bc.m_barycentricCoords[k] > btScalar(1e-6))) return;
+                             addContact(t, tri, x, face, corner);
+                         });
+    }
+    // A box's edges where they cross a triangle's footprint (its prism along the face normal):
+    // the points where an edge enters and leaves it (a fin's top edges across a coarse rod, a
+    // box's edge across it). The edge's own ends inside the footprint are the corners above. The
+    // height along an edge is linear, so its deepest point over the triangle is one of these two.
+    if (shape->getShapeType() != BOX_SHAPE_PROXYTYPE) return;
+    for (int e = 0; e < poly->getNumEdges(); ++e) {
+        btVector3 la, lb;
+        poly->getEdge(e, la, lb);
+        const btVector3 a = T * la, b = T * lb;
+        const cga::Vec3 ca = toVec3(a), cb = toVec3(b);
+        const cga::Vec3 lo{std::min(ca.x, cb.x), std::min(ca.y, cb.y), std::min(ca.z, cb.z)};
+        const cga::Vec3 hi{std::max(ca.x, cb.x), std::max(ca.y, cb.y), std::max(ca.z, cb.z)};
+        forTrianglesNear(lo, hi, [&](int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face) {
+            // Clip the edge to the prism: inside every side plane of the triangle.
+            double t0 = 0, t1 = 1;
+            for (int k = 0; k < 3 && t0 <= t1; ++k) {
+                const btVector3& p = x[k];
+                const btVector3 inward = face.cross(x[(k + 1) % 3] - p);  // towards the inside
+                const double da = double(inward.dot(a - p)), db = double(inward.dot(b - p));
+                if (da < 0 && db < 0) t1 = -1;
+                else if (da < 0) t0 = std::max(t0, da / (da - db));
+                else if (db < 0) t1 = std::min(t1, da / (da - db));
+            }
+            if (!(t0 <= t1)) return;
+            for (double tc : {t0, t1})
+                if (tc > 1e-9 && tc < 1 - 1e-9) addContact(t, tri, x, face, a + (b - a) * btScalar(tc));  // not an end
+        });
+    }
+}
+
+// Contacts between two rods (or a rod and itself): the two sphere trees descended together
+// (leaf spheres compared by the CGA sphere-sphere distance), then each node of one leaf against
+// each triangle of the other, both ways. A node's contact is against the other rod's surface
+// there, moving with it; each rod takes the force on its own nodes (equal and opposite to the
+// other's to first order: rod-rod contact is not exactly momentum-conserving).
+void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info) {
+    BT_PROFILE("cgarods: rod-rod collision");
+    const double ahead = lookahead(a, &b, info.m_timeStep);
+    const bool self = &a == &b;
+    const double exclusion2 = a.selfContactExclusion() * a.selfContactExclusion();
+    struct Hit {
+        int node, triangle;
+        double gap;
+        cga::Vec3 normal;
+    };
+    std::vector<Hit> hits[2];  // nodes of a against b's triangles, nodes of b against a's
+    const double behindLimit[2] = {0.25 * a.section(), 0.25 * b.section()};
+    auto nodesAgainstTriangles = [&](const RodBody& nodesRod, const SphereTree::Node& nodesLeaf, const RodBody& trisRod,
+                                     const SphereTree::Node& trisLeaf, std::vector<Hit>& out) {
+        const SphereTree& nt = nodesRod.sphereTree();
+        const SphereTree& tt = trisRod.sphereTree();
+        const Rod& nr = nodesRod.rod();
+        for (int s = nodesLeaf.first; s < nodesLeaf.first + nodesLeaf.count; ++s)
+            for (int i : nt.triangles()[static_cast<size_t>(s)])
+                for (int t = trisLeaf.first; t < trisLeaf.first + trisLeaf.count; ++t) {
+                    const SurfaceTriangle& tri = tt.triangles()[static_cast<size_t>(t)];
+                    if (self) {
+                        bool near = false;
+                        for (int j : tri) {
+                            const cga::Vec3 d = nr.restPosition(i) - nr.restPosition(j);
+                            near = near || cga::dot(d, d) < exclusion2;
+                        }
+                        if (near) continue;
+                    }
+                    const SurfacePoint sp = closestOnTriangle(trisRod.rod(), tri, nr.position(i));
+                    // Behind a triangle a node is inside the other rod or beside it (at an edge
+                    // of a section, which the other faces tell apart): only a node that projects
+                    // into the triangle's interior and is less than a quarter of the other rod's
+                    // section deep counts as inside.
+                    if (sp.distance < 0 && (sp.distance < -behindLimit[&trisRod == &a ? 0 : 1] ||
+                                            !(std::min({sp.weights[0], sp.weights[1], sp.weights[2]}) > 1e-9)))
+                        continue;
+                    const double gap = sp.distance - nodesRod.contactRadius();
+                    if (gap < ahead) out.push_back({i, t, gap, sp.normal});
+                }
+    };
+    SphereTree::queryPair(a.sphereTree(), b.sphereTree(), ahead, [&](const SphereTree::Node& la, const SphereTree::Node& lb) {
+        nodesAgainstTriangles(a, la, b, lb, hits[0]);
+        nodesAgainstTriangles(b, lb, a, la, hits[1]);
+    });
+    RodBody* rods[2] = {&a, &b};
+    for (int side = 0; side < 2; ++side) {
+        // Per node: the nearest triangle of each distinct normal (neighbouring triangles report
+        // the same face or edge).
+        std::vector<Hit>& h = hits[side];
+        std::sort(h.begin(), h.end(), [](const Hit& x, const Hit& y) {
+            return x.node < y.node || (x.node == y.node && (x.gap < y.gap || (x.gap == y.gap && x.triangle < y.triangle)));
+        });
+        RodBody* other = rods[1 - side];
+        size_t begin = 0;
+        while (begin < h.size()) {
+            size_t end = begin;
+            while (end < h.size() && h[end].node == h[begin].node) ++end;
+            std::vector<cga::Vec3> kept;
+            for (size_t k = begin; k < end && kept.size() < 4; ++k) {
+                bool same = false;
+                for (const cga::Vec3& n : kept) same = same || cga::dot(n, h[k].normal) > 0.95;
+                if (same) continue;
+                kept.push_back(h[k].normal);
+                const btVector3 zero(0, 0, 0);
+                rods[side]->pendingContacts().push_back({other, h[k].node, zero, zero, other, h[k].triangle, -1});
+                // Its reaction on the triangle's corners, so that both rods feel the contact.
+                for (int corner : other->sphereTree().triangles()[static_cast<size_t>(h[k].triangle)])
+                    other->pendingContacts().push_back({rods[side], corner, zero, zero, rods[side], h[k].triangle, h[k].node});
+            }
+            begin = end;
+        }
+        if (self) break;  // one pass covers both ways
+    }
+}
+
+}  // namespace CGAROD_ABI_NAMESPACE
+}  // namespace cgarods
