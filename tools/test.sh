@@ -8,7 +8,7 @@
 #   --float      build dir $CGAROD_FLOAT_BUILD_DIR (default build-float), Release, against
 #                Bullet's float libraries (CGAROD_BULLET_DOUBLE=OFF), without the FCL back-end
 #                and without video (CGAROD_WITH_FCL=OFF, CGAROD_WITH_VIDEO=OFF); runs the tests
-#                that touch Bullet (labels plugin, bullet, render) and shows fcl and the
+#                that touch Bullet (labels plugin, bullet, render, contact) and shows fcl and the
 #                rendering tests skipped
 # Extra configure arguments: CGAROD_CMAKE_ARGS, then the command line (later wins), e.g.
 #   tools/test.sh -DCGAROD_BULLET_DOUBLE=OFF
@@ -35,7 +35,7 @@ if ((sanitize && float)); then
 elif ((float)); then
     build_dir=${CGAROD_FLOAT_BUILD_DIR:-build-float}
     defaults=(-DCMAKE_BUILD_TYPE=Release -DCGAROD_BULLET_DOUBLE=OFF -DCGAROD_WITH_FCL=OFF -DCGAROD_WITH_VIDEO=OFF)
-    labels=(-L "plugin|bullet|fcl|render")
+    labels=(-L "plugin|bullet|fcl|render|contact")
 elif ((sanitize)); then
     build_dir=${CGAROD_ASAN_BUILD_DIR:-build-asan}
     defaults=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DCGAROD_SANITIZE=ON)
