@@ -107,8 +107,9 @@ TEST(ContactHold, RodSpawnedInsideAStaticBoxIsPushedOut) {
         rod("rod", 0.8, 0.04, 8, R"("position": [-0.4, 0, 0.2])") + "]}";
     expectHolds("rod spawned 30 mm inside a box", runText(scene, 1.5, 0.5));
     // Pushed out, not thrown: its middle is lifted at the recovery speed (0.5 m/s) and its free
-    // ends swing down as it drapes over the box (2.9 m/s measured, the fall alone 1.4 m/s); an
-    // explosion would be tens of m/s. The push-out is over within 0.1 s.
+    // ends swing down as it drapes over the box (1.4 m/s measured over the first 0.1 s, up to
+    // 2.9 m/s with other contact damping); an explosion would be tens of m/s. The push-out is
+    // over within 0.1 s.
     const Figures out = runText(scene, 0.1);
     report("  push-out", out);
     EXPECT_LT(out.maxSpeed, 5.0) << "pushed out with an explosion";
