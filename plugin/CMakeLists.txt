@@ -4,7 +4,7 @@ add_subdirectory(rod)
 # world and the action). Its ABI depends on Bullet's precision, see include/cgarods/config.h.
 
 cgarods_add_library(plugin src/contact_rules.cpp src/penetration.cpp src/plugin.cpp src/profile.cpp src/rod_body.cpp
-                    src/rod_collision.cpp src/rod_world.cpp)
+                    src/rod_collision.cpp src/rod_dynamics_world.cpp src/rod_world.cpp)
 target_link_libraries(cgarods_plugin PUBLIC cgarods::cga cgarods::rod cgarods::Bullet)
 # oneTBB steps independent groups of rods in parallel (RodSystem::setThreads). Debian's Bullet
 # is built without BT_THREADSAFE, so its own task scheduler runs everything on one thread.

@@ -21,6 +21,12 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// Whether p lies in the box [lo, hi].
+bool inside(const btVector3& p, const btVector3& lo, const btVector3& hi) {
+    return p.x() >= lo.x() && p.y() >= lo.y() && p.z() >= lo.z() && p.x() <= hi.x() && p.y() <= hi.y() &&
+           p.z() <= hi.z();
+}
+
 btVector3 nodeAt(const RodBody& rod, int i) {
     const cga::Vec3& x = rod.rod().position(i);
     return btVector3(btScalar(x.x), btScalar(x.y), btScalar(x.z));
@@ -44,10 +50,7 @@ struct RodSurface {
             hi.setMax(nodes.back());
         }
     }
-    bool inBounds(const btVector3& p) const {
-        return p.x() >= lo.x() && p.y() >= lo.y() && p.z() >= lo.z() && p.x() <= hi.x() && p.y() <= hi.y() &&
-               p.z() <= hi.z();
-    }
+    bool inBounds(const btVector3& p) const { return inside(p, lo, hi); }
     // Generalized winding number (Jacobson et al. 2013; solid angles by Van Oosterom and
     // Strackee): +-1 inside a closed surface, 0 outside, whichever way its triangles turn.
     bool contains(const btVector3& p) const {
@@ -201,10 +204,6 @@ public:
     }
 
 private:
-    static bool inside(const btVector3& p, const btVector3& lo, const btVector3& hi) {
-        return p.x() >= lo.x() && p.y() >= lo.y() && p.z() >= lo.z() && p.x() <= hi.x() && p.y() <= hi.y() &&
-               p.z() <= hi.z();
-    }
     static bool boxesOverlap(const btVector3& alo, const btVector3& ahi, const btVector3& blo, const btVector3& bhi) {
         return alo.x() <= bhi.x() && alo.y() <= bhi.y() && alo.z() <= bhi.z() && blo.x() <= ahi.x() &&
                blo.y() <= ahi.y() && blo.z() <= ahi.z();
