@@ -1,7 +1,7 @@
 # cgarods tests. Labels: cga (algebra unit tests), plugin (Bullet plugin), fem and warping (the
 # rod), bullet (rods in Bullet worlds), fcl, render (rendering, scenes, the command), parallel
 # (rods on many threads), stress (numerical stability, short), contact (contacts that hold,
-# measured from the geometry), build (packaging:
+# measured from the geometry), golden (two demos hashed bit for bit), build (packaging:
 # installed-package consumer, precision ABI guard).
 enable_testing()
 
@@ -157,6 +157,16 @@ endif()
 if(TARGET cgarods_scene)
     cgarods_test_suite(parallel_tests parallel cgarods_scene parallel)
     target_compile_definitions(parallel_tests PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
+    target_include_directories(parallel_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # scene_hash.h
+endif()
+
+# ---- golden_tests: tests/golden/*.cpp (label golden): two demos hashed bit for bit, so that a
+# restructuring shows it changed nothing -----------------------------------------------------
+
+if(TARGET cgarods_scene)
+    cgarods_test_suite(golden_tests golden cgarods_scene golden)
+    target_compile_definitions(golden_tests PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
+    target_include_directories(golden_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # scene_hash.h
 endif()
 
 # ---- contact_tests: tests/contact/*.cpp (label contact): contacts that hold, measured from the

@@ -11,6 +11,7 @@ packages=(
     libopencv-dev libegl-dev libgles-dev libgl-dev libegl1-mesa-dev libgl1-mesa-dri libegl-mesa0
     libtbb-dev libgtest-dev libgmock-dev libbenchmark-dev
     nlohmann-json3-dev libcli11-dev libtinyobjloader-dev tetgen
+    universal-ctags
 )
 
 missing=()

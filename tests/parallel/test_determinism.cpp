@@ -5,24 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
-#include <cstring>
 #include <string>
 
-#include "scene.h"
+#include "scene_hash.h"
 
 using cgarods::scene::Scene;
 
 namespace {
-
-// FNV-1a over the bytes of every value: any difference in any bit changes it.
-struct Hash {
-    std::uint64_t h = 1469598103934665603ull;
-    void add(double v) {
-        unsigned char b[sizeof v];
-        std::memcpy(b, &v, sizeof v);
-        for (unsigned char c : b) h = (h ^ c) * 1099511628211ull;
-    }
-};
 
 struct FieldRun {
     std::uint64_t hash = 0;
@@ -38,21 +27,7 @@ FieldRun runFieldScene(int threads, int frames) {
         scene->advance();
         r.groups = std::max(r.groups, scene->world().rodSystem().lastGroups());
     }
-    Hash hash;
-    for (const auto& rod : scene->rods())
-        for (const cga::Vec3& x : rod->rod().positions()) {
-            hash.add(x.x);
-            hash.add(x.y);
-            hash.add(x.z);
-        }
-    for (const auto& body : scene->bodies()) {
-        const btTransform& T = body->getWorldTransform();
-        for (int i = 0; i < 3; ++i) {
-            hash.add(double(T.getOrigin()[i]));
-            for (int j = 0; j < 3; ++j) hash.add(double(T.getBasis()[i][j]));
-        }
-    }
-    r.hash = hash.h;
+    r.hash = cgarods::scene::hashState(*scene);
     r.threads = scene->world().rodSystem().threads();
     r.error = scene->rodError();
     return r;
