@@ -1,7 +1,10 @@
 # cgarods: conformal geometric algebra (cga) + a Bullet plugin (plugin).
 #
 #   cgarods::cga     the algebra; header + sources, Eigen only, no Bullet.
-#   cgarods::plugin  the Bullet side; carries Bullet's precision (see plugin/include/cgarods/config.h).
+#   cgarods::rod     the rod physics (plugin/rod); Eigen and cga only.
+#   cgarods::bullet  the Bullet adapter (plugin/bullet); carries Bullet's precision (see
+#                    plugin/bullet/include/cgarods/bullet/config.h).
+#   cgarods::fcl, cgarods::render, cgarods::video: optional layers (plugin/CMakeLists.txt).
 
 # 3.21 for PROJECT_IS_TOP_LEVEL.
 cmake_minimum_required(VERSION 3.21)
@@ -26,7 +29,7 @@ endif()
 option(BUILD_SHARED_LIBS "Build cgarods libraries as shared libraries" OFF)
 option(CGAROD_BULLET_DOUBLE "Use Bullet's double precision build (-float64 libs, BT_USE_DOUBLE_PRECISION)" ON)
 option(CGAROD_WITH_FCL "Build the FCL collision back-end, cgarods::fcl (FCL and tinyobjloader)" ON)
-option(CGAROD_WITH_VIDEO "Build off-screen rendering and video capture, cgarods::render (OpenCV, EGL, OpenGL)" ON)
+option(CGAROD_WITH_VIDEO "Build off-screen rendering and video capture, cgarods::render (EGL, OpenGL) and cgarods::video (OpenCV)" ON)
 option(CGAROD_SANITIZE "Build project targets with AddressSanitizer + UBSan" OFF)
 # Tests, demos and tools are for working on cgarods itself, not for projects embedding it.
 option(CGAROD_BUILD_TESTS "Build the cgarods tests" ${PROJECT_IS_TOP_LEVEL})
@@ -66,8 +69,8 @@ if(_cgarods_bullet_error)
     message(FATAL_ERROR "cgarods: ${_cgarods_bullet_error}")
 endif()
 
-# Optional back-ends: FCL, cgarods::fcl (plugin/fcl); rendering and video, cgarods::render
-# (plugin/render).
+# Optional back-ends: FCL, cgarods::fcl (plugin/fcl); rendering, cgarods::render (plugin/render),
+# and video, cgarods::video (plugin/video).
 set(CGAROD_HAVE_FCL OFF)
 if(CGAROD_WITH_FCL)
     # libfcl-dev ships fcl-config.cmake, which defines the imported target `fcl`.
@@ -94,12 +97,12 @@ set(CGAROD_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/cgarods"
     CACHE STRING "Where to install cgarodsConfig.cmake, relative to the prefix")
 mark_as_advanced(CGAROD_INSTALL_CMAKEDIR)
 
-set(_cgarods_installed cgarods_cga cgarods_rod cgarods_plugin)
+set(_cgarods_installed cgarods_cga cgarods_rod cgarods_bullet)
 if(CGAROD_HAVE_FCL)
     list(APPEND _cgarods_installed cgarods_fcl)
 endif()
 if(CGAROD_HAVE_VIDEO)
-    list(APPEND _cgarods_installed cgarods_render)
+    list(APPEND _cgarods_installed cgarods_render cgarods_video)
 endif()
 install(TARGETS ${_cgarods_installed}
     EXPORT cgarodsTargets
@@ -108,12 +111,12 @@ install(TARGETS ${_cgarods_installed}
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Whole directories, so headers added later are installed without touching this file.
-set(_cgarods_header_dirs cga/include/cga plugin/include/cgarods plugin/rod/include/cgarods)
+set(_cgarods_header_dirs cga/include/cga plugin/rod/include/cgarods plugin/bullet/include/cgarods)
 if(CGAROD_HAVE_FCL)
     list(APPEND _cgarods_header_dirs plugin/fcl/include/cgarods)
 endif()
 if(CGAROD_HAVE_VIDEO)
-    list(APPEND _cgarods_header_dirs plugin/render/include/cgarods)
+    list(APPEND _cgarods_header_dirs plugin/render/include/cgarods plugin/video/include/cgarods)
 endif()
 install(DIRECTORY ${_cgarods_header_dirs}
     DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}

@@ -1,7 +1,7 @@
 # Wraps Bullet's variable-only package config in an imported target, cgarods::Bullet.
 #
 # Used twice: by the cgarods build (CMakeLists.txt) and by the installed cgarodsConfig.cmake,
-# so the exported cgarods::plugin can name cgarods::Bullet and a consumer gets Bullet's include
+# so the exported cgarods::bullet can name cgarods::Bullet and a consumer gets Bullet's include
 # dir, libraries and precision define from find_package(cgarods) alone.
 #
 # Expects: find_package(Bullet) has just run (BULLET_* variables), and cgarods_BULLET_DOUBLE

@@ -1,21 +1,13 @@
+# The plugin's layers, one folder and one target each, in dependency order (each links only the
+# ones above it in this list):
+#   rod/     cgarods::rod     the rod physics: meshes, material, FEM, integrators (Eigen + cga)
+#   bullet/  cgarods::bullet  the Bullet adapter: rod bodies, collision, the world and the action
+#   fcl/     cgarods::fcl     rods against FCL geometry (CGAROD_WITH_FCL)
+#   render/  cgarods::render  off-screen rendering of Bullet worlds, EGL + OpenGL (CGAROD_WITH_VIDEO)
+#   video/   cgarods::video   video capture and PNGs of any RGB frames, OpenCV (CGAROD_WITH_VIDEO)
+
 add_subdirectory(rod)
-
-# cgarods::plugin: the Bullet side of cgarods (rod bodies, the rods' collision algorithm, the
-# world and the action). Its ABI depends on Bullet's precision, see include/cgarods/config.h.
-
-cgarods_add_library(plugin src/contact_rules.cpp src/penetration.cpp src/plugin.cpp src/profile.cpp src/rod_body.cpp
-                    src/rod_collision.cpp src/rod_dynamics_world.cpp src/rod_world.cpp)
-target_link_libraries(cgarods_plugin PUBLIC cgarods::cga cgarods::rod cgarods::Bullet)
-# oneTBB steps independent groups of rods in parallel (RodSystem::setThreads). Debian's Bullet
-# is built without BT_THREADSAFE, so its own task scheduler runs everything on one thread.
-find_package(TBB REQUIRED CONFIG)
-target_link_libraries(cgarods_plugin PRIVATE TBB::tbb)
-# PUBLIC: every translation unit that includes a cgarods or Bullet header must agree on
-# btScalar. cgarods::Bullet carries it too; stating it here keeps it visible on the plugin.
-if(CGAROD_BULLET_DOUBLE)
-    target_compile_definitions(cgarods_plugin PUBLIC BT_USE_DOUBLE_PRECISION)
-endif()
-target_compile_definitions(cgarods_plugin PRIVATE CGAROD_VERSION_STRING="${PROJECT_VERSION}")
+add_subdirectory(bullet)
 
 if(CGAROD_HAVE_FCL)
     add_subdirectory(fcl)
@@ -23,4 +15,5 @@ endif()
 
 if(CGAROD_HAVE_VIDEO)
     add_subdirectory(render)
+    add_subdirectory(video)
 endif()

@@ -38,7 +38,7 @@ endif()
 
 # ---- plugin_tests: tests/plugin/*.cpp ---------------------------------------------------------
 
-cgarods_test_suite(plugin_tests plugin cgarods::plugin plugin)
+cgarods_test_suite(plugin_tests plugin cgarods::bullet plugin)
 if(TARGET plugin_tests)
     if(CGAROD_BULLET_DOUBLE)
         target_compile_definitions(plugin_tests PRIVATE CGAROD_EXPECT_BULLET_DOUBLE=1)
@@ -61,7 +61,7 @@ cgarods_test_suite(warping_tests plugin/rod/warping cgarods::rod warping)
 
 # ---- bullet_tests: tests/plugin/bullet/*.cpp (label bullet): rods in Bullet worlds ------------
 
-cgarods_test_suite(bullet_tests plugin/bullet cgarods::plugin bullet)
+cgarods_test_suite(bullet_tests plugin/bullet cgarods::bullet bullet)
 
 # ---- fcl_tests: tests/plugin/fcl/*.cpp (label fcl): rods against FCL geometry ---------------
 
@@ -81,7 +81,7 @@ endif()
 set(_mesa_env "ASAN_OPTIONS=string_append::detect_leaks=0")
 if(TARGET cgarods_render)
     cgarods_test_suite(render_tests plugin/render cgarods::render render ENVIRONMENT_MODIFICATION "${_mesa_env}")
-    target_link_libraries(render_tests PRIVATE opencv_core opencv_videoio)
+    target_link_libraries(render_tests PRIVATE cgarods::video opencv_core opencv_videoio)
 else()
     # Built without video: the rendering tests are skipped, not failed.
     add_test(NAME render_tests_skipped COMMAND ${CMAKE_COMMAND} -E echo "cgarods built with CGAROD_WITH_VIDEO=OFF")
@@ -170,7 +170,7 @@ if(TARGET cgarods_scene)
 endif()
 
 # ---- contact_tests: tests/contact/*.cpp (label contact): contacts that hold, measured from the
-# geometry (cgarods/penetration.h) in the scenes users build and in every demo ---------------
+# geometry (cgarods/bullet/penetration.h) in the scenes users build and in every demo ---------------
 
 if(TARGET cgarods_scene)
     cgarods_test_suite(contact_tests contact cgarods_scene contact)
@@ -247,7 +247,7 @@ add_test(NAME readme_example
 set_tests_properties(readme_example PROPERTIES LABELS build
     FIXTURES_REQUIRED cgarods_installed TIMEOUT 600)
 
-# Precision ABI guard (see plugin/include/cgarods/config.h). The same consumer is built twice
+# Precision ABI guard (see plugin/bullet/include/cgarods/bullet/config.h). The same consumer is built twice
 # against the installed package with the package's BT_USE_DOUBLE_PRECISION stripped and then set
 # explicitly: with the plugin's precision it must link and run (control), with the other one
 # the link must fail on the plugin's inline ABI namespace.

@@ -3,4 +3,4 @@
 
 find_package(tinyobjloader REQUIRED CONFIG)
 cgarods_add_library(fcl src/fcl_environment.cpp src/obj_mesh.cpp)
-target_link_libraries(cgarods_fcl PUBLIC cgarods::plugin fcl PRIVATE tinyobjloader::tinyobjloader)
+target_link_libraries(cgarods_fcl PUBLIC cgarods::bullet fcl PRIVATE tinyobjloader::tinyobjloader)

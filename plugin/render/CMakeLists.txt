@@ -1,6 +1,5 @@
-# cgarods::render: off-screen rendering (EGL surfaceless + OpenGL 3.3 core) and video capture
-# (OpenCV). Built only with CGAROD_WITH_VIDEO=ON; nothing else in the plugin depends on it.
+# cgarods::render: off-screen rendering of Bullet worlds and rods (EGL surfaceless + OpenGL 3.3
+# core). Built only with CGAROD_WITH_VIDEO=ON; nothing else in the plugin depends on it.
 
-cgarods_add_library(render src/renderer.cpp src/video.cpp)
-target_link_libraries(cgarods_render PUBLIC cgarods::plugin
-    PRIVATE opencv_core opencv_imgproc opencv_videoio opencv_imgcodecs OpenGL::EGL OpenGL::OpenGL)
+cgarods_add_library(render src/renderer.cpp)
+target_link_libraries(cgarods_render PUBLIC cgarods::bullet PRIVATE OpenGL::EGL OpenGL::OpenGL)

@@ -1,6 +1,6 @@
 # cgarods::rod: the rod physics of the paper's section 4 (meshes, material, real-time FEM,
 # screw-located nodes, Iterated Commutators and implicit integration, plane contact). Needs no
-# Bullet: cgarods::plugin wraps it into Bullet bodies.
+# Bullet: cgarods::bullet wraps it into Bullet bodies.
 
 cgarods_add_library(rod
     src/fem.cpp

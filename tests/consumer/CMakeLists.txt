@@ -19,7 +19,7 @@ endif()
 message(STATUS "cgarods ${cgarods_VERSION} from ${cgarods_DIR}, Bullet double: ${cgarods_BULLET_DOUBLE}")
 
 add_executable(cgarods_consumer main.cpp)
-target_link_libraries(cgarods_consumer PRIVATE cgarods::plugin)
+target_link_libraries(cgarods_consumer PRIVATE cgarods::bullet)
 if(cgarods_WITH_FCL)  # the FCL back-end through the package too
     target_link_libraries(cgarods_consumer PRIVATE cgarods::fcl)
     target_compile_definitions(cgarods_consumer PRIVATE CONSUMER_WITH_FCL)

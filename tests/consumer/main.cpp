@@ -1,10 +1,10 @@
 // Uses both libraries of an installed cgarods through find_package(cgarods) only.
 #include <cga/elements.h>
 #include <btBulletDynamicsCommon.h>
-#include <cgarods/plugin.h>
-#include <cgarods/rod_world.h>
+#include <cgarods/bullet/plugin.h>
+#include <cgarods/bullet/rod_world.h>
 #ifdef CONSUMER_WITH_FCL
-#include <cgarods/fcl_environment.h>
+#include <cgarods/fcl/environment.h>
 #endif
 
 #include <cmath>

@@ -1,5 +1,5 @@
 // Contacts that hold (label contact): the scenes users build, with dynamic bodies as well as
-// static ones, and the penetration measured from the geometry (cgarods/penetration.h: node
+// static ones, and the penetration measured from the geometry (cgarods/bullet/penetration.h: node
 // positions, surface triangles, body shapes and poses), never from the contacts that collision
 // detection found. Each scene asserts the deepest true penetration over its whole run.
 #include <gtest/gtest.h>
@@ -11,7 +11,7 @@
 #include <iterator>
 #include <string>
 
-#include "cgarods/penetration.h"
+#include "cgarods/bullet/penetration.h"
 #include "scene.h"
 
 namespace cgarods::scene {

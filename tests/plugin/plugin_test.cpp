@@ -1,6 +1,6 @@
 #include <btBulletDynamicsCommon.h>
-#include <cgarods/plugin.h>
-#include <cgarods/rod_world.h>
+#include <cgarods/bullet/plugin.h>
+#include <cgarods/bullet/rod_world.h>
 
 #include <LinearMath/btScalar.h>
 #include <gtest/gtest.h>

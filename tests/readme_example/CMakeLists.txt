@@ -17,4 +17,4 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${CGAROD_README}
 
 find_package(cgarods REQUIRED)
 add_executable(readme_example "${CMAKE_CURRENT_BINARY_DIR}/readme_example.cpp")
-target_link_libraries(readme_example PRIVATE cgarods::plugin)
+target_link_libraries(readme_example PRIVATE cgarods::bullet)

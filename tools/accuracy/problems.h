@@ -22,7 +22,7 @@
 #include <string>
 
 #include "bullet_peers.h"
-#include "cgarods/rod.h"
+#include "cgarods/rod/rod.h"
 #include "references.h"
 
 namespace cgarods::accuracy {

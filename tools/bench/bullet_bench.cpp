@@ -22,7 +22,7 @@
 #include <memory>
 #include <string>
 
-#include "cgarods/rod_world.h"
+#include "cgarods/bullet/rod_world.h"
 #include "scene.h"
 
 namespace {

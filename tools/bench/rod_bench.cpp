@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "cgarods/rod.h"
+#include "cgarods/rod/rod.h"
 
 using namespace cgarods;
 

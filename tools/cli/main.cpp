@@ -23,10 +23,11 @@
 #include <string>
 #include <vector>
 
-#include "cgarods/profile.h"
+#include "cgarods/bullet/profile.h"
 #include "scene.h"
 #ifdef CGAROD_CLI_WITH_VIDEO
-#include "cgarods/render.h"
+#include "cgarods/render/renderer.h"
+#include "cgarods/video/video.h"
 #endif
 
 #ifndef CGAROD_DEMO_DIR

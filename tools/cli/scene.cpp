@@ -15,9 +15,9 @@
 #include <set>
 #include <sstream>
 
-#include "cgarods/sphere_tree.h"
+#include "cgarods/rod/sphere_tree.h"
 #ifdef CGAROD_SCENE_WITH_FCL
-#include "cgarods/fcl_environment.h"
+#include "cgarods/fcl/environment.h"
 #endif
 
 namespace cgarods::scene {

@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "cgarods/penetration.h"
-#include "cgarods/rod_world.h"
+#include "cgarods/bullet/penetration.h"
+#include "cgarods/bullet/rod_world.h"
 
 namespace cgarods::scene {
 
@@ -83,7 +83,7 @@ public:
     double kineticEnergy() const;
     double elasticEnergy() const;
     /// The deepest overlap of rods with what they touch now, measured from the geometry
-    /// (cgarods/penetration.h), and where, in words ("rod 'rod' surface across body 'middle' at
+    /// (cgarods/bullet/penetration.h), and where, in words ("rod 'rod' surface across body 'middle' at
     /// (x y z)").
     Penetration penetration() const;
     std::string describe(const Penetration& p) const;

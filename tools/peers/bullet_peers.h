@@ -52,8 +52,8 @@
 #include <vector>
 
 #include "cga/types.h"
-#include "cgarods/material.h"
-#include "cgarods/mesh.h"
+#include "cgarods/rod/material.h"
+#include "cgarods/rod/mesh.h"
 
 namespace cgarods::peers {
 

@@ -14,7 +14,7 @@
 #include <stdexcept>
 #include <utility>
 
-#include "cgarods/rod_world.h"
+#include "cgarods/bullet/rod_world.h"
 
 namespace cgarods::stress {
 namespace {

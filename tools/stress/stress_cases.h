@@ -58,7 +58,7 @@
 #include <variant>
 #include <vector>
 
-#include "cgarods/rod.h"
+#include "cgarods/rod/rod.h"
 
 namespace cgarods::stress {
 

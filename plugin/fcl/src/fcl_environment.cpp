@@ -2,7 +2,7 @@
 // against its candidates, FCL's distance and collide queries at the leaves: each surface node's
 // contact sphere, each surface triangle (FCL's GJK and EPA with the triangle as a TriangleP) and a
 // polyhedron's corners, as RodSystem::collide does against Bullet's shapes.
-#include "cgarods/fcl_environment.h"
+#include "cgarods/fcl/environment.h"
 
 #include <algorithm>
 #include <array>

@@ -8,7 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "cgarods/fcl_environment.h"
+#include "cgarods/fcl/environment.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {

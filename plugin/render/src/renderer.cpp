@@ -13,8 +13,8 @@
 #include <map>
 #include <sstream>
 
-#include "cgarods/render.h"
-#include "cgarods/rod_body.h"
+#include "cgarods/render/renderer.h"
+#include "cgarods/bullet/rod_body.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {

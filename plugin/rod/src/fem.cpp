@@ -1,5 +1,5 @@
 // Linear and quadratic tetrahedra: shape functions, B matrices, stiffness, HRZ-lumped masses.
-#include "cgarods/fem.h"
+#include "cgarods/rod/fem.h"
 
 #include <Eigen/LU>
 #include <cmath>

@@ -1,5 +1,5 @@
 // Material: every setter validates its value.
-#include "cgarods/material.h"
+#include "cgarods/rod/material.h"
 
 #include <cmath>
 #include <sstream>

@@ -1,6 +1,6 @@
 // Tetrahedral meshes of rods: the straight-rod generator, the TetGen loader, mesh checks,
 // midside nodes and boundary faces (see mesh.h for the node order and orientation).
-#include "cgarods/mesh.h"
+#include "cgarods/rod/mesh.h"
 
 #include <algorithm>
 #include <charconv>

@@ -1,5 +1,5 @@
 // The rod: forces, the three integrators, drives, plane contact, diagnostics and failure.
-#include "cgarods/rod.h"
+#include "cgarods/rod/rod.h"
 
 #include <Eigen/Dense>
 #include <algorithm>

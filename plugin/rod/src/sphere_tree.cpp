@@ -1,5 +1,5 @@
 // The rod's bounding-sphere hierarchy: build once, refit every step.
-#include "cgarods/sphere_tree.h"
+#include "cgarods/rod/sphere_tree.h"
 
 #include <algorithm>
 #include <cmath>

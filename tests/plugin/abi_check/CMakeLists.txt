@@ -8,12 +8,12 @@ option(ABI_CHECK_DOUBLE "Compile this consumer with BT_USE_DOUBLE_PRECISION" ON)
 
 find_package(cgarods REQUIRED)
 
-foreach(_target cgarods::plugin cgarods::Bullet)
+foreach(_target cgarods::bullet cgarods::Bullet)
     set_property(TARGET ${_target} PROPERTY INTERFACE_COMPILE_DEFINITIONS "")
 endforeach()
 
 add_executable(cgarods_abi_check main.cpp)
-target_link_libraries(cgarods_abi_check PRIVATE cgarods::plugin)
+target_link_libraries(cgarods_abi_check PRIVATE cgarods::bullet)
 if(ABI_CHECK_DOUBLE)
     target_compile_definitions(cgarods_abi_check PRIVATE BT_USE_DOUBLE_PRECISION)
 endif()

@@ -1,5 +1,5 @@
 // Links only if this file and the plugin agree on BT_USE_DOUBLE_PRECISION.
-#include <cgarods/plugin.h>
+#include <cgarods/bullet/plugin.h>
 
 #include <cstdio>
 

@@ -11,7 +11,7 @@
 #include <memory>
 #include <vector>
 
-#include "cgarods/rod_world.h"
+#include "cgarods/bullet/rod_world.h"
 
 namespace cgarods::test {
 

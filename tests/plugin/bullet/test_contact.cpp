@@ -3,7 +3,7 @@
 
 #include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
 
-#include "cgarods/penetration.h"
+#include "cgarods/bullet/penetration.h"
 
 namespace cgarods::test {
 namespace {
@@ -13,7 +13,7 @@ namespace {
 // centre and its fastest node.
 struct RestResult {
     double maxPenetration = 0, minClearance = INFINITY, maxSpeed = 0, centreSpeed = 0;
-    double truePenetration = 0;  // deepest over the run, from the geometry (cgarods/penetration.h)
+    double truePenetration = 0;  // deepest over the run, from the geometry (cgarods/bullet/penetration.h)
     double gap = INFINITY;       // the rod's surface from the collider at the end
     cga::Vec3 centre{0, 0, 0};
     bool touching = false, failed = false;

@@ -8,7 +8,7 @@
 #include <fstream>
 
 #include "../bullet/bullet_test_util.h"
-#include "cgarods/fcl_environment.h"
+#include "cgarods/fcl/environment.h"
 
 namespace cgarods::test {
 namespace {

@@ -8,7 +8,8 @@
 #include <filesystem>
 
 #include "../bullet/bullet_test_util.h"
-#include "cgarods/render.h"
+#include "cgarods/render/renderer.h"
+#include "cgarods/video/video.h"
 
 namespace cgarods::test {
 namespace {

@@ -9,9 +9,9 @@
 #include <memory>
 #include <vector>
 
-#include "cgarods/fem.h"
-#include "cgarods/mesh.h"
-#include "cgarods/rod.h"
+#include "cgarods/rod/fem.h"
+#include "cgarods/rod/mesh.h"
+#include "cgarods/rod/rod.h"
 
 namespace cgarods::test {
 

@@ -1,7 +1,7 @@
-// Tests of the rod meshes (cgarods/mesh.h): the generator against exact volumes and closed
+// Tests of the rod meshes (cgarods/rod/mesh.h): the generator against exact volumes and closed
 // surfaces, the TetGen loader against round trips and a real `tetgen` run, and every rejected
 // input against the message it must give.
-#include "cgarods/mesh.h"
+#include "cgarods/rod/mesh.h"
 
 #include <gtest/gtest.h>
 

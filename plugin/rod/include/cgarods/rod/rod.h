@@ -31,9 +31,9 @@
 #include <vector>
 
 #include "cga/elements.h"
-#include "cgarods/fem.h"
-#include "cgarods/material.h"
-#include "cgarods/mesh.h"
+#include "cgarods/rod/fem.h"
+#include "cgarods/rod/material.h"
+#include "cgarods/rod/mesh.h"
 
 namespace cgarods {
 

@@ -10,7 +10,7 @@
 #include <array>
 #include <vector>
 
-#include "cgarods/rod_body.h"
+#include "cgarods/bullet/rod_body.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {

@@ -10,8 +10,8 @@
 #include <Eigen/SparseCore>
 #include <vector>
 
-#include "cgarods/material.h"
-#include "cgarods/mesh.h"
+#include "cgarods/rod/material.h"
+#include "cgarods/rod/mesh.h"
 
 namespace cgarods {
 

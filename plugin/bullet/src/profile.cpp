@@ -1,5 +1,5 @@
 // StageProfiler: Bullet's profile hooks summing the time of every zone (see profile.h).
-#include "cgarods/profile.h"
+#include "cgarods/bullet/profile.h"
 
 #include <LinearMath/btQuickprof.h>
 

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <unordered_map>
 
-#include "cgarods/rod_world.h"
+#include "cgarods/bullet/rod_world.h"
 #include "convert.h"
 
 namespace cgarods {

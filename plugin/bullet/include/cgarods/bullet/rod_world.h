@@ -35,13 +35,13 @@
 #include <unordered_map>
 #include <vector>
 
-#include "cgarods/config.h"
-#include "cgarods/rod_body.h"
+#include "cgarods/bullet/config.h"
+#include "cgarods/bullet/rod_body.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
 
-/// Geometry outside Bullet that rods collide with (the FCL environment of cgarods/fcl_environment.h).
+/// Geometry outside Bullet that rods collide with (the FCL environment of cgarods/fcl/environment.h).
 /// Every substep, before the rods step, it is told the substep began and asked for every rod's
 /// contacts (a sleeping rod's too, so that a moving obstacle can wake it).
 class RodObstacles {

@@ -18,7 +18,7 @@
 
 #include <string>
 
-#include "cgarods/config.h"
+#include "cgarods/bullet/config.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {

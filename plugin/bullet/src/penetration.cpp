@@ -1,7 +1,7 @@
-// Penetration measured from the geometry (see cgarods/penetration.h): Bullet's GJK/EPA for convex
+// Penetration measured from the geometry (see cgarods/bullet/penetration.h): Bullet's GJK/EPA for convex
 // shapes, the plane's distance, triangles for concave shapes, the generalized winding number for
 // points inside a rod. Nothing here reads the rods' contacts.
-#include "cgarods/penetration.h"
+#include "cgarods/bullet/penetration.h"
 
 #include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
 #include <BulletCollision/CollisionShapes/btTriangleShape.h>
@@ -12,7 +12,7 @@
 #include <cmath>
 #include <vector>
 
-#include "cgarods/rod_body.h"
+#include "cgarods/bullet/rod_body.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {

@@ -10,7 +10,7 @@
 #include <array>
 #include <cmath>
 
-#include "cgarods/rod_world.h"
+#include "cgarods/bullet/rod_world.h"
 #include "contact_rules.h"
 #include "convert.h"
 

@@ -1,18 +1,15 @@
-// Off-screen rendering of rod worlds and video capture (target cgarods::render, built with
-// CGAROD_WITH_VIDEO=ON): an EGL context on Mesa's surfaceless platform (no X server, no window;
-// llvmpipe where there is no GPU, the GPU where there is one), an OpenGL 3.3 core framebuffer,
-// and OpenCV's VideoWriter.
+// Off-screen rendering of rod worlds (target cgarods::render, built with CGAROD_WITH_VIDEO=ON):
+// an EGL context on Mesa's surfaceless platform (no X server, no window; llvmpipe where there is
+// no GPU, the GPU where there is one) and an OpenGL 3.3 core framebuffer. Video capture of its
+// frames is the next layer, cgarods/video/video.h.
 //
 //     cgarods::OffscreenRenderer renderer(640, 480);           // throws RenderError without EGL
 //     renderer.begin(camera);
 //     renderer.drawWorld(world);                                // Bullet shapes and rods
 //     renderer.drawTriangles(vertices, {0.6, 0.6, 0.6});        // anything else (FCL objects)
 //     const std::vector<std::uint8_t>& rgb = renderer.finish(); // rows top to bottom
-//     cgarods::VideoRecorder video("out.mp4", 640, 480, 30);
-//     video.addFrame(rgb.data(), 3);
 //
-// An app that renders for itself feeds VideoRecorder its own RGB or RGBA buffers (bottomUp for
-// glReadPixels' order). Nothing here is created unless asked for: a run without recording makes
+// Nothing here is created unless asked for: a run without recording makes
 // no EGL context (OffscreenRenderer::contextsCreated counts them).
 #pragma once
 
@@ -26,7 +23,7 @@
 #include <vector>
 
 #include "cga/types.h"
-#include "cgarods/config.h"
+#include "cgarods/bullet/config.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
@@ -94,31 +91,6 @@ private:
     std::array<float, 16> m_viewProjection{};
     std::vector<std::uint8_t> m_pixels, m_rgb;
 };
-
-/// A video file written frame by frame with OpenCV (.mp4: MPEG-4 part 2, the default; .avi:
-/// Motion JPEG). Throws std::runtime_error naming the file if it cannot be opened.
-class VideoRecorder {
-public:
-    VideoRecorder(const std::string& file, int width, int height, double fps);
-    ~VideoRecorder();
-    /// A frame of width x height pixels, `channels` 3 (RGB) or 4 (RGBA), rows top to bottom
-    /// unless bottomUp (glReadPixels' order). Throws std::invalid_argument on a bad channel count.
-    void addFrame(const std::uint8_t* pixels, int channels, bool bottomUp = false);
-    int frames() const { return m_frames; }
-    const std::string& file() const { return m_file; }
-    /// Finishes the file (also done by the destructor).
-    void close();
-
-    struct Writer;
-
-private:
-    std::string m_file;
-    int m_width, m_height, m_frames = 0;
-    std::unique_ptr<Writer> m_writer;
-};
-
-/// Writes an RGB image (rows top to bottom) as a PNG. Throws std::runtime_error naming the file.
-void writePng(const std::string& file, const std::uint8_t* rgb, int width, int height);
 
 }  // namespace CGAROD_ABI_NAMESPACE
 }  // namespace cgarods

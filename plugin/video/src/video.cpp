@@ -6,10 +6,9 @@
 #include <cmath>
 #include <filesystem>
 
-#include "cgarods/render.h"
+#include "cgarods/video/video.h"
 
 namespace cgarods {
-inline namespace CGAROD_ABI_NAMESPACE {
 
 struct VideoRecorder::Writer {
     cv::VideoWriter writer;
@@ -50,5 +49,4 @@ void writePng(const std::string& file, const std::uint8_t* rgb, int width, int h
     if (!cv::imwrite(file, bgr)) throw std::runtime_error(file + ": cannot write the PNG");
 }
 
-}  // namespace CGAROD_ABI_NAMESPACE
 }  // namespace cgarods

@@ -1,5 +1,5 @@
 // The rod body: a btCollisionObject of type CO_USER_TYPE around a cgarods::Rod.
-#include "cgarods/rod_body.h"
+#include "cgarods/bullet/rod_body.h"
 
 #include <algorithm>
 #include <cmath>

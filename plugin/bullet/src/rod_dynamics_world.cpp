@@ -1,6 +1,6 @@
 // The world and the action that step rods with Bullet's rigid bodies (see rod_world.h): each
 // hands its substeps to a RodSystem (rod_world.cpp).
-#include "cgarods/rod_world.h"
+#include "cgarods/bullet/rod_world.h"
 
 #include <stdexcept>
 

@@ -36,8 +36,8 @@
 #include <string>
 #include <vector>
 
-#include "cgarods/config.h"
-#include "cgarods/rod_world.h"
+#include "cgarods/bullet/config.h"
+#include "cgarods/bullet/rod_world.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {

@@ -1,4 +1,4 @@
-#include <cgarods/plugin.h>
+#include <cgarods/bullet/plugin.h>
 
 #include <LinearMath/btScalar.h>
 

@@ -47,9 +47,9 @@
 #include <utility>
 #include <vector>
 
-#include "cgarods/config.h"
-#include "cgarods/rod.h"
-#include "cgarods/sphere_tree.h"
+#include "cgarods/bullet/config.h"
+#include "cgarods/rod/rod.h"
+#include "cgarods/rod/sphere_tree.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {

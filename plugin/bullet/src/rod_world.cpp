@@ -2,7 +2,7 @@
 // to rigid bodies (see rod_world.h for the order of a substep; the collision detection is
 // rod_collision.cpp, the contact rules contact_rules.cpp, the world and the action
 // rod_dynamics_world.cpp).
-#include "cgarods/rod_world.h"
+#include "cgarods/bullet/rod_world.h"
 
 #include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
 #include <BulletCollision/CollisionDispatch/btManifoldResult.h>

@@ -1,7 +1,7 @@
 // Version and build information of the cgarods plugin (the rods themselves: rod_world.h).
 #pragma once
 
-#include <cgarods/config.h>
+#include <cgarods/bullet/config.h>
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "cga/elements.h"
-#include "cgarods/mesh.h"
+#include "cgarods/rod/mesh.h"
 
 namespace cgarods {
 
