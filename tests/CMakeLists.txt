@@ -67,6 +67,8 @@ cgarods_test_suite(bullet_tests plugin/bullet cgarods::bullet bullet)
 
 if(TARGET cgarods_fcl)
     cgarods_test_suite(fcl_tests plugin/fcl cgarods::fcl fcl)
+    # The tests run the FCL back-end inside Bullet worlds; the back-end itself links no Bullet.
+    target_link_libraries(fcl_tests PRIVATE cgarods::bullet)
 else()
     # Built without FCL: the label's tests are skipped, not failed.
     add_test(NAME fcl_tests_skipped COMMAND ${CMAKE_COMMAND} -E echo "cgarods built with CGAROD_WITH_FCL=OFF")
@@ -236,6 +238,19 @@ add_test(NAME install_consumer
         --test-command cgarods_consumer)
 set_tests_properties(install_consumer PROPERTIES LABELS build
     FIXTURES_REQUIRED cgarods_installed TIMEOUT 600)
+
+# The layers: the FCL back-end and the rod core bring no Bullet (their interface link libraries
+# walked), and the back-end works with the rod core alone (built without Bullet, run).
+if(CGAROD_HAVE_FCL)
+    add_test(NAME install_fcl_without_bullet
+        COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test
+            "${CMAKE_CURRENT_SOURCE_DIR}/fcl_only" "${_work}/fcl_only"
+            ${_sub_build_args}
+            --build-options ${_sub_options}
+            --test-command cgarods_fcl_only)
+    set_tests_properties(install_fcl_without_bullet PROPERTIES LABELS build
+        FIXTURES_REQUIRED cgarods_installed TIMEOUT 600)
+endif()
 
 # The embedding example of README.md, cut out of the README, built and run.
 add_test(NAME readme_example

@@ -286,6 +286,33 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
     collideCorners(rod, object, other->getCollisionShape(), other->getWorldTransform(), ahead);
 }
 
+void RodSystem::collideObstacles(RodBody& rod, RodObstacles& obstacles, double dt) {
+    // The plane memory in the object's frame is kept in Bullet's scalar: round to it, as the
+    // contacts found against Bullet's shapes are, before the obstacle places the plane.
+    auto keep = [&rod](const void* obstacle, int node, cga::Vec3& localPoint, cga::Vec3& localNormal) {
+        btVector3 p = toBt(localPoint), n = toBt(localNormal);
+        rod.keepContactPlane(obstacle, node, p, n);
+        localPoint = toVec3(p);
+        localNormal = toVec3(n);
+    };
+    const ObstacleQuery query{rod.rod(), rod.sphereTree(), rod.contactRadius(), rod.section(), rod.pressureReach(),
+                              rod.maxNodeSpeed(), toVec3(rod.aabbMin()), toVec3(rod.aabbMax()), rod.isActive(), keep};
+    ObstacleResult found;
+    obstacles.collide(query, dt, found);
+    if (found.wake) rod.activate();
+    for (const ObstacleContact& c : found.contacts) {
+        RodBody::PendingContact pc{nullptr, c.node, toBt(c.point), toBt(c.normal), nullptr, -1, -1};
+        pc.obstacle = c.obstacle;
+        pc.velocity = toBt(c.velocity);
+        pc.friction = c.friction;
+        pc.obstaclePlane = {toBt(c.localPoint), toBt(c.localNormal)};
+        pc.mainPlane = c.mainPlane;
+        pc.triangle = c.triangle;
+        pc.weights = c.weights;
+        rod.pendingContacts().push_back(pc);
+    }
+}
+
 void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, const btCollisionShape* shape,
                                const btTransform& T, double ahead) {
     if (const auto* compound = dynamic_cast<const btCompoundShape*>(shape)) {

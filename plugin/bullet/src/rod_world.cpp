@@ -309,7 +309,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
         for (RodObstacles* o : m_obstacles) {
             o->beginSubstep(dt);
             for (RodBody* rod : m_rods)
-                if (!rod->rod().failed()) o->collide(*rod, dt);
+                if (!rod->rod().failed()) collideObstacles(*rod, *o, dt);
         }
     }
 

@@ -11,13 +11,10 @@
 #include <stdexcept>
 
 namespace cgarods {
-inline namespace CGAROD_ABI_NAMESPACE {
 
 namespace {
 
-btVector3 bt(const Eigen::Vector3d& v) { return btVector3(btScalar(v.x()), btScalar(v.y()), btScalar(v.z())); }
 Eigen::Vector3d eigen(const cga::Vec3& v) { return {v.x, v.y, v.z}; }
-Eigen::Vector3d eigenOf(const btVector3& v) { return {double(v.x()), double(v.y()), double(v.z())}; }
 cga::Vec3 vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 // Broadphase candidates of a query object: the obstacles (user data set) it overlaps.
@@ -50,41 +47,17 @@ constexpr double kTouching = 1e-9;
 
 using Triangle = std::array<Eigen::Vector3d, 3>;
 
-// The point of triangle q nearest to p and its barycentric weights (Ericson, Real-Time Collision
-// Detection 5.1.5). Weights not finite for a degenerate triangle.
+// The point of triangle q nearest to p and its barycentric weights, by FCL's own projection
+// (fcl::detail::Project, Voronoi regions of the edges). Weights all zero for a degenerate triangle.
 struct OnTriangle {
     Eigen::Vector3d point;
     std::array<double, 3> weights;
 };
 
 OnTriangle closestOnTriangle(const Eigen::Vector3d& p, const Triangle& q) {
-    const Eigen::Vector3d &a = q[0], &b = q[1], &c = q[2];
-    const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-    if (d1 <= 0 && d2 <= 0) return {a, {1, 0, 0}};
-    const Eigen::Vector3d bp = p - b;
-    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-    if (d3 >= 0 && d4 <= d3) return {b, {0, 1, 0}};
-    const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-        const double v = d1 / (d1 - d3);
-        return {a + v * ab, {1 - v, v, 0}};
-    }
-    const Eigen::Vector3d cp = p - c;
-    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-    if (d6 >= 0 && d5 <= d6) return {c, {0, 0, 1}};
-    const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-        const double w = d2 / (d2 - d6);
-        return {a + w * ac, {1 - w, 0, w}};
-    }
-    const double va = d3 * d6 - d5 * d4;
-    if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) {
-        const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return {b + w * (c - b), {0, 1 - w, w}};
-    }
-    const double v = vb / (va + vb + vc), w = vc / (va + vb + vc);
-    return {a + v * ab + w * ac, {1 - v - w, v, w}};
+    const auto projected = fcl::detail::Projectd::projectTriangle(q[0], q[1], q[2], p);
+    const std::array<double, 3> w{projected.parameterization[0], projected.parameterization[1], projected.parameterization[2]};
+    return {w[0] * q[0] + w[1] * q[1] + w[2] * q[2], w};
 }
 
 // A rod triangle's nearest points with an object, in the object's frame: the point on the
@@ -188,14 +161,14 @@ std::vector<Eigen::Vector3d> cornersOf(const fcl::CollisionObjectd& object) {
 
 }  // namespace
 
-FclEnvironment::FclEnvironment(RodSystem& rods)
-    : m_rods(rods), m_manager(std::make_unique<fcl::DynamicAABBTreeCollisionManagerd>()) {
-    m_rods.addObstacles(this);
+FclEnvironment::FclEnvironment(ObstacleHost& host)
+    : m_host(host), m_manager(std::make_unique<fcl::DynamicAABBTreeCollisionManagerd>()) {
+    m_host.addObstacles(this);
 }
 
 FclEnvironment::~FclEnvironment() {
-    m_rods.removeObstacles(this);
-    for (const auto& o : m_obstacles) m_rods.objectRemoved(o.get());
+    m_host.removeObstacles(this);
+    for (const auto& o : m_obstacles) m_host.objectRemoved(o.get());
 }
 
 int FclEnvironment::add(std::shared_ptr<fcl::CollisionObjectd> object, bool kinematic, double friction) {
@@ -263,7 +236,7 @@ void FclEnvironment::remove(int index) {
     m_manager->unregisterObject(o.object.get());
     o.object.reset();
     --m_live;
-    m_rods.objectRemoved(&o);
+    m_host.objectRemoved(&o);
 }
 
 void FclEnvironment::beginSubstep(double dt) {
@@ -275,209 +248,255 @@ void FclEnvironment::beginSubstep(double dt) {
     }
 }
 
-void FclEnvironment::collide(RodBody& rod, double dt) {
+// One candidate obstacle against one rod: what the node, triangle and corner passes share.
+struct FclEnvironment::Pass {
+    const ObstacleQuery& rod;
+    const fcl::CollisionObjectd& object;
+    const Obstacle& o;
+    double r, ahead;                      // the contact radius; the look-ahead beyond it, m
+    cga::Vec3 boxLo, boxHi;               // the object's AABB grown by both
+    fcl::Transform3d pose, toLocal;
+    std::vector<double>& gaps;            // each node's least gap (distance less the skin)
+    ObstacleResult& out;
+
+    // A contact of the object's world point p and normal n (towards the rod), moving with it.
+    ObstacleContact contact(int node, const Eigen::Vector3d& p, const Eigen::Vector3d& n) const {
+        ObstacleContact c;
+        c.obstacle = &o;
+        c.node = node;
+        c.point = vec3(p);
+        c.normal = vec3(n);
+        c.velocity = vec3(o.linear + o.angular.cross(p - object.getTranslation()));
+        c.friction = o.friction;
+        return c;
+    }
+};
+
+namespace {
+
+// A node's hits on an object: the point on the object, the normal towards the node; one per
+// distinct normal, up to four.
+struct NodeHits {
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> hits;
+    bool touching = false;
+    double gap = INFINITY;
+    void add(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double g) {
+        gap = std::min(gap, g);
+        for (const auto& h : hits)
+            if (h.second.dot(n) > 0.95) return;  // the same face again (neighbouring triangles)
+        if (hits.size() < 4) hits.emplace_back(p, n);
+    }
+};
+
+// A mesh: FCL 0.7 gives its nearest points in its local frame, but its contacts in the world: the
+// contacts of a sphere grown by the look-ahead, each one's point on a triangle, the normal from
+// it to the node. False when FCL fails.
+bool meshHits(fcl::CollisionObjectd& inflated, const fcl::CollisionObjectd& object, const Eigen::Vector3d& x, double r,
+              double ahead, NodeHits& out) {
+    inflated.setTranslation(x);
+    inflated.computeAABB();
+    fcl::CollisionResultd contacts;
+    if (!contactsOf(inflated, object, 8, contacts)) return false;
+    std::vector<fcl::Contactd> found;
+    contacts.getContacts(found);
+    std::sort(found.begin(), found.end(), [&](const fcl::Contactd& a, const fcl::Contactd& b) {
+        return (x - a.pos).squaredNorm() < (x - b.pos).squaredNorm();
+    });
+    for (const fcl::Contactd& c : found) {
+        const Eigen::Vector3d d = x - c.pos;
+        const double len = d.norm();
+        if (len - r > ahead) continue;
+        out.touching = out.touching || len <= r;
+        out.add(c.pos, len > 1e-9 ? Eigen::Vector3d(d / len) : Eigen::Vector3d(c.normal.normalized()), len - r);
+    }
+    return true;
+}
+
+// A shape: apart, FCL's distance and nearest points; touching, its contacts (depth, normal).
+// Against a sphere, box, capsule or cylinder FCL's own solver (GST_INDEP) has closed forms;
+// libccd's GJK was 40 um off against a sphere. libccd for the rest. Unsigned: a touching node's
+// depth comes from the collide query (FCL's signed distance asserts on contacts without depth,
+// and libccd's EPA can throw). False when the node is out of reach or FCL fails.
+bool shapeHits(fcl::CollisionObjectd& probe, const fcl::CollisionObjectd& object, const Eigen::Vector3d& x, double r,
+               double ahead, NodeHits& out) {
+    const fcl::NODE_TYPE type = object.getNodeType();
+    const bool closedForm = type == fcl::GEOM_SPHERE || type == fcl::GEOM_BOX || type == fcl::GEOM_CAPSULE ||
+                            type == fcl::GEOM_CYLINDER;
+    probe.setTranslation(x);
+    probe.computeAABB();
+    fcl::DistanceRequestd request(true, false, 0.0, 0.0, 1e-9, closedForm ? fcl::GST_INDEP : fcl::GST_LIBCCD);
+    fcl::DistanceResultd distance;
+    try {
+        fcl::distance(&probe, &object, request, distance);
+    } catch (const std::exception&) {
+        distance.min_distance = 0;
+    }
+    if (distance.min_distance > ahead) return false;
+    if (distance.min_distance > kTouching) {
+        const Eigen::Vector3d p = distance.nearest_points[1], d = x - p;
+        if (d.norm() > 1e-12) out.add(p, d.normalized(), distance.min_distance);
+        return true;
+    }
+    out.touching = true;
+    fcl::CollisionResultd contacts;
+    if (!contactsOf(probe, object, 4, contacts)) return false;
+    for (size_t k = 0; k < contacts.numContacts(); ++k) {
+        const fcl::Contactd& c = contacts.getContact(k);
+        const Eigen::Vector3d n = -c.normal;  // FCL's points from the probe into the object
+        if (!(n.norm() > 0.5) || !std::isfinite(c.penetration_depth)) continue;
+        const Eigen::Vector3d u = n.normalized();
+        out.add(x - u * (r - c.penetration_depth), u, -c.penetration_depth);
+    }
+    return true;
+}
+
+}  // namespace
+
+void FclEnvironment::collide(const ObstacleQuery& rod, double dt, ObstacleResult& out) {
     if (m_live == 0) return;  // no FCL objects, no FCL work
     if (!m_setUp) {
         m_manager->setup();
         m_setUp = true;
     }
-    const bool awake = rod.isActive();
-    const double r = rod.contactRadius();
+    const double r = rod.contactRadius;
     // The look-ahead beyond the contact spheres, as for Bullet's objects (RodSystem::lookahead):
     // what the rod and the object cover in the substep and a little more, at least half a
     // millimetre (a resting contact is still found after a substep's jitter), and as far as the
     // rod's held contact forces reach.
-    const double reach = std::max(r, 5e-4) + rod.pressureReach();
+    const double reach = std::max(r, 5e-4) + rod.pressureReach;
     auto objectSpeed = [](const Obstacle& o) { return o.linear.norm() + o.angular.norm() * boundingRadius(*o.object); };
     // The rod's AABB, grown by what the fastest kinematic object covers in the substep and the reach.
     double fastest = 0;
     for (const auto& o : m_obstacles)
         if (o->object && o->kinematic) fastest = std::max(fastest, objectSpeed(*o));
     const double grow = 1.5 * dt * fastest + reach;
-    const Eigen::Vector3d lo = Eigen::Vector3d(double(rod.aabbMin().x()), double(rod.aabbMin().y()), double(rod.aabbMin().z())).array() - grow;
-    const Eigen::Vector3d hi = Eigen::Vector3d(double(rod.aabbMax().x()), double(rod.aabbMax().y()), double(rod.aabbMax().z())).array() + grow;
+    const Eigen::Vector3d lo = eigen(rod.aabbMin).array() - grow, hi = eigen(rod.aabbMax).array() + grow;
     fcl::CollisionObjectd query(std::make_shared<fcl::Boxd>(hi - lo), fcl::Transform3d(Eigen::Translation3d(0.5 * (lo + hi))));
     query.computeAABB();
     std::vector<fcl::CollisionObjectd*> candidates;
     m_manager->collide(&query, &candidates, collectCandidate);
     if (candidates.empty()) return;
 
-    const Rod& state = rod.rod();
-    const SphereTree& tree = rod.sphereTree();
-    fcl::CollisionObjectd probe(std::make_shared<fcl::Sphered>(r));
-    const fcl::detail::GJKSolver_indep<double> solver;
-    std::vector<double> gaps;  // each node's least gap (distance less the skin) to the object
+    std::vector<double> gaps;
     for (fcl::CollisionObjectd* object : candidates) {
         const Obstacle& o = *static_cast<const Obstacle*>(object->getUserData());
-        if (!awake && !o.kinematic) continue;  // a sleeping rod only minds what moves
-        const double ahead = 1.5 * dt * (rod.maxNodeSpeed() + objectSpeed(o)) + reach;
-        fcl::CollisionObjectd inflated(std::make_shared<fcl::Sphered>(r + ahead));
+        if (!rod.awake && !o.kinematic) continue;  // a sleeping rod only minds what moves
+        const double ahead = 1.5 * dt * (rod.maxNodeSpeed + objectSpeed(o)) + reach;
         const fcl::AABBd& box = object->getAABB();
-        const cga::Vec3 boxLo = vec3(box.min_.array() - (r + ahead)), boxHi = vec3(box.max_.array() + (r + ahead));
-        // The rod's sphere tree against the candidate's box: the surface nodes that may touch.
-        std::vector<int> nodes;
-        tree.nodesTouchingBox(boxLo, boxHi, r, state.positions(), nodes);
-        const Eigen::Vector3d origin = object->getTranslation();
-        const fcl::Transform3d& pose = object->getTransform();
-        const fcl::Transform3d toLocal = pose.inverse();
-        const bool mesh = object->getObjectType() == fcl::OT_BVH;
+        gaps.assign(static_cast<size_t>(rod.rod.nodeCount()), INFINITY);
+        Pass pass{rod, *object, o, r, ahead, vec3(box.min_.array() - (r + ahead)), vec3(box.max_.array() + (r + ahead)),
+                  object->getTransform(), object->getTransform().inverse(), gaps, out};
+        nodeContacts(pass);
         const fcl::NODE_TYPE type = object->getNodeType();
-        const bool closedForm = type == fcl::GEOM_SPHERE || type == fcl::GEOM_BOX || type == fcl::GEOM_CAPSULE ||
-                                type == fcl::GEOM_CYLINDER;
-        gaps.assign(static_cast<size_t>(state.nodeCount()), INFINITY);
-        // A contact of the object's world point p and normal n (towards the rod), moving with it.
-        auto contact = [&](int node, const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
-            RodBody::PendingContact pc{nullptr, node, bt(p), bt(n), nullptr, -1, -1};
-            pc.obstacle = &o;
-            pc.velocity = bt(o.linear + o.angular.cross(p - origin));
-            pc.friction = o.friction;
-            return pc;
-        };
+        if (type != fcl::GEOM_PLANE && type != fcl::GEOM_HALFSPACE && object->getObjectType() != fcl::OT_BVH)
+            triangleContacts(pass);
+        cornerContacts(pass);
+    }
+}
 
-        // Each candidate node's contact sphere.
-        for (int i : nodes) {
-            const Eigen::Vector3d x = eigen(state.position(i));
-            std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> hits;  // point on the object, normal to the node
-            auto addHit = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n, double gap) {
-                gaps[static_cast<size_t>(i)] = std::min(gaps[static_cast<size_t>(i)], gap);
-                for (const auto& h : hits)
-                    if (h.second.dot(n) > 0.95) return;  // the same face again (neighbouring triangles)
-                if (hits.size() < 4) hits.emplace_back(p, n);
-            };
-            bool touching = false;
-            if (mesh) {
-                // FCL 0.7 gives a mesh's nearest points in its local frame, but its contacts in the
-                // world: the contacts of a sphere grown by the look-ahead, each one's point on a
-                // triangle, the normal from it to the node.
-                inflated.setTranslation(x);
-                inflated.computeAABB();
-                fcl::CollisionResultd contacts;
-                if (!contactsOf(inflated, *object, 8, contacts)) continue;
-                std::vector<fcl::Contactd> found;
-                contacts.getContacts(found);
-                std::sort(found.begin(), found.end(), [&](const fcl::Contactd& a, const fcl::Contactd& b) {
-                    return (x - a.pos).squaredNorm() < (x - b.pos).squaredNorm();
-                });
-                for (const fcl::Contactd& c : found) {
-                    const Eigen::Vector3d d = x - c.pos;
-                    const double len = d.norm();
-                    if (len - r > ahead) continue;
-                    touching = touching || len <= r;
-                    addHit(c.pos, len > 1e-9 ? Eigen::Vector3d(d / len) : Eigen::Vector3d(c.normal.normalized()), len - r);
-                }
-            } else {
-                probe.setTranslation(x);
-                probe.computeAABB();
-                // Apart: FCL's distance and nearest points; touching: its contacts (depth, normal).
-                // Against a sphere, box, capsule or cylinder FCL's own solver (GST_INDEP) has
-                // closed forms; libccd's GJK was 40 um off against a sphere. libccd for the rest.
-                // Unsigned: a touching node's depth comes from the collide query (FCL's signed
-                // distance asserts on contacts without depth, and libccd's EPA can throw).
-                const fcl::GJKSolverType gjk = closedForm ? fcl::GST_INDEP : fcl::GST_LIBCCD;
-                fcl::DistanceRequestd request(true, false, 0.0, 0.0, 1e-9, gjk);
-                fcl::DistanceResultd distance;
-                try {
-                    fcl::distance(&probe, object, request, distance);
-                } catch (const std::exception&) {
-                    distance.min_distance = 0;
-                }
-                if (distance.min_distance > ahead) continue;
-                if (distance.min_distance > kTouching) {
-                    const Eigen::Vector3d p = distance.nearest_points[1], d = x - p;
-                    if (d.norm() > 1e-12) addHit(p, d.normalized(), distance.min_distance);
-                } else {
-                    touching = true;
-                    fcl::CollisionResultd contacts;
-                    if (!contactsOf(probe, *object, 4, contacts)) continue;
-                    for (size_t k = 0; k < contacts.numContacts(); ++k) {
-                        const fcl::Contactd& c = contacts.getContact(k);
-                        const Eigen::Vector3d n = -c.normal;  // FCL's points from the probe into the object
-                        if (!(n.norm() > 0.5) || !std::isfinite(c.penetration_depth)) continue;
-                        const Eigen::Vector3d u = n.normalized();
-                        addHit(x - u * (r - c.penetration_depth), u, -c.penetration_depth);
-                    }
-                }
-            }
-            if (touching && !awake && !hits.empty()) rod.activate();  // a moving object touched it
-            for (size_t k = 0; k < hits.size(); ++k) {
-                // The node's main plane, in the object's frame, kept while it moves only by round-off.
-                btVector3 localPoint = bt(toLocal * hits[k].first), localNormal = bt(toLocal.linear() * hits[k].second);
-                if (k == 0) rod.keepContactPlane(&o, i, localPoint, localNormal);
-                RodBody::PendingContact pc = contact(i, pose * eigenOf(localPoint), pose.linear() * eigenOf(localNormal));
-                pc.obstaclePlane = {localPoint, localNormal};
-                pc.mainPlane = k == 0;
-                rod.pendingContacts().push_back(pc);
-            }
-        }
-
-        // The surface triangles against the object, as against Bullet's shapes
-        // (RodSystem::collide): an edge or corner of it between the nodes (a sphere or cylinder
-        // bulging between them, a box's edge across the rod, a thin fin, a cone's apex) is nearer
-        // to a triangle than to any of its corners. A triangle's hit is kept only when its gap
-        // (distance less the skin) is below the least of its corners' by more than a quarter of
-        // the skin; its force is shared by the corners by the weights of its point on the triangle.
-        const double tolerance = 0.25 * r;
-        std::vector<TriangleHit> hits;
-        if (type != fcl::GEOM_PLANE && type != fcl::GEOM_HALFSPACE && !mesh)
-            tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, boxLo, boxHi); },
-                       [&](const SphereTree::Node& leaf) {
-                           for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
-                               const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
-                               double cornerGap = INFINITY;
-                               for (int i : tri) cornerGap = std::min(cornerGap, gaps[static_cast<size_t>(i)]);
-                               Triangle q;  // in the object's frame
-                               for (size_t k = 0; k < 3; ++k) q[k] = toLocal * eigen(state.position(tri[k]));
-                               hits.clear();
-                               triangleHits(solver, *object, q, ahead, hits);
-                               for (const TriangleHit& h : hits) {
-                                   const double gap = h.distance - r;
-                                   if (!(gap < cornerGap - tolerance)) continue;  // its corners touch first
-                                   const OnTriangle on = closestOnTriangle(h.onTriangle, q);
-                                   const double sum = on.weights[0] + on.weights[1] + on.weights[2];
-                                   if (!(sum > 0) || !std::isfinite(sum)) continue;  // a degenerate triangle
-                                   if (gap <= 0 && !awake) rod.activate();  // a moving object touched it
-                                   RodBody::PendingContact pc = contact(tri[0], pose * h.onObject, pose.linear() * h.normal);
-                                   pc.triangle = t;
-                                   for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(on.weights[w], 0.0, 1.0) / sum;
-                                   rod.pendingContacts().push_back(pc);
-                               }
-                           }
-                       });
-
-        // A polyhedron's corners against the triangles, as RodSystem::collideCorners does for
-        // Bullet's boxes and hulls: a corner that pokes into the rod's surface presses the
-        // triangle it is under (GJK's least separation of a flat triangle and the body may slide
-        // the triangle sideways off the corner instead).
-        const double deepest = 0.5 * rod.section();
-        for (const Eigen::Vector3d& local : cornersOf(*object)) {
-            const Eigen::Vector3d corner = pose * local;
-            const cga::Vec3 c = vec3(corner), span{deepest + ahead, deepest + ahead, deepest + ahead};
-            tree.query([&](const cga::Vec3& centre, double radius) { return sphereTouchesBox(centre, radius, c - span, c + span); },
-                       [&](const SphereTree::Node& leaf) {
-                           for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
-                               const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
-                               const Triangle x = {eigen(state.position(tri[0])), eigen(state.position(tri[1])),
-                                                   eigen(state.position(tri[2]))};
-                               Eigen::Vector3d face = (x[1] - x[0]).cross(x[2] - x[0]);  // outward
-                               if (!(face.squaredNorm() > 0)) continue;
-                               face.normalize();
-                               const OnTriangle on = closestOnTriangle(corner, x);
-                               // Only a corner under the triangle's interior, behind it (inside the
-                               // rod) or within the look-ahead in front of it.
-                               const double height = face.dot(corner - on.point);
-                               bool interior = true;
-                               for (double w : on.weights) interior = interior && w > 1e-6;
-                               if (!interior || height > ahead + r || height < -deepest) continue;
-                               // The contact normal from the body towards the rod: into the rod's face.
-                               RodBody::PendingContact pc = contact(tri[0], corner, -face);
-                               pc.triangle = t;
-                               pc.weights = on.weights;
-                               rod.pendingContacts().push_back(pc);
-                           }
-                       });
+// Each candidate surface node's contact sphere.
+void FclEnvironment::nodeContacts(Pass& pass) {
+    const ObstacleQuery& rod = pass.rod;
+    std::vector<int> nodes;
+    rod.tree.nodesTouchingBox(pass.boxLo, pass.boxHi, pass.r, rod.rod.positions(), nodes);
+    fcl::CollisionObjectd probe(std::make_shared<fcl::Sphered>(pass.r));
+    fcl::CollisionObjectd inflated(std::make_shared<fcl::Sphered>(pass.r + pass.ahead));
+    const bool mesh = pass.object.getObjectType() == fcl::OT_BVH;
+    for (int i : nodes) {
+        const Eigen::Vector3d x = eigen(rod.rod.position(i));
+        NodeHits found;
+        const bool near = mesh ? meshHits(inflated, pass.object, x, pass.r, pass.ahead, found)
+                               : shapeHits(probe, pass.object, x, pass.r, pass.ahead, found);
+        pass.gaps[static_cast<size_t>(i)] = found.gap;
+        if (!near) continue;
+        if (found.touching && !rod.awake && !found.hits.empty()) pass.out.wake = true;  // a moving object touched it
+        for (size_t k = 0; k < found.hits.size(); ++k) {
+            // The node's main plane, in the object's frame, kept while it moves only by round-off.
+            cga::Vec3 localPoint = vec3(pass.toLocal * found.hits[k].first);
+            cga::Vec3 localNormal = vec3(pass.toLocal.linear() * found.hits[k].second);
+            if (k == 0) rod.keepPlane(&pass.o, i, localPoint, localNormal);
+            ObstacleContact c = pass.contact(i, pass.pose * eigen(localPoint), pass.pose.linear() * eigen(localNormal));
+            c.localPoint = localPoint;
+            c.localNormal = localNormal;
+            c.mainPlane = k == 0;
+            pass.out.contacts.push_back(c);
         }
     }
 }
 
-}  // namespace CGAROD_ABI_NAMESPACE
+// The surface triangles against the object, as against Bullet's shapes (RodSystem::collide): an
+// edge or corner of it between the nodes (a sphere or cylinder bulging between them, a box's edge
+// across the rod, a thin fin, a cone's apex) is nearer to a triangle than to any of its corners.
+// A triangle's hit is kept only when its gap (distance less the skin) is below the least of its
+// corners' by more than a quarter of the skin; its force is shared by the corners by the weights
+// of its point on the triangle.
+void FclEnvironment::triangleContacts(Pass& pass) {
+    const ObstacleQuery& rod = pass.rod;
+    const SphereTree& tree = rod.tree;
+    const fcl::detail::GJKSolver_indep<double> solver;
+    const double tolerance = 0.25 * pass.r;
+    std::vector<TriangleHit> hits;
+    tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, pass.boxLo, pass.boxHi); },
+               [&](const SphereTree::Node& leaf) {
+                   for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
+                       const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
+                       double cornerGap = INFINITY;
+                       for (int i : tri) cornerGap = std::min(cornerGap, pass.gaps[static_cast<size_t>(i)]);
+                       Triangle q;  // in the object's frame
+                       for (size_t k = 0; k < 3; ++k) q[k] = pass.toLocal * eigen(rod.rod.position(tri[k]));
+                       hits.clear();
+                       triangleHits(solver, pass.object, q, pass.ahead, hits);
+                       for (const TriangleHit& h : hits) {
+                           const double gap = h.distance - pass.r;
+                           if (!(gap < cornerGap - tolerance)) continue;  // its corners touch first
+                           const OnTriangle on = closestOnTriangle(h.onTriangle, q);
+                           const double sum = on.weights[0] + on.weights[1] + on.weights[2];
+                           if (!(sum > 0) || !std::isfinite(sum)) continue;  // a degenerate triangle
+                           if (gap <= 0 && !rod.awake) pass.out.wake = true;  // a moving object touched it
+                           ObstacleContact c = pass.contact(tri[0], pass.pose * h.onObject, pass.pose.linear() * h.normal);
+                           c.triangle = t;
+                           for (size_t w = 0; w < 3; ++w) c.weights[w] = std::clamp(on.weights[w], 0.0, 1.0) / sum;
+                           pass.out.contacts.push_back(c);
+                       }
+                   }
+               });
+}
+
+// A polyhedron's corners against the triangles, as RodSystem::collideCorners does for Bullet's
+// boxes and hulls: a corner that pokes into the rod's surface presses the triangle it is under
+// (GJK's least separation of a flat triangle and the body may slide the triangle sideways off the
+// corner instead).
+void FclEnvironment::cornerContacts(Pass& pass) {
+    const ObstacleQuery& rod = pass.rod;
+    const SphereTree& tree = rod.tree;
+    const double deepest = 0.5 * rod.section;
+    for (const Eigen::Vector3d& local : cornersOf(pass.object)) {
+        const Eigen::Vector3d corner = pass.pose * local;
+        const cga::Vec3 c = vec3(corner), span{deepest + pass.ahead, deepest + pass.ahead, deepest + pass.ahead};
+        tree.query([&](const cga::Vec3& centre, double radius) { return sphereTouchesBox(centre, radius, c - span, c + span); },
+                   [&](const SphereTree::Node& leaf) {
+                       for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
+                           const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
+                           const Triangle x = {eigen(rod.rod.position(tri[0])), eigen(rod.rod.position(tri[1])),
+                                               eigen(rod.rod.position(tri[2]))};
+                           Eigen::Vector3d face = (x[1] - x[0]).cross(x[2] - x[0]);  // outward
+                           if (!(face.squaredNorm() > 0)) continue;
+                           face.normalize();
+                           const OnTriangle on = closestOnTriangle(corner, x);
+                           // Only a corner under the triangle's interior, behind it (inside the
+                           // rod) or within the look-ahead in front of it.
+                           const double height = face.dot(corner - on.point);
+                           bool interior = true;
+                           for (double w : on.weights) interior = interior && w > 1e-6;
+                           if (!interior || height > pass.ahead + pass.r || height < -deepest) continue;
+                           // The contact normal from the body towards the rod: into the rod's face.
+                           ObstacleContact contact = pass.contact(tri[0], corner, -face);
+                           contact.triangle = t;
+                           contact.weights = on.weights;
+                           pass.out.contacts.push_back(contact);
+                       }
+                   });
+    }
+}
+
 }  // namespace cgarods

@@ -11,7 +11,6 @@
 #include "cgarods/fcl/environment.h"
 
 namespace cgarods {
-inline namespace CGAROD_ABI_NAMESPACE {
 
 namespace {
 
@@ -105,5 +104,4 @@ std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>> fclMesh(const TriangleMesh& mesh) {
     return model;
 }
 
-}  // namespace CGAROD_ABI_NAMESPACE
 }  // namespace cgarods

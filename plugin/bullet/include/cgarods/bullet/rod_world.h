@@ -37,28 +37,17 @@
 
 #include "cgarods/bullet/config.h"
 #include "cgarods/bullet/rod_body.h"
+#include "cgarods/rod/obstacles.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
 
-/// Geometry outside Bullet that rods collide with (the FCL environment of cgarods/fcl/environment.h).
-/// Every substep, before the rods step, it is told the substep began and asked for every rod's
-/// contacts (a sleeping rod's too, so that a moving obstacle can wake it).
-class RodObstacles {
-public:
-    virtual ~RodObstacles() = default;
-    /// A substep of dt seconds begins.
-    virtual void beginSubstep(double dt) = 0;
-    /// Appends the rod's contacts with the obstacles to rod.pendingContacts() (object null,
-    /// obstacle set, point and normal in the world), waking the rod when a moving obstacle
-    /// touches it.
-    virtual void collide(RodBody& rod, double dt) = 0;
-};
-
 /// The rods of one Bullet world and their coupling with it (used by RodDynamicsWorld and
 /// RodAction; an app rarely needs it directly). One per dispatcher: it registers the rods'
-/// collision algorithm there, and restores Bullet's own when it goes.
-class RodSystem {
+/// collision algorithm there, and restores Bullet's own when it goes. Obstacles outside Bullet
+/// (cgarods/rod/obstacles.h) are registered here: their contacts get the same response as
+/// Bullet's.
+class RodSystem : public ObstacleHost {
 public:
     /// Registers the rods' collision algorithm on the world's dispatcher (which must be a
     /// btCollisionDispatcher; std::invalid_argument otherwise).
@@ -72,10 +61,10 @@ public:
     void removeRod(RodBody* rod);
     /// Forgets everything that refers to an object leaving the world (attachments, anchors);
     /// also for an obstacle's key.
-    void objectRemoved(const void* object);
+    void objectRemoved(const void* object) override;
     /// Geometry outside Bullet to collide the rods with (not owned; remove it before it goes).
-    void addObstacles(RodObstacles* obstacles);
-    void removeObstacles(RodObstacles* obstacles);
+    void addObstacles(RodObstacles* obstacles) override;
+    void removeObstacles(RodObstacles* obstacles) override;
     const std::vector<RodBody*>& rods() const { return m_rods; }
 
     /// Steps every awake rod over dt with its contacts and attachments, and gives the touched
@@ -90,6 +79,9 @@ public:
     void collide(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info);
     /// Called by the rods' collision algorithm: contacts between two rods.
     void collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info);
+    /// Asks obstacles outside Bullet for the rod's contacts and queues them as the rod's pending
+    /// contacts (waking the rod when a moving obstacle touched it).
+    void collideObstacles(RodBody& rod, RodObstacles& obstacles, double dt);
 
     /// The most rod steps one substep may take (then a rod may step past its stable step,
     /// reported by its StepReport). Usually 1000; that is the default.

@@ -1,5 +1,7 @@
 // Rods against FCL geometry: for apps that keep their static or kinematic world in FCL
-// (robotics-style environments, meshes). Target cgarods::fcl; built with CGAROD_WITH_FCL=ON.
+// (robotics-style environments, meshes). Target cgarods::fcl; built with CGAROD_WITH_FCL=ON. It
+// depends on the rod core and FCL only, not on Bullet: it sees rods through the obstacle seam of
+// cgarods/rod/obstacles.h, and the Bullet adapter's RodSystem is the ObstacleHost it registers with.
 //
 //     cgarods::FclEnvironment env(world.rodSystem());   // or action.rodSystem()
 //     auto box = std::make_shared<fcl::CollisionObjectd>(std::make_shared<fcl::Boxd>(1, 1, 0.2), pose);
@@ -36,11 +38,9 @@
 #include <string>
 #include <vector>
 
-#include "cgarods/bullet/config.h"
-#include "cgarods/bullet/rod_world.h"
+#include "cgarods/rod/obstacles.h"
 
 namespace cgarods {
-inline namespace CGAROD_ABI_NAMESPACE {
 
 /// A triangle mesh: vertices (m) and counter-clockwise triangles (0-based).
 struct TriangleMesh {
@@ -60,8 +60,9 @@ std::shared_ptr<fcl::BVHModel<fcl::OBBRSSd>> fclMesh(const TriangleMesh& mesh);
 
 class FclEnvironment : public RodObstacles {
 public:
-    /// Collides the rods of `rods` with this environment from now on (until destroyed).
-    explicit FclEnvironment(RodSystem& rods);
+    /// Collides the rods of `host` (a RodSystem: world.rodSystem()) with this environment from
+    /// now on (until destroyed).
+    explicit FclEnvironment(ObstacleHost& host);
     ~FclEnvironment() override;
     FclEnvironment(const FclEnvironment&) = delete;
     FclEnvironment& operator=(const FclEnvironment&) = delete;
@@ -83,7 +84,7 @@ public:
     const void* key(int index) const;
 
     void beginSubstep(double dt) override;
-    void collide(RodBody& rod, double dt) override;
+    void collide(const ObstacleQuery& rod, double dt, ObstacleResult& out) override;
 
 private:
     struct Obstacle {
@@ -94,14 +95,17 @@ private:
         double sinceLastPose = 0, interval = 0;  // simulated time since the last pose, and between the last two
         Eigen::Vector3d linear = Eigen::Vector3d::Zero(), angular = Eigen::Vector3d::Zero();
     };
+    struct Pass;
     Obstacle& checked(int index, const char* fn);
+    static void nodeContacts(Pass& pass);
+    static void triangleContacts(Pass& pass);
+    static void cornerContacts(Pass& pass);
 
-    RodSystem& m_rods;
+    ObstacleHost& m_host;
     std::vector<std::unique_ptr<Obstacle>> m_obstacles;
     std::unique_ptr<fcl::DynamicAABBTreeCollisionManagerd> m_manager;
     int m_live = 0;
     bool m_setUp = false;
 };
 
-}  // namespace CGAROD_ABI_NAMESPACE
 }  // namespace cgarods
