@@ -24,6 +24,18 @@ function(cgarods_test_suite name dir library label)
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label} ${ARGN})
 endfunction()
 
+# ---- The references and the Bullet scene (tools/reference, tools/bullet_scene) ---------------
+#
+# Tests and tools share them; tools/CMakeLists.txt adds them, and here they are added when the
+# tools are off (CGAROD_BUILD_TOOLS=OFF), so the tests never need the tools' dependencies.
+
+if(NOT TARGET cgarods_reference)
+    add_subdirectory(${PROJECT_SOURCE_DIR}/tools/reference ${PROJECT_BINARY_DIR}/tools/reference)
+endif()
+if(NOT TARGET cgarods_bullet_scene)
+    add_subdirectory(${PROJECT_SOURCE_DIR}/tools/bullet_scene ${PROJECT_BINARY_DIR}/tools/bullet_scene)
+endif()
+
 # ---- cga_tests: tests/cga/*.cpp ---------------------------------------------------------------
 
 cgarods_test_suite(cga_tests cga cgarods::cga cga)
@@ -45,11 +57,18 @@ if(TARGET plugin_tests)
     else()
         target_compile_definitions(plugin_tests PRIVATE CGAROD_EXPECT_BULLET_DOUBLE=0)
     endif()
+    # The Bullet version the build was configured against, as btGetVersion() gives it (the
+    # package's BULLET_VERSION_STRING "3.24" -> 324); 0 when the package does not say.
+    set(_bullet_version 0)
+    if(BULLET_VERSION_STRING MATCHES "^([0-9]+)\\.([0-9]+)")
+        math(EXPR _bullet_version "${CMAKE_MATCH_1} * 100 + ${CMAKE_MATCH_2}")
+    endif()
+    target_compile_definitions(plugin_tests PRIVATE CGAROD_EXPECT_BULLET_VERSION=${_bullet_version})
 endif()
 
 # ---- rod_tests: tests/plugin/rod/*.cpp (label fem) ------------------------------------------
 
-cgarods_test_suite(rod_tests plugin/rod cgarods::rod fem)
+cgarods_test_suite(rod_tests plugin/rod cgarods_reference fem)
 if(TARGET rod_tests)
     # Tests write scratch files (TetGen meshes) here.
     target_compile_definitions(rod_tests PRIVATE CGAROD_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/rod_tmp")
@@ -57,11 +76,18 @@ endif()
 
 # ---- warping_tests: tests/plugin/rod/warping/*.cpp (label warping) ---------------------------
 
-cgarods_test_suite(warping_tests plugin/rod/warping cgarods::rod warping)
+cgarods_test_suite(warping_tests plugin/rod/warping cgarods_reference warping)
 
 # ---- bullet_tests: tests/plugin/bullet/*.cpp (label bullet): rods in Bullet worlds ------------
 
-cgarods_test_suite(bullet_tests plugin/bullet cgarods::plugin bullet)
+cgarods_test_suite(bullet_tests plugin/bullet cgarods_bullet_scene bullet)
+if(TARGET bullet_tests)
+    target_link_libraries(bullet_tests PRIVATE cgarods_reference)
+endif()
+
+# ---- reference_tests: tests/tools/reference/*.cpp (label fem): the references themselves ----
+
+cgarods_test_suite(reference_tests tools/reference cgarods_reference fem)
 
 # ---- fcl_tests: tests/plugin/fcl/*.cpp (label fcl): rods against FCL geometry ---------------
 

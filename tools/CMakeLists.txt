@@ -1,5 +1,10 @@
 # Developer tools: benchmarks (not tests: they measure, they do not assert).
 
+# The references rods are held against (beam theory, the elastica, face loads, node selectors)
+# and the one Bullet scene set-up, shared by the tools and the tests (libraries, not installed).
+add_subdirectory(reference)
+add_subdirectory(bullet_scene)
+
 find_package(benchmark REQUIRED)
 add_executable(cga_kernel_bench bench/kernel_bench.cpp)
 target_link_libraries(cga_kernel_bench PRIVATE cgarods::cga benchmark::benchmark Eigen3::Eigen)
@@ -7,7 +12,7 @@ cgarods_set_warnings(cga_kernel_bench)
 cgarods_set_sanitizers(cga_kernel_bench)
 
 add_executable(rod_bench bench/rod_bench.cpp)
-target_link_libraries(rod_bench PRIVATE cgarods::rod)
+target_link_libraries(rod_bench PRIVATE cgarods::rod cgarods_reference)
 cgarods_set_warnings(rod_bench)
 cgarods_set_sanitizers(rod_bench)
 
@@ -17,7 +22,7 @@ find_package(nlohmann_json 3 REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)
 add_library(cgarods_scene STATIC cli/scene.cpp)
 target_include_directories(cgarods_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-target_link_libraries(cgarods_scene PUBLIC cgarods::plugin PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(cgarods_scene PUBLIC cgarods::plugin PRIVATE cgarods_reference nlohmann_json::nlohmann_json)
 if(TARGET cgarods_fcl)
     target_link_libraries(cgarods_scene PRIVATE cgarods::fcl)
     target_compile_definitions(cgarods_scene PRIVATE CGAROD_SCENE_WITH_FCL)

@@ -8,7 +8,13 @@
 #include <memory>
 #include <stdexcept>
 
+#include "cgarods_reference/elastica.h"
+#include "cgarods_reference/face_load.h"
+#include "cgarods_reference/nodes.h"
+
 namespace cgarods::accuracy {
+
+using reference::Beam;
 
 namespace {
 
@@ -28,72 +34,37 @@ struct Setup {
 };
 
 double firstOmega() {
-    static const double w = timoshenkoFirstFrequency(beam());
+    static const double w = reference::timoshenkoFirstOmega(beam());
     return w;
-}
-
-// Consistent nodal forces of a total force F spread evenly over the tip face (x = L).
-std::vector<std::pair<int, cga::Vec3>> tipFaceForces(const TetMesh& mesh, const cga::Vec3& F) {
-    const double L = beam().L;
-    std::vector<std::pair<int, double>> shares;
-    double area = 0;
-    for (const FaceNodes& face : boundaryFaces(mesh)) {
-        bool on = true;
-        for (int k = 0; k < 3; ++k) on = on && mesh.nodes[static_cast<size_t>(face[static_cast<size_t>(k)])].x > L - 1e-9;
-        if (!on) continue;
-        const cga::Vec3 &a = mesh.nodes[static_cast<size_t>(face[0])], &b = mesh.nodes[static_cast<size_t>(face[1])],
-                        &c = mesh.nodes[static_cast<size_t>(face[2])];
-        const double A = 0.5 * cga::norm(cga::cross(b - a, c - a));
-        area += A;
-        // Linear triangle: a third at each corner; quadratic (6-node) triangle: a third at each
-        // midside node and none at the corners (its consistent load).
-        for (int k = 0; k < 3; ++k)
-            shares.emplace_back(face[static_cast<size_t>(mesh.order == ElementOrder::Quadratic ? 3 + k : k)], A / 3);
-    }
-    std::vector<double> w(static_cast<size_t>(mesh.nodeCount()), 0.0);
-    for (const auto& [node, A] : shares) w[static_cast<size_t>(node)] += A / area;
-    std::vector<std::pair<int, cga::Vec3>> out;
-    for (int i = 0; i < mesh.nodeCount(); ++i)
-        if (w[static_cast<size_t>(i)] > 0) out.emplace_back(i, w[static_cast<size_t>(i)] * F);
-    return out;
 }
 
 Setup setup(Problem p, const MeshChoice& m) {
     const Beam& b = beam();
     RodMeshSettings ms;
-    ms.length = b.L;
-    ms.width = ms.height = b.h;
-    ms.cellsAlong = m.along;
-    ms.cellsAcross = m.across;
-    ms.order = m.order;
     Setup s;
-    s.mesh = generateRod(ms);
-    for (int i = 0; i < s.mesh.nodeCount(); ++i) {
-        const double x = s.mesh.nodes[static_cast<size_t>(i)].x;
-        if (x < 1e-9) s.root.push_back(i);
-        if (x > b.L - 1e-9) s.tip.push_back(i);
-    }
+    s.mesh = b.mesh(m.order, m.along, m.across);
+    s.root = reference::nodesWhere(s.mesh, reference::atRoot());
+    s.tip = reference::nodesWhere(s.mesh, reference::atTip(b.length));
     switch (p) {
     case Problem::Static: {
-        const double P = 0.01 * b.L / timoshenkoTipDeflection(b, 1.0);
-        s.loads = tipFaceForces(s.mesh, {0, 0, -P});
+        const double P = 0.01 * b.length / reference::timoshenkoTipDeflection(b, 1.0);
+        s.loads = reference::tipFaceForces(s.mesh, b.length, {0, 0, -P});
         s.alpha = 2 * firstOmega();
         break;
     }
     case Problem::Frequency: {
         // A uniform load that sags the tip by 1% of L (Timoshenko), as a weaker gravity: real
         // gravity would bend this soft beam by 59% of its length, far outside linear vibration.
-        const double q = 0.01 * b.L / (std::pow(b.L, 4) / (8 * b.E * b.inertia()) +
-                                       b.L * b.L / (2 * b.shearCoefficient() * b.shearModulus() * b.area()));
+        const double q = 0.01 * b.length / reference::timoshenkoUniformLoadTipDeflection(b, 1.0);
         s.gravity = {0, 0, -q / (b.rho * b.area())};
         break;
     }
     case Problem::Elastica:
-        s.loads = tipFaceForces(s.mesh, {0, 0, -kElasticaK * b.E * b.inertia() / (b.L * b.L)});
+        s.loads = reference::tipFaceForces(s.mesh, b.length, {0, 0, -kElasticaK * b.E * b.inertia() / (b.length * b.length)});
         s.alpha = 2 * firstOmega();
         break;
     case Problem::Rest:
-        for (cga::Vec3& x : s.mesh.nodes) x.z += 0.5 * b.h;  // lying on z = 0
+        for (cga::Vec3& x : s.mesh.nodes) x.z += 0.5 * b.height;  // lying on z = 0
         s.root.clear();
         s.gravity = {0, 0, -kGravity};
         s.alpha = 2;
@@ -103,12 +74,7 @@ Setup setup(Problem p, const MeshChoice& m) {
     return s;
 }
 
-// The mean of some nodes' positions.
-cga::Vec3 mean(const std::vector<cga::Vec3>& x, const std::vector<int>& nodes) {
-    cga::Vec3 m{0, 0, 0};
-    for (int i : nodes) m = m + x[static_cast<size_t>(i)];
-    return (1.0 / static_cast<double>(nodes.size())) * m;
-}
+using reference::meanPosition;
 
 // A problem's error from the final state (and, for the frequency, the tip's history).
 struct Reader {
@@ -119,7 +85,7 @@ struct Reader {
     void record(double t, const std::vector<cga::Vec3>& x) {
         if (problem != Problem::Frequency) return;
         times.push_back(t);
-        tipZ.push_back(mean(x, setup.tip).z);
+        tipZ.push_back(meanPosition(x, setup.tip).z);
     }
 
     // Relative error, or NaN when it cannot be read (then the message says why).
@@ -127,20 +93,21 @@ struct Reader {
         const Beam& b = beam();
         switch (problem) {
         case Problem::Static: {
-            const double want = 0.01 * b.L;
-            return std::abs(-mean(x, setup.tip).z - want) / want;
+            const double want = 0.01 * b.length;
+            return std::abs(-meanPosition(x, setup.tip).z - want) / want;
         }
         case Problem::Elastica: {
-            static const Elastica e = elasticaTip(kElasticaK);
-            const cga::Vec3 tip = mean(x, setup.tip);
-            const double h = b.L - tip.x, v = -tip.z;
-            return std::hypot(h - e.horizontal * b.L, v - e.vertical * b.L) / (b.L * std::hypot(e.horizontal, e.vertical));
+            static const reference::ElasticaTip e = reference::elasticaTip(kElasticaK);
+            const cga::Vec3 tip = meanPosition(x, setup.tip);
+            const double h = b.length - tip.x, v = -tip.z;
+            return std::hypot(h - e.horizontal * b.length, v - e.vertical * b.length) /
+                   (b.length * std::hypot(e.horizontal, e.vertical));
         }
         case Problem::Rest: {
             std::vector<int> all(x.size());
             for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-            const cga::Vec3 c = mean(x, all), c0 = mean(setup.mesh.nodes, all);
-            return (std::abs(c.z - 0.5 * b.h) + std::hypot(c.x - c0.x, c.y - c0.y)) / b.h;
+            const cga::Vec3 c = meanPosition(x, all), c0 = meanPosition(setup.mesh.nodes, all);
+            return (std::abs(c.z - 0.5 * b.height) + std::hypot(c.x - c0.x, c.y - c0.y)) / b.height;
         }
         case Problem::Frequency: {
             if (tipZ.size() < 3) break;
@@ -205,7 +172,12 @@ std::string describe(const RodChoice& c) {
 }
 
 const Beam& beam() {
-    static const Beam b;
+    static const Beam b = [] {
+        Beam c;
+        c.width = c.height = 0.05;
+        c.nu = 0;
+        return c;
+    }();
     return b;
 }
 

@@ -23,7 +23,7 @@
 
 #include "bullet_peers.h"
 #include "cgarods/rod.h"
-#include "references.h"
+#include "cgarods_reference/beam.h"
 
 namespace cgarods::accuracy {
 
@@ -60,8 +60,8 @@ struct Outcome {
     int nodes = 0;
 };
 
-/// The beam and its reference values.
-const Beam& beam();
+/// The beam (1 x 0.05 x 0.05 m, nu = 0; its reference values in cgarods_reference/beam.h).
+const reference::Beam& beam();
 
 Outcome runRod(Problem p, const MeshChoice& mesh, const RodChoice& choice);
 /// Bullet's own deformable at step dt (linear meshes only).

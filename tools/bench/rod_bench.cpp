@@ -21,6 +21,10 @@
 #include <vector>
 
 #include "cgarods/rod.h"
+#include "cgarods_reference/beam.h"
+#include "cgarods_reference/elastica.h"
+#include "cgarods_reference/face_load.h"
+#include "cgarods_reference/nodes.h"
 
 using namespace cgarods;
 
@@ -76,29 +80,12 @@ double streamFloor(const BlockMatrix3& K, const Eigen::VectorXd& u, Eigen::Vecto
     });
 }
 
-struct Beam {
-    double E = 1e7, nu = 0.3, rho = 1000;
-    Material material() const {
-        Material m;
-        m.setYoungsModulus(E).setPoissonRatio(nu).setDensity(rho);
-        return m;
-    }
-};
+// The cantilever of the fem tests: 1 x 0.1 x 0.1 m, E = 1e7 Pa, nu = 0.3, rho = 1000 kg/m^3.
+using reference::Beam;
 
-TetMesh rodMesh(ElementOrder order, int along, int across) {
-    RodMeshSettings s;
-    s.cellsAlong = along;
-    s.cellsAcross = across;
-    s.order = order;
-    return generateRod(s);
-}
+TetMesh rodMesh(ElementOrder order, int along, int across) { return Beam().mesh(order, along, across); }
 
-std::vector<int> rootNodes(const TetMesh& mesh) {
-    std::vector<int> r;
-    for (int i = 0; i < mesh.nodeCount(); ++i)
-        if (mesh.nodes[static_cast<size_t>(i)].x < 1e-9) r.push_back(i);
-    return r;
-}
+std::vector<int> rootNodes(const TetMesh& mesh) { return reference::nodesWhere(mesh, reference::atRoot()); }
 
 // A clamped rod sagging under gravity: every node moves, nothing is special-cased.
 std::unique_ptr<Rod> sagging(std::shared_ptr<const RodSettings> s) {
@@ -163,37 +150,18 @@ void stepTable(bool full) {
 // spread over the tip face's nodes as consistent nodal forces, solved by Rod::solveStatic.
 double tipError(std::shared_ptr<const RodSettings> s) {
     const TetMesh& mesh = s->mesh();
-    const double L = 1.0, b = 0.1, h = 0.1, E = Beam().E, nu = Beam().nu, P = -1.0;
-    const double I = b * h * h * h / 12, G = E / (2 * (1 + nu)), kappa = 10 * (1 + nu) / (12 + 11 * nu);
-    const double want = P * L * L * L / (3 * E * I) + P * L / (kappa * G * b * h);
+    const Beam beam;
+    const double P = -1.0;
+    const double want = reference::timoshenkoTipDeflection(beam, P);
     Rod rod(s);
     rod.pin(rootNodes(mesh));
-    double area = 0;
-    std::vector<std::pair<int, double>> shares;
-    for (const FaceNodes& face : s->boundaryFaces()) {
-        bool on = true;
-        for (int k = 0; k < 3; ++k) on = on && mesh.nodes[static_cast<size_t>(face[static_cast<size_t>(k)])].x > L - 1e-9;
-        if (!on) continue;
-        const cga::Vec3 &a = mesh.nodes[static_cast<size_t>(face[0])], &bb = mesh.nodes[static_cast<size_t>(face[1])],
-                        &c = mesh.nodes[static_cast<size_t>(face[2])];
-        const double A = 0.5 * cga::norm(cga::cross(bb - a, c - a));
-        area += A;
-        for (int k = 0; k < 3; ++k)
-            shares.emplace_back(face[static_cast<size_t>(mesh.order == ElementOrder::Quadratic ? 3 + k : k)], A / 3);
-    }
-    std::vector<double> fz(static_cast<size_t>(mesh.nodeCount()), 0.0);
-    for (const auto& [node, A] : shares) fz[static_cast<size_t>(node)] += P * A / area;
-    for (int i = 0; i < mesh.nodeCount(); ++i)
-        if (fz[static_cast<size_t>(i)] != 0) rod.setExternalWrench(i, cga::wrench({0, 0, 0}, {0, 0, fz[static_cast<size_t>(i)]}));
+    for (const auto& [node, F] : reference::tipFaceForces(mesh, beam.length, {0, 0, P}))
+        rod.setExternalWrench(node, cga::wrench({0, 0, 0}, F));
     rod.solveStatic();  // unwarped: one solve with K
+    const std::vector<int> tip = reference::nodesWhere(mesh, reference::atTip(beam.length));
     double sum = 0;
-    int count = 0;
-    for (int i = 0; i < mesh.nodeCount(); ++i)
-        if (mesh.nodes[static_cast<size_t>(i)].x > L - 1e-9) {
-            sum += rod.position(i).z - rod.restPosition(i).z;
-            ++count;
-        }
-    return sum / count / want - 1.0;
+    for (int i : tip) sum += rod.position(i).z - rod.restPosition(i).z;
+    return sum / static_cast<double>(tip.size()) / want - 1.0;
 }
 
 void accuracyTable() {
@@ -259,24 +227,20 @@ void warpingCostTable() {
 }
 
 // The accuracy warping buys: the large-deflection cantilever (k = P L^2 / (E I) = 10, dead tip
-// load, 1 x 0.05 x 0.05 m, quadratic 40x2x2) against the elastica (0.55500, 0.81061).
+// load, 1 x 0.05 x 0.05 m, quadratic 40x2x2) against the elastica (cgarods_reference/elastica.h).
 void warpingAccuracyTable() {
+    Beam beam;
+    beam.width = beam.height = 0.05;
+    const reference::ElasticaTip e = reference::elasticaTip(10);
     std::printf("\nLarge-deflection cantilever, k = 10, quadratic 40x2x2, tip displacement / L against the elastica "
-                "(0.5550, 0.8106)\n\n| warping | horizontal | vertical | error (h, v) | static iterations |\n|---|---|---|---|---|\n");
+                "(%.4f, %.4f)\n\n| warping | horizontal | vertical | error (h, v) | static iterations |\n|---|---|---|---|---|\n",
+                e.horizontal, e.vertical);
     for (Warping w : {Warping::None, Warping::PerVertex, Warping::PerElement}) {
-        RodMeshSettings ms;
-        ms.width = ms.height = 0.05;
-        ms.cellsAlong = 40;
-        ms.cellsAcross = 2;
-        ms.order = ElementOrder::Quadratic;
-        auto s = std::make_shared<RodSettings>(generateRod(ms), Beam().material(), Integrator::VerletIC, w);
+        auto s = std::make_shared<RodSettings>(beam.mesh(ElementOrder::Quadratic, 40, 2), beam.material(), Integrator::VerletIC, w);
         Rod rod(s);
         rod.pin(rootNodes(s->mesh()));
-        std::vector<int> tip;
-        for (int i = 0; i < s->mesh().nodeCount(); ++i)
-            if (s->mesh().nodes[static_cast<size_t>(i)].x > 1 - 1e-9) tip.push_back(i);
-        const double EI = Beam().E * 0.05 * 0.05 * 0.05 * 0.05 / 12;
-        const cga::Vec3 F{0, 0, -10 * EI};
+        const std::vector<int> tip = reference::nodesWhere(s->mesh(), reference::atTip(beam.length));
+        const cga::Vec3 F{0, 0, -10 * beam.E * beam.inertia() / (beam.length * beam.length)};
         rod.setExternalWrench(tip, cga::wrench(cga::cross({1, 0, 0}, F), F));
         StaticReport r;
         try {
@@ -285,11 +249,10 @@ void warpingAccuracyTable() {
             std::printf("| %s | - | - | diverged: %s | - |\n", warpingName(w), e.what());
             continue;
         }
-        cga::Vec3 m{0, 0, 0};
-        for (int i : tip) m = m + (1.0 / static_cast<double>(tip.size())) * rod.position(i);
+        const cga::Vec3 m = reference::meanPosition(rod.positions(), tip);
         const double h = 1 - m.x, v = -m.z;
-        std::printf("| %s | %.4f | %.4f | %+.1f%%, %+.1f%% | %d%s |\n", warpingName(w), h, v, 100 * (h / 0.55500 - 1),
-                    100 * (v / 0.81061 - 1), r.iterations, r.converged ? "" : " (not converged)");
+        std::printf("| %s | %.4f | %.4f | %+.1f%%, %+.1f%% | %d%s |\n", warpingName(w), h, v, 100 * (h / e.horizontal - 1),
+                    100 * (v / e.vertical - 1), r.iterations, r.converged ? "" : " (not converged)");
         std::fflush(stdout);
     }
 }

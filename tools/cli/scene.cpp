@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "cgarods/sphere_tree.h"
+#include "cgarods_reference/nodes.h"
 #ifdef CGAROD_SCENE_WITH_FCL
 #include "cgarods/fcl_environment.h"
 #endif
@@ -144,11 +145,7 @@ std::string resolve(const std::string& baseDir, const std::string& file) {
 std::vector<int> selectNodes(const Node& n, const TetMesh& mesh) {
     const cga::Vec3 lo = n.vec3("min", {-1e9, -1e9, -1e9}), hi = n.vec3("max", {1e9, 1e9, 1e9});
     n.finish();
-    std::vector<int> out;
-    for (int i = 0; i < mesh.nodeCount(); ++i) {
-        const cga::Vec3& x = mesh.nodes[static_cast<size_t>(i)];
-        if (x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z) out.push_back(i);
-    }
+    std::vector<int> out = reference::nodesWhere(mesh, reference::inBox(lo, hi));
     if (out.empty()) n.fail("selects no node of the rod's mesh");
     return out;
 }

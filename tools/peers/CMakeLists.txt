@@ -8,6 +8,6 @@ cgarods_set_warnings(cgarods_peers)
 cgarods_set_sanitizers(cgarods_peers)
 
 add_executable(peers_check peers_check.cpp)
-target_link_libraries(peers_check PRIVATE cgarods_peers)
+target_link_libraries(peers_check PRIVATE cgarods_peers cgarods_reference)
 cgarods_set_warnings(peers_check)
 cgarods_set_sanitizers(peers_check)

@@ -31,6 +31,8 @@
 #include <vector>
 
 #include "bullet_peers.h"
+#include "cgarods_reference/beam.h"
+#include "cgarods_reference/nodes.h"
 
 using cgarods::peers::PeerModel;
 using cgarods::peers::PeerProblem;
@@ -54,28 +56,28 @@ struct Options {
     cgarods::peers::PeerSolverSettings solver;
 };
 
-double area() { return kSide * kSide; }
-double inertia() { return kSide * kSide * kSide * kSide / 12; }
-double staticTip() { return kRho * kG * area() * std::pow(kLength, 4) / (8 * kE * inertia()); }
+// The cantilever and its Euler-Bernoulli figures (cgarods_reference/beam.h).
+cgarods::reference::Beam beam() {
+    cgarods::reference::Beam b;
+    b.length = kLength;
+    b.width = b.height = kSide;
+    b.E = kE;
+    b.nu = kNu;
+    b.rho = kRho;
+    return b;
+}
+double area() { return beam().area(); }
+double staticTip() { return cgarods::reference::eulerBernoulliUniformLoadTipDeflection(beam(), kRho * kG * area()); }
 double firstFrequency() {
-    return 1.8751 * 1.8751 / (2 * kPi) * std::sqrt(kE * inertia() / (kRho * area() * std::pow(kLength, 4)));
+    return cgarods::reference::eulerBernoulliFirstOmega(beam()) / (2 * kPi);
 }
 
 PeerProblem cantilever(const Mesh& m, const Options& o, double duration) {
-    cgarods::RodMeshSettings rs;
-    rs.length = kLength;
-    rs.width = kSide;
-    rs.height = kSide;
-    rs.cellsAlong = m.along;
-    rs.cellsAcross = m.across;
     PeerProblem p;
-    p.mesh = cgarods::generateRod(rs);
-    p.material.setYoungsModulus(kE).setPoissonRatio(kNu).setDensity(kRho);
-    for (int i = 0; i < p.mesh.nodeCount(); ++i) {
-        const double x = p.mesh.nodes[i].x;
-        if (std::abs(x) < 1e-12) p.pinned.push_back(i);
-        if (std::abs(x - kLength) < 1e-12) p.probes.push_back(i);
-    }
+    p.mesh = beam().mesh(cgarods::ElementOrder::Linear, m.along, m.across);
+    p.material = beam().material();
+    p.pinned = cgarods::reference::nodesWhere(p.mesh, cgarods::reference::onPlaneX(0, 1e-12));
+    p.probes = cgarods::reference::nodesWhere(p.mesh, cgarods::reference::onPlaneX(kLength, 1e-12));
     p.gravity = {0, 0, -kG};
     p.dt = o.dt;
     p.duration = duration;

@@ -2,7 +2,7 @@
 # tool (the full run, a Markdown table) and the ctest variant (tests/stress, label stress, short).
 add_library(cgarods_stress_cases STATIC stress_cases.cpp)
 target_include_directories(cgarods_stress_cases PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cgarods_stress_cases PUBLIC cgarods::plugin)
+target_link_libraries(cgarods_stress_cases PUBLIC cgarods::plugin PRIVATE cgarods_reference cgarods_bullet_scene)
 cgarods_set_warnings(cgarods_stress_cases)
 cgarods_set_sanitizers(cgarods_stress_cases)
 

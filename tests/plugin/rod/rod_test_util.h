@@ -1,86 +1,35 @@
-// Shared set-ups of the rod tests: the slenderness-10 cantilever and its beam-theory figures.
+// Shared set-ups of the rod tests: the slenderness-10 cantilever (the reference library's beam),
+// its loads and its free system.
 #pragma once
 
 #include <gtest/gtest.h>
 
 #include <Eigen/SparseCholesky>
 #include <cmath>
-#include <functional>
 #include <memory>
 #include <vector>
 
 #include "cgarods/fem.h"
 #include "cgarods/mesh.h"
 #include "cgarods/rod.h"
+#include "cgarods_reference/beam.h"
+#include "cgarods_reference/face_load.h"
+#include "cgarods_reference/nodes.h"
 
 namespace cgarods::test {
 
-/// The cantilever of the tests: 1 x 0.1 x 0.1 m along +x, clamped at x = 0.
-struct Beam {
-    double length = 1.0, width = 0.1, height = 0.1;
-    double E = 1e7, nu = 0.3, rho = 1000.0;
-
-    double area() const { return width * height; }
-    double inertia() const { return width * height * height * height / 12.0; }  // about y
-    /// Timoshenko tip deflection under a tip load P (Cowper's shear factor for a rectangle).
-    double timoshenkoTip(double P) const {
-        const double G = E / (2 * (1 + nu));
-        const double kappa = 10 * (1 + nu) / (12 + 11 * nu);
-        return P * length * length * length / (3 * E * inertia()) + P * length / (kappa * G * area());
-    }
-    /// First bending angular frequency of Euler-Bernoulli theory, beta1 L = 1.87510.
-    double firstBendingOmega() const {
-        const double b = 1.87510;
-        return b * b / (length * length) * std::sqrt(E * inertia() / (rho * area()));
-    }
-    Material material() const {
-        Material m;
-        m.setYoungsModulus(E).setPoissonRatio(nu).setDensity(rho);
-        return m;
-    }
-    TetMesh mesh(ElementOrder order, int along, int across) const {
-        RodMeshSettings s;
-        s.length = length;
-        s.width = width;
-        s.height = height;
-        s.cellsAlong = along;
-        s.cellsAcross = across;
-        s.order = order;
-        return generateRod(s);
-    }
-};
-
-inline std::vector<int> nodesWhere(const TetMesh& mesh, const std::function<bool(const cga::Vec3&)>& pred) {
-    std::vector<int> r;
-    for (int i = 0; i < mesh.nodeCount(); ++i)
-        if (pred(mesh.nodes[static_cast<size_t>(i)])) r.push_back(i);
-    return r;
-}
+/// The cantilever of the tests: 1 x 0.1 x 0.1 m along +x, clamped at x = 0 (the reference
+/// library's beam, with its beam-theory figures in cgarods_reference/beam.h).
+using reference::Beam;
+using reference::atRoot;
+using reference::atTip;
+using reference::nodesWhere;
+using reference::onPlaneX;
 
 /// Consistent nodal forces (3n) of a total force F spread uniformly over the boundary faces that
-/// lie in the plane x = xFace: A/3 at each corner of a linear face; 0 at the corners and A/3 at
-/// the midside nodes of a quadratic face.
+/// lie in the plane x = xFace (cgarods_reference/face_load.h).
 inline Eigen::VectorXd faceLoad(const TetMesh& mesh, double xFace, const cga::Vec3& F) {
-    Eigen::VectorXd f = Eigen::VectorXd::Zero(3 * mesh.nodeCount());
-    double total = 0;
-    std::vector<std::pair<int, double>> shares;
-    for (const FaceNodes& face : boundaryFaces(mesh)) {
-        bool on = true;
-        for (int k = 0; k < 3; ++k) on = on && std::abs(mesh.nodes[static_cast<size_t>(face[static_cast<size_t>(k)])].x - xFace) < 1e-9;
-        if (!on) continue;
-        const cga::Vec3 &a = mesh.nodes[static_cast<size_t>(face[0])], &b = mesh.nodes[static_cast<size_t>(face[1])],
-                        &c = mesh.nodes[static_cast<size_t>(face[2])];
-        const double A = 0.5 * cga::norm(cga::cross(b - a, c - a));
-        total += A;
-        const bool quadratic = mesh.order == ElementOrder::Quadratic;
-        for (int k = 0; k < 3; ++k) shares.emplace_back(face[static_cast<size_t>(quadratic ? 3 + k : k)], A / 3.0);
-    }
-    for (const auto& [node, A] : shares) {
-        f[3 * node] += F.x * A / total;
-        f[3 * node + 1] += F.y * A / total;
-        f[3 * node + 2] += F.z * A / total;
-    }
-    return f;
+    return reference::forceVector(mesh, reference::faceForces(mesh, onPlaneX(xFace), F));
 }
 
 /// K and M restricted to the DOFs of the nodes not in `fixed`.
@@ -132,14 +81,10 @@ struct FreeSystem {
 
 /// Mean z displacement of the nodes at x = L.
 inline double tipDeflection(const TetMesh& mesh, const Eigen::VectorXd& u, double L) {
+    const std::vector<int> tip = nodesWhere(mesh, onPlaneX(L));
     double sum = 0;
-    int count = 0;
-    for (int i = 0; i < mesh.nodeCount(); ++i)
-        if (std::abs(mesh.nodes[static_cast<size_t>(i)].x - L) < 1e-9) {
-            sum += u[3 * i + 2];
-            ++count;
-        }
-    return sum / count;
+    for (int i : tip) sum += u[3 * i + 2];
+    return sum / static_cast<double>(tip.size());
 }
 
 }  // namespace cgarods::test

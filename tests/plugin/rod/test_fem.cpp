@@ -122,14 +122,14 @@ double cantileverError(ElementOrder order, int along, int across, int* elements)
     auto settings = std::make_shared<RodSettings>(beam.mesh(order, along, across), beam.material());
     const TetMesh& mesh = settings->mesh();
     *elements = mesh.elementCount();
-    const std::vector<int> root = nodesWhere(mesh, [](const cga::Vec3& x) { return x.x < 1e-9; });
+    const std::vector<int> root = nodesWhere(mesh, atRoot());
     FreeSystem sys(*settings, root);
     const double P = -1.0;  // N, along -z
     const Eigen::VectorXd f = sys.restrict(faceLoad(mesh, beam.length, {0, 0, P}));
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(sys.K);
     const Eigen::VectorXd u = sys.expand(ldlt.solve(f));
     const double tip = tipDeflection(mesh, u, beam.length);
-    return tip / beam.timoshenkoTip(P) - 1.0;
+    return tip / reference::timoshenkoTipDeflection(beam, P) - 1.0;
 }
 
 TEST(Cantilever, TipDeflectionAgainstTimoshenko) {
@@ -166,7 +166,7 @@ TEST(Cantilever, FirstBendingFrequencyAgainstBeamTheory) {
     auto settings = std::make_shared<RodSettings>(beam.mesh(ElementOrder::Quadratic, 20, 2), beam.material());
     const TetMesh& mesh = settings->mesh();
     ASSERT_LE(mesh.elementCount(), 1000);
-    FreeSystem sys(*settings, nodesWhere(mesh, [](const cga::Vec3& x) { return x.x < 1e-9; }));
+    FreeSystem sys(*settings, nodesWhere(mesh, atRoot()));
     // Inverse iteration K x = lambda M x: converges to the lowest mode (first bending).
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(sys.K);
     Eigen::VectorXd x = Eigen::VectorXd::Ones(sys.K.rows());
@@ -179,7 +179,7 @@ TEST(Cantilever, FirstBendingFrequencyAgainstBeamTheory) {
         if (std::abs(next - lambda) < 1e-12 * next) break;
         lambda = next;
     }
-    const double omega = std::sqrt(lambda), want = beam.firstBendingOmega();
+    const double omega = std::sqrt(lambda), want = reference::eulerBernoulliFirstOmega(beam);
     std::printf("  first bending frequency: %.3f Hz (FEM, %d quadratic tets), %.3f Hz (beta1 L = 1.87510): %+.2f%%\n",
                 omega / (2 * M_PI), mesh.elementCount(), want / (2 * M_PI), 100 * (omega / want - 1));
     EXPECT_NEAR(omega / want, 1.0, 0.03);

@@ -8,7 +8,7 @@ namespace cgarods::test {
 namespace {
 
 std::vector<int> rootNodes(const TetMesh& mesh) {
-    return nodesWhere(mesh, [](const cga::Vec3& x) { return x.x < 1e-9; });
+    return nodesWhere(mesh, atRoot());
 }
 
 // Lowest mode of the clamped cantilever (mass-normalised) and its angular frequency.
@@ -108,7 +108,7 @@ TEST(Integrators, ImplicitIsStableFarPastTheCriticalStep) {
     const Eigen::VectorXd mode = firstMode(*s, &omega);
     displace(rod, (1e-3 / mode.cwiseAbs().maxCoeff()) * mode);
     // Stir the high modes too: a jolt on the tip nodes.
-    for (int i : nodesWhere(s->mesh(), [](const cga::Vec3& x) { return x.x > 1 - 1e-9; }))
+    for (int i : nodesWhere(s->mesh(), atTip(1)))
         rod.applyMotor(cga::toMotor(cga::translator({1e-4, -2e-4, 3e-4})), {i});
     const double dt = 50.0 * rod.criticalTimeStep();
     double previous = rod.diagnostics().totalEnergy();
@@ -194,7 +194,7 @@ TEST(Rod, TorqueOnANodeSpinsItsFrameOnly) {
 TEST(Rod, WrenchOnANodeSetHasTheWrenchAsResultant) {
     auto s = smallCantilever(Integrator::VerletIC);
     Rod rod(s);
-    const std::vector<int> tip = nodesWhere(s->mesh(), [](const cga::Vec3& x) { return x.x > 1 - 1e-9; });
+    const std::vector<int> tip = nodesWhere(s->mesh(), atTip(1));
     const cga::Vec3 tau{0.7, -0.2, 0.4}, F{0.1, 0.2, -0.3};
     rod.setExternalWrench(tip, cga::wrench(tau, F));  // about the world origin
     cga::Vec3 sumF{0, 0, 0}, sumM{0, 0, 0};
@@ -243,7 +243,7 @@ TEST(Rod, ClampTurningAboutAnArbitraryAxis) {
     // The rest of the rod follows the clamp, up to the linear model's error for a small turn
     // (about angle^2 L / 2 = 1.3 mm) and what is left of the vibration.
     double worst = 0;
-    for (int i : nodesWhere(s->mesh(), [](const cga::Vec3& x) { return x.x > 1 - 1e-9; }))
+    for (int i : nodesWhere(s->mesh(), atTip(1)))
         worst = std::max(worst, cga::norm(rod.position(i) - cga::apply(M, rod.restPosition(i))));
     std::printf("  clamp turned 0.05 rad: the tip is %.2f mm from the rigidly turned tip\n", 1e3 * worst);
     EXPECT_LT(worst, 0.004);

@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "../rod_test_util.h"
+#include "cgarods_reference/elastica.h"
 
 namespace cgarods::test {
 namespace {
@@ -137,9 +138,9 @@ double bentVolumeRatio(Warping w) {
     const double rho = 2 * beam.length / M_PI;
     const cga::Motor tip = cga::toMotor(cga::translator({rho, 0, rho})) * cga::toMotor(cga::rotor({0, -1, 0}, M_PI / 2)) *
                            cga::toMotor(cga::translator({-beam.length, 0, 0}));
-    const std::vector<int> tipNodes = nodesWhere(mesh, [&](const cga::Vec3& x) { return x.x > beam.length - 1e-9; });
+    const std::vector<int> tipNodes = nodesWhere(mesh, atTip(beam.length));
     rod.applyMotor(tip, tipNodes);
-    std::vector<int> fixed = nodesWhere(mesh, [](const cga::Vec3& x) { return x.x < 1e-9; });
+    std::vector<int> fixed = nodesWhere(mesh, atRoot());
     fixed.insert(fixed.end(), tipNodes.begin(), tipNodes.end());
     rod.pin(fixed);
     // The static iteration uses the warped stiffness without the geometric terms, so under this
@@ -163,48 +164,9 @@ TEST(Warping, LargeBendingKeepsTheVolume) {
     EXPECT_GT(gain, 0.02);
 }
 
-// Elastica of a cantilever under a dead vertical tip load, k = P L^2 / (E I): theta'' = -k cos
-// theta on [0, 1], theta(0) = 0, theta'(1) = 0, by shooting on theta'(0) with RK4. Returns the
-// tip's horizontal and vertical displacements over L.
-std::pair<double, double> elastica(double k) {
-    auto shoot = [&](double slope, double* dh, double* dv) {
-        const int n = 4000;
-        const double h = 1.0 / n;
-        double th = 0, dth = slope, x = 0, y = 0;
-        for (int i = 0; i < n; ++i) {
-            auto f = [&](double t, double d, double out[4]) {
-                out[0] = d;
-                out[1] = -k * std::cos(t);
-                out[2] = std::cos(t);
-                out[3] = std::sin(t);
-            };
-            double k1[4], k2[4], k3[4], k4[4];
-            f(th, dth, k1);
-            f(th + 0.5 * h * k1[0], dth + 0.5 * h * k1[1], k2);
-            f(th + 0.5 * h * k2[0], dth + 0.5 * h * k2[1], k3);
-            f(th + h * k3[0], dth + h * k3[1], k4);
-            th += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]);
-            dth += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]);
-            x += h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]);
-            y += h / 6 * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3]);
-        }
-        *dh = 1 - x;
-        *dv = y;
-        return dth;  // theta'(1), zero at the solution
-    };
-    double lo = 0, hi = k, dh = 0, dv = 0;  // theta'(0) = M(0)/EI is in (0, k]
-    for (int it = 0; it < 80; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        (shoot(mid, &dh, &dv) > 0 ? hi : lo) = mid;
-    }
-    shoot(0.5 * (lo + hi), &dh, &dv);
-    return {dh, dv};
-}
-
 TEST(Warping, LargeDeflectionCantileverFollowsTheElastica) {
-    // Mattiasson (1981): k = 1: 0.05643, 0.30172; 2: 0.16064, 0.49346; 5: 0.38763, 0.71379;
-    // 10: 0.55500, 0.81061 (horizontal, vertical tip displacement over L).
-    const double mattiasson[4][2] = {{0.05643, 0.30172}, {0.16064, 0.49346}, {0.38763, 0.71379}, {0.55500, 0.81061}};
+    // The elastica (cgarods_reference/elastica.h; held against Mattiasson's table in
+    // tests/tools/reference) at k = P L^2 / (E I) = 1, 2, 5, 10.
     const double ks[4] = {1, 2, 5, 10};
     Beam beam;
     beam.width = beam.height = 0.05;  // slenderness 20
@@ -212,25 +174,22 @@ TEST(Warping, LargeDeflectionCantileverFollowsTheElastica) {
     std::printf("  | k | elastica (h, v) | quadratic 40x2x2 (h, v) | error | linear 40x2x2 (h, v) | error |\n");
     std::printf("  |---|---|---|---|---|---|\n");
     for (int c = 0; c < 4; ++c) {
-        const auto [eh, ev] = elastica(ks[c]);
-        EXPECT_NEAR(eh, mattiasson[c][0], 2e-5);
-        EXPECT_NEAR(ev, mattiasson[c][1], 2e-5);
+        const auto [eh, ev] = reference::elasticaTip(ks[c]);
         double got[2][2];
         int order = 0;
         for (ElementOrder o : {ElementOrder::Quadratic, ElementOrder::Linear}) {
             auto s = std::make_shared<RodSettings>(beam.mesh(o, 40, 2), beam.material(), Integrator::VerletIC,
                                                    Warping::PerElement);
             Rod rod(s);
-            rod.pin(nodesWhere(s->mesh(), [](const cga::Vec3& x) { return x.x < 1e-9; }));
-            const std::vector<int> tip = nodesWhere(s->mesh(), [&](const cga::Vec3& x) { return x.x > beam.length - 1e-9; });
+            rod.pin(nodesWhere(s->mesh(), atRoot()));
+            const std::vector<int> tip = nodesWhere(s->mesh(), atTip(beam.length));
             const double P = ks[c] * beam.E * beam.inertia() / (beam.length * beam.length);
             // A force through the tip face's centroid: its torque about the origin is c x F.
             const cga::Vec3 F{0, 0, -P}, centroid{beam.length, 0, 0};
             rod.setExternalWrench(tip, cga::wrench(cga::cross(centroid, F), F));
             const StaticReport r = rod.solveStatic(600, 1e-6);
             EXPECT_TRUE(r.converged) << "k = " << ks[c] << ": residual " << r.residual;
-            cga::Vec3 mean{0, 0, 0};
-            for (int i : tip) mean = mean + (1.0 / tip.size()) * rod.position(i);
+            const cga::Vec3 mean = reference::meanPosition(rod.positions(), tip);
             got[order][0] = (beam.length - mean.x) / beam.length;
             got[order][1] = -mean.z / beam.length;
             ++order;
@@ -352,18 +311,11 @@ TEST(Warping, EveryIntegratorAndSolverRunsWarped) {
                 auto s = std::make_shared<RodSettings>(beam.mesh(order, 6, 1), m, integrator, w);
                 Rod rod(s);
                 if (n == 3) rod.setWarpedSolver(WarpedSolver::Refactorize);
-                rod.pin(nodesWhere(s->mesh(), [](const cga::Vec3& x) { return x.x < 1e-9; }));
+                rod.pin(nodesWhere(s->mesh(), atRoot()));
                 rod.setGravity({0, 0, -9.81});
                 const double dt = integrator == Integrator::Implicit ? 5e-3 : 0.5 * rod.criticalTimeStep();
                 for (double t = 0; t < 2.0; t += dt) ASSERT_TRUE(rod.step(dt).ok) << rod.error();
-                double z = 0;
-                int count = 0;
-                for (int i = 0; i < rod.nodeCount(); ++i)
-                    if (s->mesh().nodes[static_cast<size_t>(i)].x > 1 - 1e-9) {
-                        z += rod.position(i).z;
-                        ++count;
-                    }
-                tip[n++] = z / count;
+                tip[n++] = reference::meanPosition(rod.positions(), nodesWhere(s->mesh(), atTip(1))).z;
             }
             // Damped, all settle near the same sag (the implicit ones have more damping).
             for (int k = 1; k < 4; ++k) EXPECT_NEAR(tip[k], tip[0], 0.1 * std::abs(tip[0])) << name(w);
@@ -388,7 +340,7 @@ TEST(Warping, WarpedImplicitStepFarPastTheExplicitLimitIsSolved) {
         auto s = std::make_shared<RodSettings>(beam.mesh(ElementOrder::Quadratic, 5, 1), m, Integrator::Implicit, Warping::PerElement);
         Rod rod(s);
         if (k == 1) rod.setWarpedSolver(WarpedSolver::Refactorize);
-        rod.pin(nodesWhere(s->mesh(), [](const cga::Vec3& x) { return x.x < 1e-9; }));
+        rod.pin(nodesWhere(s->mesh(), atRoot()));
         rod.setGravity({0, 0, -9.81});
         const double dt = 16e-3;
         ASSERT_GT(dt, 50 * rod.criticalTimeStep());

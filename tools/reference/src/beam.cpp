@@ -1,5 +1,5 @@
-// Reference solutions (see references.h).
-#include "references.h"
+// Beam theory of the straight cantilever (see beam.h).
+#include "cgarods_reference/beam.h"
 
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
@@ -7,16 +7,52 @@
 #include <stdexcept>
 #include <vector>
 
-namespace cgarods::accuracy {
+namespace cgarods::reference {
 
-double timoshenkoTipDeflection(const Beam& b, double P) {
-    return P * b.L * b.L * b.L / (3 * b.E * b.inertia()) + P * b.L / (b.shearCoefficient() * b.shearModulus() * b.area());
+Material Beam::material() const {
+    Material m;
+    m.setYoungsModulus(E).setPoissonRatio(nu).setDensity(rho);
+    return m;
 }
 
-double timoshenkoFirstFrequency(const Beam& b) {
+TetMesh Beam::mesh(ElementOrder order, int along, int across) const {
+    RodMeshSettings s;
+    s.length = length;
+    s.width = width;
+    s.height = height;
+    s.cellsAlong = along;
+    s.cellsAcross = across;
+    s.order = order;
+    return generateRod(s);
+}
+
+double eulerBernoulliTipDeflection(const Beam& b, double P) {
+    return P * b.length * b.length * b.length / (3 * b.E * b.inertia());
+}
+
+double eulerBernoulliUniformLoadTipDeflection(const Beam& b, double q) {
+    return q * std::pow(b.length, 4) / (8 * b.E * b.inertia());
+}
+
+double eulerBernoulliFirstOmega(const Beam& b) {
+    const double beta = 1.87510;
+    return beta * beta / (b.length * b.length) * std::sqrt(b.E * b.inertia() / (b.rho * b.area()));
+}
+
+double timoshenkoTipDeflection(const Beam& b, double P) {
+    return P * b.length * b.length * b.length / (3 * b.E * b.inertia()) +
+           P * b.length / (b.shearCoefficient() * b.shearModulus() * b.area());
+}
+
+double timoshenkoUniformLoadTipDeflection(const Beam& b, double q) {
+    return q * std::pow(b.length, 4) / (8 * b.E * b.inertia()) +
+           q * b.length * b.length / (2 * b.shearCoefficient() * b.shearModulus() * b.area());
+}
+
+double timoshenkoFirstOmega(const Beam& b) {
     // Degrees of freedom per node: deflection w and section rotation phi; node 0 clamped.
     const int elements = 2000, nodes = elements + 1, n = 2 * (nodes - 1);
-    const double le = b.L / elements, EI = b.E * b.inertia(), kGA = b.shearCoefficient() * b.shearModulus() * b.area();
+    const double le = b.length / elements, EI = b.E * b.inertia(), kGA = b.shearCoefficient() * b.shearModulus() * b.area();
     const double rhoA = b.rho * b.area(), rhoI = b.rho * b.inertia();
     std::vector<Eigen::Triplet<double>> kt, mt;
     for (int e = 0; e < elements; ++e) {
@@ -42,7 +78,7 @@ double timoshenkoFirstFrequency(const Beam& b) {
     K.setFromTriplets(kt.begin(), kt.end());
     M.setFromTriplets(mt.begin(), mt.end());
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(K);
-    if (solver.info() != Eigen::Success) throw std::runtime_error("timoshenkoFirstFrequency: factorisation failed");
+    if (solver.info() != Eigen::Success) throw std::runtime_error("timoshenkoFirstOmega: factorisation failed");
     Eigen::VectorXd x = Eigen::VectorXd::Ones(n);
     double lambda = 0;
     for (int it = 0; it < 500; ++it) {
@@ -58,50 +94,4 @@ double timoshenkoFirstFrequency(const Beam& b) {
     return std::sqrt(x.dot(K * x) / x.dot(M * x));
 }
 
-namespace {
-
-// Integrates theta'' = -k cos(theta), theta(0) = 0, theta'(0) = c over s in [0, 1]; returns
-// theta'(1) and the tip (x, y) = integral of (cos, sin) theta.
-struct Shot {
-    double endCurvature, x, y;
-};
-
-Shot shoot(double k, double c) {
-    const int steps = 20000;
-    const double ds = 1.0 / steps;
-    double th = 0, om = c, x = 0, y = 0;
-    auto f = [k](double t, double o, double& dt, double& dom) {
-        dt = o;
-        dom = -k * std::cos(t);
-    };
-    for (int i = 0; i < steps; ++i) {
-        double a1, b1, a2, b2, a3, b3, a4, b4;
-        f(th, om, a1, b1);
-        f(th + 0.5 * ds * a1, om + 0.5 * ds * b1, a2, b2);
-        f(th + 0.5 * ds * a2, om + 0.5 * ds * b2, a3, b3);
-        f(th + ds * a3, om + ds * b3, a4, b4);
-        const double t0 = th, t1 = th + 0.5 * ds * (a1 + a2) / 2, t2 = th + ds * (a1 + 2 * a2 + 2 * a3 + a4) / 6;
-        // Simpson's rule for the position over the step, with the mid-step angle estimated.
-        x += ds / 6 * (std::cos(t0) + 4 * std::cos(t1) + std::cos(t2));
-        y += ds / 6 * (std::sin(t0) + 4 * std::sin(t1) + std::sin(t2));
-        th = t2;
-        om += ds * (b1 + 2 * b2 + 2 * b3 + b4) / 6;
-    }
-    return {om, x, y};
-}
-
-}  // namespace
-
-Elastica elasticaTip(double k) {
-    // theta measured downwards; the free end has no moment: theta'(1) = 0. theta'(0) lies in
-    // (0, k] (the root moment is at most P L); bisection on the sign of theta'(1).
-    double lo = 0, hi = k;
-    for (int it = 0; it < 80; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        (shoot(k, mid).endCurvature > 0 ? hi : lo) = mid;
-    }
-    const Shot s = shoot(k, 0.5 * (lo + hi));
-    return {1 - s.x, s.y};
-}
-
-}  // namespace cgarods::accuracy
+}  // namespace cgarods::reference
