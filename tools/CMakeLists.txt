@@ -42,7 +42,7 @@ cgarods_set_sanitizers(cgarods)
 
 # Rods in Bullet worlds: coupling cost, skipping, threads (it runs the shared scene rod_field).
 add_executable(bullet_bench bench/bullet_bench.cpp)
-target_link_libraries(bullet_bench PRIVATE cgarods_scene benchmark::benchmark)
+target_link_libraries(bullet_bench PRIVATE cgarods_scene cgarods_bullet_scene benchmark::benchmark)
 target_compile_definitions(bullet_bench PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
 cgarods_set_warnings(bullet_bench)
 cgarods_set_sanitizers(bullet_bench)

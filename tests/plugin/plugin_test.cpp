@@ -10,6 +10,9 @@
 #ifndef CGAROD_EXPECT_BULLET_DOUBLE
 #error "CGAROD_EXPECT_BULLET_DOUBLE is set by tests/CMakeLists.txt from CGAROD_BULLET_DOUBLE"
 #endif
+#ifndef CGAROD_EXPECT_BULLET_VERSION
+#error "CGAROD_EXPECT_BULLET_VERSION is set by tests/CMakeLists.txt from the Bullet package's version"
+#endif
 
 TEST(Plugin, VersionIsNotEmpty) {
     ASSERT_NE(cgarods::version(), nullptr);
@@ -20,9 +23,22 @@ TEST(Plugin, PrecisionMatchesOption) {
     EXPECT_EQ(cgarods::bulletUsesDoublePrecision(), CGAROD_EXPECT_BULLET_DOUBLE != 0);
     // This file got BT_USE_DOUBLE_PRECISION (or not) from cgarods::plugin's usage requirements.
     EXPECT_EQ(sizeof(btScalar), CGAROD_EXPECT_BULLET_DOUBLE ? sizeof(double) : sizeof(float));
+    // The plugin's report agrees with the define this file was compiled with.
+#ifdef BT_USE_DOUBLE_PRECISION
+    EXPECT_TRUE(cgarods::bulletUsesDoublePrecision());
+#else
+    EXPECT_FALSE(cgarods::bulletUsesDoublePrecision());
+#endif
 }
 
-TEST(Plugin, BulletVersion) { EXPECT_EQ(cgarods::bulletVersion(), btGetVersion()); }
+// The Bullet the plugin was compiled against (its headers' btGetVersion()) and the one this test
+// was, against the version of the package CMake found (BulletConfig.cmake's BULLET_VERSION_STRING,
+// "3.24" -> 324): headers from another Bullet on the include path fail it.
+TEST(Plugin, BulletVersionIsTheConfiguredOne) {
+    if (CGAROD_EXPECT_BULLET_VERSION == 0) GTEST_SKIP() << "the Bullet package gave no BULLET_VERSION_STRING";
+    EXPECT_EQ(cgarods::bulletVersion(), CGAROD_EXPECT_BULLET_VERSION);
+    EXPECT_EQ(btGetVersion(), CGAROD_EXPECT_BULLET_VERSION);
+}
 
 TEST(Plugin, RodWorldIsADiscreteDynamicsWorld) {
     // The world a Bullet app already knows: its type and its stepping, with no rods in it.

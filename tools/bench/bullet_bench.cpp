@@ -23,6 +23,7 @@
 #include <string>
 
 #include "cgarods/rod_world.h"
+#include "cgarods_bullet_scene/scene.h"
 #include "scene.h"
 
 namespace {
@@ -67,45 +68,36 @@ void BM_RodCoreOnPlane(benchmark::State& state) {
 }
 BENCHMARK(BM_RodCoreOnPlane);
 
-struct World {
-    btDefaultCollisionConfiguration config;
-    btCollisionDispatcher dispatcher{&config};
-    btDbvtBroadphase broadphase;
-    btSequentialImpulseConstraintSolver solver;
-    cgarods::RodDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
-    std::unique_ptr<btCollisionShape> shape;
-    std::unique_ptr<btTriangleMesh> mesh;
-    std::unique_ptr<btRigidBody> ground;
-    std::unique_ptr<cgarods::RodBody> rod;
+// The shared Bullet scene (tools/bullet_scene) with a static ground (kind 0: a plane, 1: a box,
+// 2: a triangle mesh) and the rod settled on it.
+struct World : cgarods::bullet_scene::Scene {
+    cgarods::RodBody* rod;
 
     explicit World(int kind) {
-        world.setGravity(btVector3(0, 0, btScalar(-9.81)));
         double top = 0;
+        btCollisionShape* ground;
         if (kind == 0) {
-            shape = std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0));
+            ground = shape<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0));
         } else if (kind == 1) {
-            shape = std::make_unique<btBoxShape>(btVector3(1, 1, 0.1));
+            ground = shape<btBoxShape>(btVector3(1, 1, 0.1));
             top = 0.1;
         } else {
-            mesh = std::make_unique<btTriangleMesh>();
+            meshes.push_back(std::make_unique<btTriangleMesh>());
+            btTriangleMesh* mesh = meshes.back().get();
             for (int i = 0; i < 16; ++i)
                 for (int j = 0; j < 16; ++j) {
                     auto p = [](int a, int b) { return btVector3(btScalar(-0.8 + 0.1 * a), btScalar(-0.8 + 0.1 * b), 0); };
                     mesh->addTriangle(p(i, j), p(i + 1, j), p(i + 1, j + 1));
                     mesh->addTriangle(p(i, j), p(i + 1, j + 1), p(i, j + 1));
                 }
-            shape = std::make_unique<btBvhTriangleMeshShape>(mesh.get(), true);
+            ground = shape<btBvhTriangleMeshShape>(mesh, true);
         }
-        ground = std::make_unique<btRigidBody>(btRigidBody::btRigidBodyConstructionInfo(0, nullptr, shape.get()));
-        world.addRigidBody(ground.get());
-        rod = std::make_unique<cgarods::RodBody>(rodSettings(), btTransform(btQuaternion::getIdentity(), btVector3(0, 0, btScalar(top + 0.025))));
+        body(ground, 0, btVector3(0, 0, 0));
+        rods.push_back(std::make_unique<cgarods::RodBody>(rodSettings(), btTransform(btQuaternion::getIdentity(), btVector3(0, 0, btScalar(top + 0.025)))));
+        rod = rods.back().get();
         rod->setActivationState(DISABLE_DEACTIVATION);
-        world.addRod(rod.get());
+        world.addRod(rod);
         for (int i = 0; i < 240; ++i) world.stepSimulation(btScalar(kSubstep), 1, btScalar(kSubstep));  // settle
-    }
-    ~World() {
-        world.removeRod(rod.get());
-        world.removeRigidBody(ground.get());
     }
 };
 

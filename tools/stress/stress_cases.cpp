@@ -15,6 +15,8 @@
 #include <utility>
 
 #include "cgarods/rod_world.h"
+#include "cgarods_bullet_scene/scene.h"
+#include "cgarods_reference/nodes.h"
 
 namespace cgarods::stress {
 namespace {
@@ -247,14 +249,9 @@ std::shared_ptr<RodSettings> makeSettings(const RodSpec& spec, Integrator integr
     return std::make_shared<RodSettings>(mesh, material, integrator, warping);
 }
 
-std::vector<int> restNodesWhere(const Rod& rod, bool (*pred)(const cga::Vec3&, double), double arg) {
-    std::vector<int> nodes;
-    for (int i = 0; i < rod.nodeCount(); ++i)
-        if (pred(rod.restPosition(i), arg)) nodes.push_back(i);
-    return nodes;
-}
-bool atRoot(const cga::Vec3& x, double) { return x.x < 1e-9; }
-bool atTip(const cga::Vec3& x, double length) { return x.x > length - 1e-9; }
+using reference::atRoot;
+using reference::atTip;
+using reference::restNodesWhere;
 
 cga::Motor translation(const cga::Vec3& t) { return cga::toMotor(cga::translator(t)); }
 
@@ -270,55 +267,19 @@ void runStandalone(Rod& rod, Monitor& monitor, double dt, int steps, CaseResult&
     }
 }
 
-// The Bullet set-up around a RodDynamicsWorld (as the plugin's tests make it); owns everything.
-struct BulletScene {
-    btDefaultCollisionConfiguration config;
-    btCollisionDispatcher dispatcher{&config};
-    btDbvtBroadphase broadphase;
-    btSequentialImpulseConstraintSolver solver;
-    RodDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
-    std::vector<std::unique_ptr<btCollisionShape>> shapes;
-    std::vector<std::unique_ptr<btDefaultMotionState>> motions;
-    std::vector<std::unique_ptr<btRigidBody>> bodies;
-    std::unique_ptr<RodBody> rod;
-
-    BulletScene() { world.setGravity(btVector3(0, 0, btScalar(-9.81))); }
-    ~BulletScene() {
-        if (rod) world.removeRod(rod.get());
-        for (auto& b : bodies) world.removeRigidBody(b.get());
+// Steps a Bullet scene's `substeps` fixed substeps of dt (stepSimulation(dt, 1, dt)), its rod
+// observed after each.
+void runBullet(bullet_scene::Scene& scene, const Rod& rod, int substeps, double dt, Monitor& monitor, CaseResult& r) {
+    r.timeStep = dt;
+    for (int s = 1; s <= substeps; ++s) {
+        scene.world.stepSimulation(btScalar(dt), 1, btScalar(dt));
+        const RodSystem& system = scene.world.rodSystem();
+        r.rodSteps += system.lastRodSteps();
+        r.maxRodStepsPerSubstep = std::max(r.maxRodStepsPerSubstep, system.lastRodSteps());
+        if (!system.errors().empty()) monitor.reportError(s, system.errors().front());
+        monitor.observe(rod, s, s * dt);
     }
-
-    btRigidBody* body(std::unique_ptr<btCollisionShape> shape, double mass, const btVector3& origin) {
-        btVector3 inertia(0, 0, 0);
-        if (mass > 0) shape->calculateLocalInertia(btScalar(mass), inertia);
-        motions.push_back(std::make_unique<btDefaultMotionState>(btTransform(btQuaternion::getIdentity(), origin)));
-        btRigidBody::btRigidBodyConstructionInfo info(btScalar(mass), motions.back().get(), shape.get(), inertia);
-        shapes.push_back(std::move(shape));
-        bodies.push_back(std::make_unique<btRigidBody>(info));
-        world.addRigidBody(bodies.back().get());
-        return bodies.back().get();
-    }
-
-    RodBody* addRod(std::shared_ptr<const RodSettings> settings, const btVector3& origin) {
-        rod = std::make_unique<RodBody>(std::move(settings), btTransform(btQuaternion::getIdentity(), origin));
-        world.addRod(rod.get());
-        return rod.get();
-    }
-
-    // Steps `substeps` fixed substeps of dt (stepSimulation(dt, 1, dt)), observed after each.
-    void run(int substeps, double dt, Monitor& monitor, CaseResult& r) {
-        r.timeStep = dt;
-        const Rod& rodState = rod->rod();
-        for (int s = 1; s <= substeps; ++s) {
-            world.stepSimulation(btScalar(dt), 1, btScalar(dt));
-            const RodSystem& system = world.rodSystem();
-            r.rodSteps += system.lastRodSteps();
-            r.maxRodStepsPerSubstep = std::max(r.maxRodStepsPerSubstep, system.lastRodSteps());
-            if (!system.errors().empty()) monitor.reportError(s, system.errors().front());
-            monitor.observe(rodState, s, s * dt);
-        }
-    }
-};
+}
 
 // ---- Families ---------------------------------------------------------------------------------
 
@@ -333,13 +294,13 @@ RodSpec timeStepRod(double dampingRatio) {
 }
 
 void jolt(Rod& rod, double length) {
-    for (int i : restNodesWhere(rod, atTip, length)) rod.applyMotor(translation({1e-4, -2e-4, 3e-4}), {i});
+    for (int i : restNodesWhere(rod, atTip(length))) rod.applyMotor(translation({1e-4, -2e-4, 3e-4}), {i});
 }
 
 void runTimeStep(const TimeStepCase& p, CaseResult& r) {
     const RodSpec spec = timeStepRod(p.dampingRatio);
     Rod rod(makeSettings(spec, p.integrator));
-    rod.pin(restNodesWhere(rod, atRoot, 0));
+    rod.pin(restNodesWhere(rod, atRoot()));
     jolt(rod, spec.length);
     r.criticalStep = rod.criticalTimeStep();
     Monitor monitor(rod);
@@ -361,18 +322,19 @@ void runStiffness(const StiffnessCase& p, CaseResult& r) {
     spec.order = ElementOrder::Linear;
     spec.E = p.youngsModulus;
     spec.dampingRatio = 0.05;
-    BulletScene scene;
+    bullet_scene::Scene scene;
     scene.world.rodSystem().setMaxRodSteps(p.maxRodSteps);
     auto settings = makeSettings(spec, p.integrator);
-    scene.body(std::make_unique<btBoxShape>(btVector3(1, 1, btScalar(0.05))), 0, btVector3(0, 0, btScalar(-0.05)));
+    scene.body(scene.shape<btBoxShape>(btVector3(1, 1, btScalar(0.05))), 0, btVector3(0, 0, btScalar(-0.05)));
     // The rod's section is centred on its axis; its contact skin (the rod body's contact radius)
     // rests on the box.
     const double radius = RodBody(settings).contactRadius();
     const double axisZ = 0.5 * spec.height + radius + 2e-4;
-    RodBody* rodBody = scene.addRod(settings, btVector3(btScalar(-0.5 * spec.length), 0, btScalar(axisZ)));
+    RodBody* rodBody =
+        scene.rod(settings, btTransform(btQuaternion::getIdentity(), btVector3(btScalar(-0.5 * spec.length), 0, btScalar(axisZ))));
     const double half = 0.02;
-    btRigidBody* box = scene.body(std::make_unique<btBoxShape>(btVector3(btScalar(half), btScalar(half), btScalar(half))),
-                                  0.1, btVector3(0, 0, btScalar(axisZ + 0.5 * spec.height + radius + half + 2e-3)));
+    btRigidBody* box = scene.body(scene.shape<btBoxShape>(btVector3(btScalar(half), btScalar(half), btScalar(half))), 0.1,
+                                  btVector3(0, 0, btScalar(axisZ + 0.5 * spec.height + radius + half + 2e-3)));
     box->setActivationState(DISABLE_DEACTIVATION);
     Rod& rod = rodBody->rod();
     r.criticalStep = rod.criticalTimeStep();
@@ -380,7 +342,7 @@ void runStiffness(const StiffnessCase& p, CaseResult& r) {
     monitor.watchBody(box, 0.0, 9.81);
     const double dt = 1.0 / 240;
     const int needed = static_cast<int>(std::ceil(dt / (0.9 * rod.maxStableTimeStep(true))));
-    scene.run(static_cast<int>(std::lround(p.seconds / dt)), dt, monitor, r);
+    runBullet(scene, rod, static_cast<int>(std::lround(p.seconds / dt)), dt, monitor, r);
     monitor.finish(rod, r);
     r.exceededCriticalStep = needed > p.maxRodSteps;
     r.notes = format("dt_crit %.3g s; rod steps/substep: %d needed with contact, %d taken (cap %d); box at z %.3g m",
@@ -393,7 +355,7 @@ void runPoisson(const PoissonCase& p, CaseResult& r) {
     RodSpec spec;
     spec.nu = p.poissonRatio;
     Rod rod(makeSettings(spec, p.integrator));
-    rod.pin(restNodesWhere(rod, atRoot, 0));
+    rod.pin(restNodesWhere(rod, atRoot()));
     rod.setGravity({0, 0, -9.81});
     r.criticalStep = rod.criticalTimeStep();
     double reference = r.criticalStep;
@@ -406,7 +368,7 @@ void runPoisson(const PoissonCase& p, CaseResult& r) {
     runStandalone(rod, monitor, p.factor * reference, p.steps, r);
     monitor.finish(rod, r);
     double tip = 0;
-    const auto tipNodes = restNodesWhere(rod, atTip, spec.length);
+    const auto tipNodes = restNodesWhere(rod, atTip(spec.length));
     for (int i : tipNodes) tip += rod.position(i).z / static_cast<double>(tipNodes.size());
     r.notes = format("dt_crit %.3g s (omega_max %.4g rad/s); tip z %.3g mm", r.criticalStep,
                      rod.settings().maxAngularFrequency(), 1e3 * tip);
@@ -422,24 +384,21 @@ void runImpact(const ImpactCase& p, CaseResult& r) {
     spec.along = 12;
     spec.order = ElementOrder::Linear;
     spec.dampingRatio = 0.05;
-    BulletScene scene;
-    RodBody* rodBody = scene.addRod(makeSettings(spec, Integrator::VerletIC),
-                                    btVector3(btScalar(-0.5 * spec.length), 0, 0));
+    bullet_scene::Scene scene;
+    RodBody* rodBody = scene.rod(makeSettings(spec, Integrator::VerletIC),
+                                 btTransform(btQuaternion::getIdentity(), btVector3(btScalar(-0.5 * spec.length), 0, 0)));
     Rod& rod = rodBody->rod();
-    std::vector<int> ends;
-    for (int i = 0; i < rod.nodeCount(); ++i)
-        if (std::abs(rod.restPosition(i).x) > 0.5 * spec.length - 1e-9) ends.push_back(i);
-    rod.pin(ends);
+    rod.pin(restNodesWhere(rod, [&](const cga::Vec3& x) { return std::abs(x.x) > 0.5 * spec.length - reference::kFaceTolerance; }));
     const double ballRadius = 0.03;
     const double z0 = 0.5 * spec.height + rodBody->contactRadius() + ballRadius + 0.01;
-    btRigidBody* ball = scene.body(std::make_unique<btSphereShape>(btScalar(ballRadius)), 0.2, btVector3(0, 0, btScalar(z0)));
+    btRigidBody* ball = scene.body(scene.shape<btSphereShape>(btScalar(ballRadius)), 0.2, btVector3(0, 0, btScalar(z0)));
     ball->setLinearVelocity(btVector3(0, 0, btScalar(-p.speed)));
     ball->setActivationState(DISABLE_DEACTIVATION);
     r.criticalStep = rod.criticalTimeStep();
     Monitor monitor(rod);
     monitor.watchBody(ball, p.speed, 9.81);
     const double dt = p.substepByThickness ? std::min(1.0 / 240, 0.5 * spec.height / p.speed) : 1.0 / 60;
-    scene.run(static_cast<int>(std::lround(p.seconds / dt)), dt, monitor, r);
+    runBullet(scene, rod, static_cast<int>(std::lround(p.seconds / dt)), dt, monitor, r);
     monitor.finish(rod, r);
     double rodZ = 0;
     for (const cga::Vec3& x : rod.positions()) rodZ += x.z / rod.nodeCount();
@@ -489,7 +448,7 @@ void runLongRun(const LongRunCase& p, CaseResult& r) {
     spec.along = 2;
     spec.order = ElementOrder::Linear;
     Rod rod(makeSettings(spec, Integrator::VerletIC));
-    rod.pin(restNodesWhere(rod, atRoot, 0));
+    rod.pin(restNodesWhere(rod, atRoot()));
     rod.setGravity({0, 0, -9.81});
     r.criticalStep = rod.criticalTimeStep();
     Monitor monitor(rod);
@@ -512,13 +471,12 @@ void runInverted(const InvertedCase& p, CaseResult& r) {
     spec.dampingRatio = 0.05;
     spec.alpha = 2.0;
     Rod rod(makeSettings(spec, p.integrator, p.warping));
-    rod.pin(restNodesWhere(rod, atRoot, 0));
-    int corner = -1;
-    for (int i = 0; i < rod.nodeCount(); ++i) {
-        const cga::Vec3& x = rod.restPosition(i);
-        if (x.x > spec.length - 1e-9 && x.y < -0.5 * spec.width + 1e-9 && x.z < -0.5 * spec.height + 1e-9) corner = i;
-    }
-    if (corner < 0) throw std::logic_error("inverted: no tip corner node");
+    rod.pin(restNodesWhere(rod, atRoot()));
+    const double eps = reference::kFaceTolerance;
+    const std::vector<int> corners = restNodesWhere(
+        rod, reference::inBox({spec.length - eps, -INFINITY, -INFINITY}, {INFINITY, -0.5 * spec.width + eps, -0.5 * spec.height + eps}));
+    if (corners.empty()) throw std::logic_error("inverted: no tip corner node");
+    const int corner = corners.back();
     rod.applyMotor(translation({-1.2 * spec.length / spec.along, 0, 0}), {corner});
     r.criticalStep = rod.criticalTimeStep();
     Monitor monitor(rod);

@@ -6,7 +6,7 @@ namespace cgarods::test {
 namespace {
 
 std::vector<int> endNodes(const Rod& rod, double x) {
-    return restNodesWhere(rod, [&](const cga::Vec3& p) { return std::abs(p.x - x) < 1e-9; });
+    return restNodesWhere(rod, reference::onPlaneX(x));
 }
 
 // The nodes of a hanging rod at height z (rest).
