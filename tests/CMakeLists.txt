@@ -93,6 +93,8 @@ cgarods_test_suite(reference_tests tools/reference cgarods_reference fem)
 
 if(TARGET cgarods_fcl)
     cgarods_test_suite(fcl_tests plugin/fcl cgarods::fcl fcl)
+    # It shares the Bullet tests' set-ups (bullet_test_util.h).
+    target_link_libraries(fcl_tests PRIVATE cgarods_bullet_scene cgarods_reference)
 else()
     # Built without FCL: the label's tests are skipped, not failed.
     add_test(NAME fcl_tests_skipped COMMAND ${CMAKE_COMMAND} -E echo "cgarods built with CGAROD_WITH_FCL=OFF")
@@ -107,7 +109,8 @@ endif()
 set(_mesa_env "ASAN_OPTIONS=string_append::detect_leaks=0")
 if(TARGET cgarods_render)
     cgarods_test_suite(render_tests plugin/render cgarods::render render ENVIRONMENT_MODIFICATION "${_mesa_env}")
-    target_link_libraries(render_tests PRIVATE opencv_core opencv_videoio)
+    # It shares the Bullet tests' set-ups (bullet_test_util.h).
+    target_link_libraries(render_tests PRIVATE opencv_core opencv_videoio cgarods_bullet_scene cgarods_reference)
 else()
     # Built without video: the rendering tests are skipped, not failed.
     add_test(NAME render_tests_skipped COMMAND ${CMAKE_COMMAND} -E echo "cgarods built with CGAROD_WITH_VIDEO=OFF")
