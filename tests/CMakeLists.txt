@@ -24,6 +24,18 @@ function(cgarods_test_suite name dir library label)
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label} ${ARGN})
 endfunction()
 
+# ---- The references and the Bullet scene (tools/reference, tools/bullet_scene) ---------------
+#
+# Tests and tools share them; tools/CMakeLists.txt adds them, and here they are added when the
+# tools are off (CGAROD_BUILD_TOOLS=OFF), so the tests never need the tools' dependencies.
+
+if(NOT TARGET cgarods_reference)
+    add_subdirectory(${PROJECT_SOURCE_DIR}/tools/reference ${PROJECT_BINARY_DIR}/tools/reference)
+endif()
+if(NOT TARGET cgarods_bullet_scene)
+    add_subdirectory(${PROJECT_SOURCE_DIR}/tools/bullet_scene ${PROJECT_BINARY_DIR}/tools/bullet_scene)
+endif()
+
 # ---- cga_tests: tests/cga/*.cpp ---------------------------------------------------------------
 
 cgarods_test_suite(cga_tests cga cgarods::cga cga)
@@ -45,11 +57,18 @@ if(TARGET plugin_tests)
     else()
         target_compile_definitions(plugin_tests PRIVATE CGAROD_EXPECT_BULLET_DOUBLE=0)
     endif()
+    # The Bullet version the build was configured against, as btGetVersion() gives it (the
+    # package's BULLET_VERSION_STRING "3.24" -> 324); 0 when the package does not say.
+    set(_bullet_version 0)
+    if(BULLET_VERSION_STRING MATCHES "^([0-9]+)\\.([0-9]+)")
+        math(EXPR _bullet_version "${CMAKE_MATCH_1} * 100 + ${CMAKE_MATCH_2}")
+    endif()
+    target_compile_definitions(plugin_tests PRIVATE CGAROD_EXPECT_BULLET_VERSION=${_bullet_version})
 endif()
 
 # ---- rod_tests: tests/plugin/rod/*.cpp (label fem) ------------------------------------------
 
-cgarods_test_suite(rod_tests plugin/rod cgarods::rod fem)
+cgarods_test_suite(rod_tests plugin/rod cgarods_reference fem)
 if(TARGET rod_tests)
     # Tests write scratch files (TetGen meshes) here.
     target_compile_definitions(rod_tests PRIVATE CGAROD_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/rod_tmp")
@@ -57,18 +76,26 @@ endif()
 
 # ---- warping_tests: tests/plugin/rod/warping/*.cpp (label warping) ---------------------------
 
-cgarods_test_suite(warping_tests plugin/rod/warping cgarods::rod warping)
+cgarods_test_suite(warping_tests plugin/rod/warping cgarods_reference warping)
 
 # ---- bullet_tests: tests/plugin/bullet/*.cpp (label bullet): rods in Bullet worlds ------------
 
-cgarods_test_suite(bullet_tests plugin/bullet cgarods::bullet bullet)
+cgarods_test_suite(bullet_tests plugin/bullet cgarods_bullet_scene bullet)
+if(TARGET bullet_tests)
+    target_link_libraries(bullet_tests PRIVATE cgarods_reference)
+endif()
+
+# ---- reference_tests: tests/tools/reference/*.cpp (label fem): the references themselves ----
+
+cgarods_test_suite(reference_tests tools/reference cgarods_reference fem)
 
 # ---- fcl_tests: tests/plugin/fcl/*.cpp (label fcl): rods against FCL geometry ---------------
 
 if(TARGET cgarods_fcl)
     cgarods_test_suite(fcl_tests plugin/fcl cgarods::fcl fcl)
-    # The tests run the FCL back-end inside Bullet worlds; the back-end itself links no Bullet.
-    target_link_libraries(fcl_tests PRIVATE cgarods::bullet)
+    # The tests run the FCL back-end inside Bullet worlds (the back-end itself links no Bullet)
+    # and share the Bullet tests' set-ups (bullet_test_util.h).
+    target_link_libraries(fcl_tests PRIVATE cgarods::bullet cgarods_bullet_scene cgarods_reference)
 else()
     # Built without FCL: the label's tests are skipped, not failed.
     add_test(NAME fcl_tests_skipped COMMAND ${CMAKE_COMMAND} -E echo "cgarods built with CGAROD_WITH_FCL=OFF")
@@ -83,7 +110,8 @@ endif()
 set(_mesa_env "ASAN_OPTIONS=string_append::detect_leaks=0")
 if(TARGET cgarods_render)
     cgarods_test_suite(render_tests plugin/render cgarods::render render ENVIRONMENT_MODIFICATION "${_mesa_env}")
-    target_link_libraries(render_tests PRIVATE cgarods::video opencv_core opencv_videoio)
+    # It shares the Bullet tests' set-ups (bullet_test_util.h).
+    target_link_libraries(render_tests PRIVATE cgarods::video opencv_core opencv_videoio cgarods_bullet_scene cgarods_reference)
 else()
     # Built without video: the rendering tests are skipped, not failed.
     add_test(NAME render_tests_skipped COMMAND ${CMAKE_COMMAND} -E echo "cgarods built with CGAROD_WITH_VIDEO=OFF")

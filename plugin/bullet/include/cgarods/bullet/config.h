@@ -21,7 +21,7 @@
 // build (or the reverse) fails with "undefined reference to cgarods::bt_f32::..." instead of
 // crashing. The ctest abi_precision_mismatch checks exactly that.
 //
-// BT_USE_DOUBLE_PRECISION is a PUBLIC compile definition of cgarods::plugin when built with
+// BT_USE_DOUBLE_PRECISION is a PUBLIC compile definition of cgarods::bullet when built with
 // CGAROD_BULLET_DOUBLE=ON, so consumers linking the target get the right one automatically.
 //
 // Every plugin header must include this file and put all its declarations in the namespace.
