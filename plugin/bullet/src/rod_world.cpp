@@ -6,6 +6,7 @@
 
 #include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
 #include <BulletCollision/CollisionDispatch/btManifoldResult.h>
+#include <BulletCollision/CollisionDispatch/btUnionFind.h>
 #include <BulletCollision/CollisionShapes/btTriangleShape.h>
 #include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
 
@@ -199,20 +200,12 @@ void RodSystem::refit(btScalar dt) {
 // Groups of awake rods that share nothing: rods that touch or are attached to the same rigid
 // body, or touch each other, are in one group (union-find). Each group takes as many rod steps
 // as its least stable rod needs, all its rods in lockstep so that the bodies they share see
-// every rod's impulses at every step; groups are independent of each other.
+// every rod's impulses at every step; groups are independent of each other. The groups come in
+// the order of their first rod, whatever root Bullet's union-find picks.
 void RodSystem::groupRods() {
     const double dt = m_substep;
-    std::vector<int> parent(m_rods.size() + m_bodies.size(), -1);  // rods, then bodies
-    for (size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
-    auto find = [&](int i) {
-        while (parent[static_cast<size_t>(i)] != i) i = parent[static_cast<size_t>(i)] = parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
-        return i;
-    };
-    auto unite = [&](int a, int b) {
-        a = find(a);
-        b = find(b);
-        if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
-    };
+    btUnionFind sets;  // rods, then bodies
+    sets.reset(static_cast<int>(m_rods.size() + m_bodies.size()));
     std::unordered_map<const Rod*, int> rodIndex;
     for (size_t k = 0; k < m_rods.size(); ++k) rodIndex.emplace(&m_rods[k]->rod(), static_cast<int>(k));
     const std::vector<char>& isAwake = m_awake;
@@ -220,11 +213,11 @@ void RodSystem::groupRods() {
     for (size_t k = 0; k < m_rods.size(); ++k) {
         if (!isAwake[k]) continue;
         for (const NodeCoupling& c : m_couplings[k]) {
-            if (c.body >= 0) unite(static_cast<int>(k), firstBody + c.body);
+            if (c.body >= 0) sets.unite(static_cast<int>(k), firstBody + c.body);
             if (c.other) {
                 auto other = rodIndex.find(c.other);
                 if (other != rodIndex.end() && isAwake[static_cast<size_t>(other->second)])
-                    unite(static_cast<int>(k), other->second);
+                    sets.unite(static_cast<int>(k), other->second);
             }
         }
     }
@@ -241,10 +234,10 @@ void RodSystem::groupRods() {
         }
     }
     m_groups.clear();
-    std::vector<int> groupOf(parent.size(), -1);
+    std::vector<int> groupOf(static_cast<size_t>(sets.getNumElements()), -1);
     for (size_t k = 0; k < m_rods.size(); ++k) {
         if (!isAwake[k]) continue;
-        const int root = find(static_cast<int>(k));
+        const int root = sets.find(static_cast<int>(k));
         if (groupOf[static_cast<size_t>(root)] < 0) {
             groupOf[static_cast<size_t>(root)] = static_cast<int>(m_groups.size());
             m_groups.emplace_back();
@@ -252,7 +245,7 @@ void RodSystem::groupRods() {
         m_groups[static_cast<size_t>(groupOf[static_cast<size_t>(root)])].rods.push_back(k);
     }
     for (size_t b = 0; b < m_bodies.size(); ++b) {
-        const int g = groupOf[static_cast<size_t>(find(firstBody + static_cast<int>(b)))];
+        const int g = groupOf[static_cast<size_t>(sets.find(firstBody + static_cast<int>(b)))];
         if (g >= 0) m_groups[static_cast<size_t>(g)].bodies.push_back(static_cast<int>(b));
     }
     for (RodGroup& group : m_groups) {
