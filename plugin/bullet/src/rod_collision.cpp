@@ -63,38 +63,19 @@ private:
 
 namespace detail {
 
-// The point of a rod's surface triangle nearest to x (Ericson, Real-Time Collision Detection
-// 5.1.5), its barycentric weights, the distance, and the contact normal: from the point towards
-// x, or the triangle's outward normal when x is behind it or on it.
+// The point of a rod's surface triangle nearest to x, its barycentric weights (Bullet's
+// btVoronoiSimplexSolver::closestPtPointTriangle: Ericson, Real-Time Collision Detection 5.1.5, in
+// btScalar), the distance, and the contact normal: from the point towards x, or the triangle's
+// outward normal when x is behind it or on it.
 
 SurfacePoint closestOnTriangle(const Rod& rod, const SurfaceTriangle& tri, const cga::Vec3& x) {
     const cga::Vec3 &a = rod.position(tri[0]), &b = rod.position(tri[1]), &c = rod.position(tri[2]);
-    const cga::Vec3 ab = b - a, ac = c - a, ap = x - a;
-    std::array<double, 3> w{1, 0, 0};
-    const double d1 = cga::dot(ab, ap), d2 = cga::dot(ac, ap);
-    const cga::Vec3 bp = x - b, cp = x - c;
-    const double d3 = cga::dot(ab, bp), d4 = cga::dot(ac, bp), d5 = cga::dot(ab, cp), d6 = cga::dot(ac, cp);
-    const double vc = d1 * d4 - d3 * d2, vb = d5 * d2 - d1 * d6, va = d3 * d6 - d5 * d4;
-    if (d1 <= 0 && d2 <= 0) {
-        w = {1, 0, 0};
-    } else if (d3 >= 0 && d4 <= d3) {
-        w = {0, 1, 0};
-    } else if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-        const double v = d1 / (d1 - d3);
-        w = {1 - v, v, 0};
-    } else if (d6 >= 0 && d5 <= d6) {
-        w = {0, 0, 1};
-    } else if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-        const double v = d2 / (d2 - d6);
-        w = {1 - v, 0, v};
-    } else if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-        const double v = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        w = {0, 1 - v, v};
-    } else {
-        const double denom = 1.0 / (va + vb + vc);
-        const double v = vb * denom, u = vc * denom;
-        w = {1 - v - u, v, u};
-    }
+    const cga::Vec3 ab = b - a, ac = c - a;
+    btVoronoiSimplexSolver solver;
+    btSubSimplexClosestResult closest;
+    solver.closestPtPointTriangle(toBt(x), toBt(a), toBt(b), toBt(c), closest);
+    const std::array<double, 3> w{double(closest.m_barycentricCoords[0]), double(closest.m_barycentricCoords[1]),
+                                  double(closest.m_barycentricCoords[2])};
     SurfacePoint sp;
     sp.weights = w;
     sp.point = w[0] * a + w[1] * b + w[2] * c;
