@@ -30,11 +30,6 @@ inline namespace CGAROD_ABI_NAMESPACE {
 
 namespace {
 
-// Bullet's combined friction of two objects (btManifoldResult::calculateCombinedFriction).
-double combinedFriction(const btCollisionObject* a, const btCollisionObject* b) {
-    return std::clamp(double(a->getFriction()) * double(b->getFriction()), -10.0, 10.0);
-}
-
 // The algorithm Bullet's dispatcher runs for a pair with a rod: it records contacts for the rods'
 // step instead of filling a manifold (rods are not solved by the rigid solver).
 class RodCollisionAlgorithm : public btCollisionAlgorithm {
@@ -335,7 +330,9 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                 c.radius = rod.contactRadius();
                 c.hardness = contact.hardness;
                 c.damping = criticalDamping(rod, p.node, c.hardness, rod.contactDampingRatio());
-                c.friction = p.object ? combinedFriction(&rod, p.object) : 0.0;
+                // Bullet's combined friction of the two objects, as its manifolds take it (by default
+                // btManifoldResult::calculateCombinedFriction, the product clamped to 10).
+                c.friction = p.object ? double(gCalculateCombinedFrictionCallback(&rod, p.object)) : 0.0;
                 if (p.triangle >= 0) {  // a point of a surface triangle, its force shared by the weights
                     c.nodes = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
                     c.weights = p.weights;

@@ -16,8 +16,9 @@
 // hard as the rod's own stiffest mode, which shortens the rod's stable step by 18% at most while
 // it touches something (contacts with a light body are softer still: RodSystem scales them so
 // that together they stay within a tenth of omega_max^2). Damping is contactDampingRatio() of critical for each node; friction is
-// Bullet's combined friction of the two objects (the product of their getFriction(), 0.5 each by
-// default).
+// Bullet's combined friction of the two objects, as its manifolds take it: gCalculateCombinedFrictionCallback
+// (btManifoldResult.h; by default the product of their getFriction(), 0.5 each by default,
+// clamped to 10).
 //
 // Contact geometry: the rod's surface, both ways. Every surface node is a contact sphere of
 // contactRadius() (a skin: the gap the rod rests at, 1% of the section by default), and every
