@@ -367,8 +367,11 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                     c.otherWeights = {1, 0, 0};
                     c.otherOffset = p.otherRod->contactRadius();
                     c.radius = 0;
-                    c.hardness = p.otherRod->rod().contact().hardness * w;
-                    c.damping = criticalDamping(*p.otherRod, p.otherNode, contact.hardness, rod.contactDampingRatio()) * w;
+                    c.hardness = other.contact().hardness * w;
+                    // The action's hardness and damping (the other rod's, on its node), shared by the
+                    // weights: equal and opposite to what that node feels.
+                    c.damping = criticalDamping(*p.otherRod, p.otherNode, other.contact().hardness,
+                                                p.otherRod->contactDampingRatio()) * w;
                 } else if (p.obstacle) {  // outside Bullet: world point and normal, moving with the obstacle
                     c.point = toVec3(p.localPoint);
                     c.normal = toVec3(p.localNormal);
