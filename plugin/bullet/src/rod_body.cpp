@@ -81,6 +81,8 @@ RodBody::RodBody(std::shared_ptr<const RodSettings> settings, const btTransform&
     const double omega = rod.settings().maxAngularFrequency();
     if (omega > 0) contact.hardness = 0.5 * mMin * omega * omega;
     rod.setContact(contact);
+    m_madeContact = contact;
+    m_worldGravity = rod.gravity();
     // Default contact radius: 1% of the section (the smallest extent of the rest mesh), at most
     // 0.5 mm: the rod rests on its surface (issue: a tenth of the section left a visible gap).
     const auto& rest = rod.settings().mesh().nodes;
@@ -146,6 +148,47 @@ void RodBody::setPenetrationRecoverySpeed(double speed) {
 void RodBody::setSleepingThreshold(double speed) {
     requireSetting(speed, false, "setSleepingThreshold: speed");
     m_sleepingThreshold = speed;
+}
+
+void RodBody::setGravity(const btVector3& gravity) {
+    m_rod->setGravity(toVec3(gravity));  // throws if not finite
+    m_ownGravity = true;
+}
+
+void RodBody::setWorldTransform(const btTransform& transform) {
+    if (!(transform == btTransform::getIdentity()))
+        throw std::invalid_argument("RodBody::setWorldTransform: a rod's transform is always the identity (its nodes are in "
+                                    "world coordinates); place it when it is made or move its nodes with rod().applyMotor");
+    m_worldTransform = transform;
+}
+
+void RodBody::checkWorldSettings() const {
+    const ContactSettings& c = m_rod->contact();
+    auto refuse = [](const char* field, double value, double made, const char* instead) {
+        std::ostringstream msg;
+        msg << "RodBody: ContactSettings." << field << " is " << value << ", not " << made
+            << " as the body made it: in a world it is " << instead;
+        throw std::invalid_argument(msg.str());
+    };
+    if (c.damping != m_madeContact.damping) refuse("damping", c.damping, m_madeContact.damping, "RodBody::setContactDampingRatio");
+    if (c.friction != m_madeContact.friction)
+        refuse("friction", c.friction, m_madeContact.friction,
+               "the rod's setFriction, combined by Bullet's gCalculateCombinedFrictionCallback");
+    if (c.threshold != m_madeContact.threshold)
+        refuse("threshold", c.threshold, m_madeContact.threshold, "RodBody::setContactRadius");
+    if (!(m_worldTransform == btTransform::getIdentity()))
+        throw std::invalid_argument("RodBody: its world transform was set (btCollisionObject::setWorldTransform), but a rod's "
+                                    "transform is always the identity (its nodes are in world coordinates); place it when it "
+                                    "is made or move its nodes with rod().applyMotor");
+}
+
+void RodBody::takeWorldGravity(const btVector3& gravity) {
+    const cga::Vec3& now = m_rod->gravity();
+    if (now.x != m_worldGravity.x || now.y != m_worldGravity.y || now.z != m_worldGravity.z) m_ownGravity = true;
+    if (m_ownGravity) return;
+    const cga::Vec3 g = toVec3(gravity);
+    if (g.x != now.x || g.y != now.y || g.z != now.z) m_rod->setGravity(g);
+    m_worldGravity = g;
 }
 
 int RodBody::attach(const std::vector<int>& nodes, btRigidBody* body, double stiffness, double damping,

@@ -122,6 +122,7 @@ RodSystem::~RodSystem() {
 void RodSystem::addRod(RodBody* rod) {
     if (!rod) throw std::invalid_argument("RodSystem::addRod: the rod is null");
     if (std::find(m_rods.begin(), m_rods.end(), rod) != m_rods.end()) return;
+    rod->checkWorldSettings();
     m_rods.push_back(rod);
     rod->refit();
 }
@@ -261,6 +262,14 @@ void RodSystem::groupRods() {
 }
 
 void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
+    // Settings a world controls, before anything of the substep (rod_body.h): a refused one
+    // throws, this substep's contacts dropped.
+    try {
+        for (RodBody* rod : m_rods) rod->checkWorldSettings();
+    } catch (...) {
+        for (RodBody* rod : m_rods) rod->pendingContacts().clear();
+        throw;
+    }
     const double dt = double(dtScalar);
     m_substep = dt;
     m_errors.clear();
@@ -431,9 +440,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
         for (size_t k = 0; k < m_rods.size(); ++k) {
             RodBody& rod = *m_rods[k];
             if (!m_awake[k]) continue;
-            const cga::Vec3 g = toVec3(gravity);
-            const cga::Vec3& was = rod.rod().gravity();
-            if (g.x != was.x || g.y != was.y || g.z != was.z) rod.rod().setGravity(g);
+            rod.takeWorldGravity(gravity);
             rod.rod().setCouplings(&m_bodies, &m_couplings[k]);
         }
         groupRods();

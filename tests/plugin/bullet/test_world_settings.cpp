@@ -4,6 +4,10 @@
 
 #include <BulletCollision/CollisionDispatch/btManifoldResult.h>
 
+#include <stdexcept>
+#include <string>
+#include <utility>
+
 namespace cgarods::test {
 namespace {
 
@@ -53,6 +57,123 @@ TEST(BulletWorldSettings, FrictionComesFromBulletsCombinedFrictionCallback) {
                 1e3 * sticking, sliding, free);
     EXPECT_LT(std::abs(sticking), 0.001);
     EXPECT_NEAR(sliding, free, 0.01 * free);
+}
+
+// Expects f() to throw std::invalid_argument whose message contains `what`.
+template <class F>
+void expectRefused(F&& f, const std::string& what) {
+    try {
+        f();
+        ADD_FAILURE() << "not refused: " << what;
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+}
+
+// The deepest contact of the soft rod resting 1 s on a plane, with its contact hardness scaled
+// after the body was made.
+double restingDepth(double hardnessScale) {
+    Scene scene;
+    scene.body(scene.shape<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0)), 0, btVector3(0, 0, 0));
+    RodBody* rod = scene.rod(softRod(0.3, 0.04, 3), at(0, 0, 0.0205));
+    ContactSettings contact = rod->rod().contact();
+    contact.hardness *= hardnessScale;
+    rod->rod().setContact(contact);
+    scene.run(1.0, 1.0 / 240);
+    EXPECT_FALSE(rod->rod().failed()) << rod->rod().error();
+    double depth = 0;
+    for (const RodContact& c : rod->contacts()) depth = std::max(depth, c.penetration);
+    return depth;
+}
+
+// The hardness the body sets when it is made is a default: one set afterwards is what the
+// contacts use (a tenth as hard rests deeper; the held force of rod_body.h takes most of a steady
+// load off the spring, so the depth is small either way).
+TEST(BulletWorldSettings, HardnessSetAfterTheBodyIsMadeIsHonoured) {
+    const double made = restingDepth(1.0), soft = restingDepth(0.1);
+    std::printf("resting depth: %.3g mm at the body's hardness, %.3g mm at a tenth of it\n", 1e3 * made, 1e3 * soft);
+    EXPECT_GT(made, 0.0);
+    EXPECT_GT(soft, 2.0 * made);
+}
+
+// ContactSettings damping, friction and threshold are the world's to set (the damping ratio,
+// Bullet's friction, the contact radius): a changed one is refused by addRod and by the next
+// substep, naming the field.
+TEST(BulletWorldSettings, ContactSettingsTheWorldControlsAreRefused) {
+    auto settings = softRod(0.3, 0.04, 3);
+    const std::pair<const char*, void (*)(ContactSettings&)> fields[] = {
+        {"ContactSettings.damping", [](ContactSettings& c) { c.damping = 5; }},
+        {"ContactSettings.friction", [](ContactSettings& c) { c.friction = 0.9; }},
+        {"ContactSettings.threshold", [](ContactSettings& c) { c.threshold = 0.001; }},
+    };
+    for (const auto& [field, change] : fields) {
+        SCOPED_TRACE(field);
+        Scene scene;
+        {  // changed before the rod joins the world: addRod refuses it, and the rod stays out
+            RodBody rod(settings, at(0, 0, 0.1));
+            ContactSettings c = rod.rod().contact();
+            change(c);
+            rod.rod().setContact(c);
+            expectRefused([&] { scene.world.addRod(&rod); }, field);
+            EXPECT_EQ(scene.world.getNumRods(), 0);
+            EXPECT_FALSE(rod.getBroadphaseHandle());
+        }
+        RodBody* rod = scene.rod(settings, at(0, 0, 0.1));
+        scene.run(0.05, 1.0 / 240);
+        const ContactSettings made = rod->rod().contact();
+        ContactSettings c = made;
+        change(c);
+        rod->rod().setContact(c);  // changed in the world: the next substep refuses it
+        expectRefused([&] { scene.world.stepSimulation(btScalar(1.0 / 240), 1, btScalar(1.0 / 240)); }, field);
+        rod->rod().setContact(made);
+        scene.run(0.05, 1.0 / 240);  // as made again: it steps
+        EXPECT_FALSE(rod->rod().failed()) << rod->rod().error();
+    }
+}
+
+// A rod falls with the world's gravity until it has its own (RodBody::setGravity, or
+// rod().setGravity to another value), which is then kept when the world's changes.
+TEST(BulletWorldSettings, ARodsOwnGravityIsHonoured) {
+    Scene scene;  // -9.81
+    auto settings = softRod(0.3, 0.04, 3, Integrator::VerletIC, Warping::None, 1e6, 1e-4, 0.0);  // no mass damping
+    RodBody* world = scene.rod(settings, at(0, 0, 10));
+    RodBody* weightless = scene.rod(settings, at(0, 1, 10));
+    weightless->setGravity(btVector3(0, 0, 0));
+    RodBody* moon = scene.rod(settings, at(0, 2, 10));
+    moon->rod().setGravity({0, 0, -1.62});
+    const double seconds = 0.5, start = meanPosition(world->rod()).z;
+    scene.run(seconds, 1.0 / 240);
+    auto drop = [&](const RodBody* r) { return start - meanPosition(r->rod()).z; };
+    const double t2 = 0.5 * seconds * seconds;
+    std::printf("dropped in %.2g s: %.4g m (world), %.3g m (own gravity 0), %.4g m (own gravity 1.62)\n", seconds,
+                drop(world), drop(weightless), drop(moon));
+    EXPECT_FALSE(world->hasOwnGravity());
+    EXPECT_TRUE(weightless->hasOwnGravity());
+    EXPECT_TRUE(moon->hasOwnGravity());
+    EXPECT_NEAR(drop(world), 9.81 * t2, 0.01 * 9.81 * t2);
+    EXPECT_NEAR(drop(weightless), 0.0, 1e-9);
+    EXPECT_NEAR(drop(moon), 1.62 * t2, 0.01 * 1.62 * t2);
+    scene.world.setGravity(btVector3(0, 0, btScalar(-5)));
+    scene.run(1.0 / 240, 1.0 / 240);
+    EXPECT_EQ(world->rod().gravity().z, -5.0);
+    EXPECT_EQ(weightless->rod().gravity().z, 0.0);
+    EXPECT_EQ(moon->rod().gravity().z, -1.62);
+}
+
+// A rod's transform is the identity: RodBody::setWorldTransform refuses any other, and one set
+// through Bullet's base class is refused at the next substep.
+TEST(BulletWorldSettings, ARodsWorldTransformIsRefused) {
+    Scene scene;
+    RodBody* rod = scene.rod(softRod(0.3, 0.04, 3), at(0, 0, 0.1));
+    expectRefused([&] { rod->setWorldTransform(at(1, 0, 0)); }, "RodBody::setWorldTransform");
+    rod->setWorldTransform(btTransform::getIdentity());  // the identity is fine
+    scene.run(1.0 / 240, 1.0 / 240);
+    btCollisionObject* object = rod;
+    object->setWorldTransform(at(1, 0, 0));
+    expectRefused([&] { scene.world.stepSimulation(btScalar(1.0 / 240), 1, btScalar(1.0 / 240)); }, "world transform");
+    object->setWorldTransform(btTransform::getIdentity());
+    scene.run(1.0 / 240, 1.0 / 240);
+    EXPECT_FALSE(rod->rod().failed());
 }
 
 }  // namespace

@@ -20,6 +20,26 @@
 // (btManifoldResult.h; by default the product of their getFriction(), 0.5 each by default,
 // clamped to 10).
 //
+// Settings in a world (none is overwritten in silence; each is honoured or refused):
+// - ContactSettings::hardness: honoured. The body sets the default above when it is made; a
+//   hardness set afterwards with rod().setContact(...) is what all the rod's contacts use.
+// - ContactSettings::damping, ::friction, ::threshold: refused. In a world, contact damping is
+//   setContactDampingRatio(), friction Bullet's (setFriction and the combined-friction callback),
+//   the contact's reach setContactRadius(): one setting each, as Bullet users know them. These
+//   three must stay as the body made them (1 N s/m, 0.5, 0); a rod whose values differ is refused
+//   with std::invalid_argument naming the field, by addRod and by every substep (stepSimulation
+//   throws before the rods step). Limitation: a rod's own planes (Rod::addPlane) in a world
+//   therefore use those values too; use a btStaticPlaneShape instead.
+// - Gravity: the world's, as for a btRigidBody, until the rod has its own: setGravity() below, or
+//   rod().setGravity(g) with g other than what the world last gave it (noticed at the next
+//   substep; the same value cannot be told apart, use setGravity() for that). Its own is then
+//   kept: later changes of the world's gravity do not reach it.
+// - The world transform: a rod's nodes are in world coordinates and its transform is always the
+//   identity. setWorldTransform() throws std::invalid_argument for any other; one set through a
+//   btCollisionObject pointer (Bullet's setWorldTransform is not virtual) is refused at the next
+//   substep the same way. Place a rod when it is made (the placement), or move its nodes with
+//   rod().applyMotor.
+//
 // Contact geometry: the rod's surface, both ways. Every surface node is a contact sphere of
 // contactRadius() (a skin: the gap the rod rests at, 1% of the section by default), and every
 // surface triangle is asked of Bullet's closest-point algorithms too, so a collider's edge or
@@ -154,6 +174,17 @@ public:
     /// Contacts of the last substep (all colliders, the rod itself included). Transient.
     const std::vector<RodContact>& contacts() const { return m_contacts; }
 
+    // --- Gravity and placement in a world (see the top of this file) ---------------------------
+
+    /// The rod's own gravity, m/s^2 (world), in place of the world's from now on (as
+    /// btRigidBody::setGravity); zero makes it weightless. Throws std::invalid_argument if not finite.
+    void setGravity(const btVector3& gravity);
+    /// True when the rod falls with its own gravity rather than the world's.
+    bool hasOwnGravity() const { return m_ownGravity; }
+    /// Only the identity: hides btCollisionObject::setWorldTransform, which would not move the
+    /// rod. Throws std::invalid_argument for any other transform.
+    void setWorldTransform(const btTransform& transform);
+
     // --- Attachments --------------------------------------------------------------------------
 
     /// Holds nodes to a rigid body where they are now relative to it (two-way), or with a null
@@ -248,6 +279,13 @@ public:
     /// still) by its last one when they differ only by round-off (5% of the contact radius or 0.1 mm,
     /// 1.8 degrees).
     void keepContactPlane(const void* object, int node, btVector3& point, btVector3& normal) const;
+    /// Throws std::invalid_argument, naming the field, when a setting that a world controls was
+    /// changed (the top of this file): ContactSettings damping, friction or threshold, or the
+    /// world transform. Called by addRod and every substep.
+    void checkWorldSettings() const;
+    /// Gives the rod the world's gravity (m/s^2) unless it has its own (noticing a
+    /// rod().setGravity since the last call). Called every substep.
+    void takeWorldGravity(const btVector3& gravity);
     /// The world's record of the last error of this rod (empty when fine).
     const std::string& error() const { return m_rod->error(); }
 
@@ -259,6 +297,9 @@ private:
     double m_contactRadius = 0, m_section = 0, m_pressureReach = 0, m_selfExclusion = 0, m_sleepingThreshold = 0.01, m_maxSpeed = 0;
     double m_dampingRatio = 1.0, m_recoverySpeed = 0.5;
     bool m_selfCollision = false;
+    ContactSettings m_madeContact;          // as the body set it: checkWorldSettings
+    cga::Vec3 m_worldGravity{0, 0, 0};      // what the world last gave the rod (its own before)
+    bool m_ownGravity = false;
     std::vector<RodAttachment> m_attachments;
     std::vector<PendingContact> m_pending;
     std::vector<RodContact> m_contacts;
