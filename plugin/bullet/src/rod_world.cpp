@@ -6,6 +6,7 @@
 
 #include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
 #include <BulletCollision/CollisionDispatch/btManifoldResult.h>
+#include <BulletCollision/CollisionDispatch/btUnionFind.h>
 #include <BulletCollision/CollisionShapes/btTriangleShape.h>
 #include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
 
@@ -28,11 +29,6 @@ namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
 
 namespace {
-
-// Bullet's combined friction of two objects (btManifoldResult::calculateCombinedFriction).
-double combinedFriction(const btCollisionObject* a, const btCollisionObject* b) {
-    return std::clamp(double(a->getFriction()) * double(b->getFriction()), -10.0, 10.0);
-}
 
 // The algorithm Bullet's dispatcher runs for a pair with a rod: it records contacts for the rods'
 // step instead of filling a manifold (rods are not solved by the rigid solver).
@@ -126,6 +122,7 @@ RodSystem::~RodSystem() {
 void RodSystem::addRod(RodBody* rod) {
     if (!rod) throw std::invalid_argument("RodSystem::addRod: the rod is null");
     if (std::find(m_rods.begin(), m_rods.end(), rod) != m_rods.end()) return;
+    rod->checkWorldSettings();
     m_rods.push_back(rod);
     rod->refit();
 }
@@ -199,20 +196,12 @@ void RodSystem::refit(btScalar dt) {
 // Groups of awake rods that share nothing: rods that touch or are attached to the same rigid
 // body, or touch each other, are in one group (union-find). Each group takes as many rod steps
 // as its least stable rod needs, all its rods in lockstep so that the bodies they share see
-// every rod's impulses at every step; groups are independent of each other.
+// every rod's impulses at every step; groups are independent of each other. The groups come in
+// the order of their first rod, whatever root Bullet's union-find picks.
 void RodSystem::groupRods() {
     const double dt = m_substep;
-    std::vector<int> parent(m_rods.size() + m_bodies.size(), -1);  // rods, then bodies
-    for (size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
-    auto find = [&](int i) {
-        while (parent[static_cast<size_t>(i)] != i) i = parent[static_cast<size_t>(i)] = parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
-        return i;
-    };
-    auto unite = [&](int a, int b) {
-        a = find(a);
-        b = find(b);
-        if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
-    };
+    btUnionFind sets;  // rods, then bodies
+    sets.reset(static_cast<int>(m_rods.size() + m_bodies.size()));
     std::unordered_map<const Rod*, int> rodIndex;
     for (size_t k = 0; k < m_rods.size(); ++k) rodIndex.emplace(&m_rods[k]->rod(), static_cast<int>(k));
     const std::vector<char>& isAwake = m_awake;
@@ -220,11 +209,11 @@ void RodSystem::groupRods() {
     for (size_t k = 0; k < m_rods.size(); ++k) {
         if (!isAwake[k]) continue;
         for (const NodeCoupling& c : m_couplings[k]) {
-            if (c.body >= 0) unite(static_cast<int>(k), firstBody + c.body);
+            if (c.body >= 0) sets.unite(static_cast<int>(k), firstBody + c.body);
             if (c.other) {
                 auto other = rodIndex.find(c.other);
                 if (other != rodIndex.end() && isAwake[static_cast<size_t>(other->second)])
-                    unite(static_cast<int>(k), other->second);
+                    sets.unite(static_cast<int>(k), other->second);
             }
         }
     }
@@ -241,10 +230,10 @@ void RodSystem::groupRods() {
         }
     }
     m_groups.clear();
-    std::vector<int> groupOf(parent.size(), -1);
+    std::vector<int> groupOf(static_cast<size_t>(sets.getNumElements()), -1);
     for (size_t k = 0; k < m_rods.size(); ++k) {
         if (!isAwake[k]) continue;
-        const int root = find(static_cast<int>(k));
+        const int root = sets.find(static_cast<int>(k));
         if (groupOf[static_cast<size_t>(root)] < 0) {
             groupOf[static_cast<size_t>(root)] = static_cast<int>(m_groups.size());
             m_groups.emplace_back();
@@ -252,7 +241,7 @@ void RodSystem::groupRods() {
         m_groups[static_cast<size_t>(groupOf[static_cast<size_t>(root)])].rods.push_back(k);
     }
     for (size_t b = 0; b < m_bodies.size(); ++b) {
-        const int g = groupOf[static_cast<size_t>(find(firstBody + static_cast<int>(b)))];
+        const int g = groupOf[static_cast<size_t>(sets.find(firstBody + static_cast<int>(b)))];
         if (g >= 0) m_groups[static_cast<size_t>(g)].bodies.push_back(static_cast<int>(b));
     }
     for (RodGroup& group : m_groups) {
@@ -273,6 +262,14 @@ void RodSystem::groupRods() {
 }
 
 void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
+    // Settings a world controls, before anything of the substep (rod_body.h): a refused one
+    // throws, this substep's contacts dropped.
+    try {
+        for (RodBody* rod : m_rods) rod->checkWorldSettings();
+    } catch (...) {
+        for (RodBody* rod : m_rods) rod->pendingContacts().clear();
+        throw;
+    }
     const double dt = double(dtScalar);
     m_substep = dt;
     m_errors.clear();
@@ -342,7 +339,9 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                 c.radius = rod.contactRadius();
                 c.hardness = contact.hardness;
                 c.damping = criticalDamping(rod, p.node, c.hardness, rod.contactDampingRatio());
-                c.friction = p.object ? combinedFriction(&rod, p.object) : 0.0;
+                // Bullet's combined friction of the two objects, as its manifolds take it (by default
+                // btManifoldResult::calculateCombinedFriction, the product clamped to 10).
+                c.friction = p.object ? double(gCalculateCombinedFrictionCallback(&rod, p.object)) : 0.0;
                 if (p.triangle >= 0) {  // a point of a surface triangle, its force shared by the weights
                     c.nodes = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
                     c.weights = p.weights;
@@ -377,8 +376,11 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                     c.otherWeights = {1, 0, 0};
                     c.otherOffset = p.otherRod->contactRadius();
                     c.radius = 0;
-                    c.hardness = p.otherRod->rod().contact().hardness * w;
-                    c.damping = criticalDamping(*p.otherRod, p.otherNode, contact.hardness, rod.contactDampingRatio()) * w;
+                    c.hardness = other.contact().hardness * w;
+                    // The action's hardness and damping (the other rod's, on its node), shared by the
+                    // weights: equal and opposite to what that node feels.
+                    c.damping = criticalDamping(*p.otherRod, p.otherNode, other.contact().hardness,
+                                                p.otherRod->contactDampingRatio()) * w;
                 } else if (p.obstacle) {  // outside Bullet: world point and normal, moving with the obstacle
                     c.point = toVec3(p.localPoint);
                     c.normal = toVec3(p.localNormal);
@@ -438,9 +440,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
         for (size_t k = 0; k < m_rods.size(); ++k) {
             RodBody& rod = *m_rods[k];
             if (!m_awake[k]) continue;
-            const cga::Vec3 g = toVec3(gravity);
-            const cga::Vec3& was = rod.rod().gravity();
-            if (g.x != was.x || g.y != was.y || g.z != was.z) rod.rod().setGravity(g);
+            rod.takeWorldGravity(gravity);
             rod.rod().setCouplings(&m_bodies, &m_couplings[k]);
         }
         groupRods();
