@@ -2,8 +2,17 @@
 # world and the action). Its ABI depends on Bullet's precision, see
 # include/cgarods/bullet/config.h.
 
-cgarods_add_library(bullet src/contact_rules.cpp src/penetration.cpp src/plugin.cpp src/profile.cpp src/rod_body.cpp
-                    src/rod_collision.cpp src/rod_dynamics_world.cpp src/rod_world.cpp)
+cgarods_add_library(bullet
+    src/contact_rules.cpp
+    src/penetration.cpp
+    src/plugin.cpp
+    src/profile.cpp
+    src/rod_body.cpp
+    src/rod_collision.cpp
+    src/rod_collision_algorithm.cpp
+    src/rod_couplings.cpp
+    src/rod_dynamics_world.cpp
+    src/rod_world.cpp)
 target_link_libraries(cgarods_bullet PUBLIC cgarods::cga cgarods::rod cgarods::Bullet)
 # oneTBB steps independent groups of rods in parallel (RodSystem::setThreads). Debian's Bullet
 # is built without BT_THREADSAFE, so its own task scheduler runs everything on one thread.

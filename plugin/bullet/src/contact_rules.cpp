@@ -12,15 +12,18 @@
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
 
+using detail::ContactMemory;
+using detail::PendingContact;
+
 namespace {
 
-const void* contactObject(const RodBody::PendingContact& p) {
+const void* contactObject(const PendingContact& p) {
     return p.object ? static_cast<const void*>(p.object) : p.obstacle;
 }
 
 // The world plane of a remembered contact (a body's moved with it since; an obstacle's kept in
 // the world, moved with it when remembered).
-void rememberedPlane(const RodBody::PendingContact& p, const RodBody::ContactMemory::Plane& m, cga::Vec3& point,
+void rememberedPlane(const PendingContact& p, const ContactMemory::Plane& m, cga::Vec3& point,
                      cga::Vec3& normal) {
     if (p.object) {
         const btTransform& T = p.object->getWorldTransform();
@@ -47,6 +50,32 @@ double nextPressure(const NodeCoupling& c) { return std::max(0.0, c.pressure + k
 
 namespace detail {
 
+void RodContactState::keepContactPlane(const void* object, int node, double contactRadius, btVector3& point,
+                                       btVector3& normal) const {
+    const auto last = planes.find({object, node});
+    if (last == planes.end()) return;
+    // 5% of the contact radius, and at least 0.1 mm: float Bullet's GJK wanders by about that.
+    if ((last->second.localPoint - point).length() < btScalar(std::max(0.05 * contactRadius, 1e-4)) &&
+        last->second.localNormal.dot(normal) > btScalar(0.9995)) {
+        point = last->second.localPoint;
+        normal = last->second.localNormal;
+    }
+}
+
+void RodContactState::forget(const void* object) {
+    pending.erase(std::remove_if(pending.begin(), pending.end(),
+                                 [&](const PendingContact& p) {
+                                     return static_cast<const void*>(p.object) == object || p.obstacle == object;
+                                 }),
+                  pending.end());
+    auto drop = [object](auto& map) {
+        for (auto it = map.begin(); it != map.end();) it = it->first.first == object ? map.erase(it) : ++it;
+    };
+    drop(anchors);
+    drop(planes);
+    drop(memory);
+}
+
 bool isFixed(const btCollisionObject* object) { return object->isStaticObject() && !object->isKinematicObject(); }
 
 double bodySpeed(const btCollisionObject* object) {
@@ -62,7 +91,7 @@ double bodySpeed(const btCollisionObject* object) {
 // The key of a contact's memory and friction anchor: its node, or for a point of a surface
 // triangle nodeCount() plus the triangle's nearest node (a collider's edge moving along the rod
 // passes from triangle to triangle and keeps its memory).
-int memoryKey(const RodBody& rod, const RodBody::PendingContact& p) {
+int memoryKey(const RodBody& rod, const PendingContact& p) {
     if (p.triangle < 0) return p.node;
     const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
     const size_t k = static_cast<size_t>(std::max_element(p.weights.begin(), p.weights.end()) - p.weights.begin());
@@ -73,11 +102,11 @@ int memoryKey(const RodBody& rod, const RodBody::PendingContact& p) {
 // one would be now (its plane moved with its body, less what it still forgave), not deeper: the
 // rest is new geometry, forgiven, and recedes at the recovery speed. A contact with nothing
 // remembered starts at the surface, its depth receding likewise.
-void forgiveNewGeometry(RodBody& rod, const RodBody::PendingContact& p, NodeCoupling& c) {
+void forgiveNewGeometry(const RodBody& rod, const RodContactState& state, const PendingContact& p, NodeCoupling& c) {
     const cga::Vec3 x = rod.rod().couplingPoint(c);
     const double depth = c.radius - cga::dot(c.normal, x - c.point);
     double carried = 0;  // the remembered spring's depth now
-    const auto& memory = rod.contactMemory();
+    const auto& memory = state.memory;
     std::array<int, 3> keys{memoryKey(rod, p), -1, -1};
     if (p.triangle >= 0) {
         const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
@@ -108,14 +137,14 @@ void forgiveNewGeometry(RodBody& rod, const RodBody::PendingContact& p, NodeCoup
 }
 
 // Remembers a contact's true plane and what it still forgives at the substep's end.
-void rememberContact(RodBody& rod, const RodBody::PendingContact& p, const NodeCoupling& c, double dt) {
-    RodBody::ContactMemory& m = rod.contactMemory()[{contactObject(p), memoryKey(rod, p)}];
+void rememberContact(const RodBody& rod, RodContactState& state, const PendingContact& p, const NodeCoupling& c, double dt) {
+    ContactMemory& m = state.memory[{contactObject(p), memoryKey(rod, p)}];
     if (m.count >= 4) return;
-    RodBody::ContactMemory::Plane& plane = m.planes[m.count++];
+    ContactMemory::Plane& plane = m.planes[m.count++];
     plane.offset = std::max(0.0, c.offset - c.recoverySpeed * dt);
     plane.pressure = nextPressure(c);
     plane.triangle = p.triangle;
-    rod.setPressureReach(std::max(rod.pressureReach(), plane.pressure / c.hardness));
+    state.pressureReach = std::max(state.pressureReach, plane.pressure / c.hardness);
     if (p.object) {
         plane.localPoint = p.localPoint;
         plane.localNormal = p.localNormal;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "cgarods/bullet/rod_body.h"
+#include "contact_cache.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
@@ -30,12 +31,13 @@ struct SurfacePoint {
 };
 SurfacePoint closestOnTriangle(const Rod& rod, const SurfaceTriangle& tri, const cga::Vec3& x);
 
-/// The key of a contact's memory and friction anchor (see rod_body.h's ContactMemory).
-int memoryKey(const RodBody& rod, const RodBody::PendingContact& p);
+/// The key of a contact's memory and friction anchor (see ContactMemory).
+int memoryKey(const RodBody& rod, const PendingContact& p);
 /// Depth continuity: the forgiven depth and the held force of a new coupling from its memory.
-void forgiveNewGeometry(RodBody& rod, const RodBody::PendingContact& p, NodeCoupling& c);
+void forgiveNewGeometry(const RodBody& rod, const RodContactState& state, const PendingContact& p, NodeCoupling& c);
 /// Remembers a contact's true plane, what it still forgives and the force it holds.
-void rememberContact(RodBody& rod, const RodBody::PendingContact& p, const NodeCoupling& c, double dt);
+void rememberContact(const RodBody& rod, RodContactState& state, const PendingContact& p, const NodeCoupling& c,
+                     double dt);
 /// A node's contacts together damped no more than twice critical (`sums`: scratch).
 void limitNodeDamping(const RodBody& rod, std::vector<NodeCoupling>& couplings, std::vector<double>& sums);
 /// The effective lever of a coupling on its body, 1/kg.

@@ -233,22 +233,6 @@ void RodBody::detach(int attachment) {
 void RodBody::detachAll(const void* body) {
     for (size_t k = 0; k < m_attachments.size(); ++k)
         if (m_attachments[k].body && static_cast<const void*>(m_attachments[k].body) == body) detach(static_cast<int>(k));
-    for (auto it = m_anchors.begin(); it != m_anchors.end();) it = it->first.first == body ? m_anchors.erase(it) : ++it;
-    for (auto it = m_contactPlanes.begin(); it != m_contactPlanes.end();)
-        it = it->first.first == body ? m_contactPlanes.erase(it) : ++it;
-    for (auto it = m_contactMemory.begin(); it != m_contactMemory.end();)
-        it = it->first.first == body ? m_contactMemory.erase(it) : ++it;
-}
-
-void RodBody::keepContactPlane(const void* object, int node, btVector3& point, btVector3& normal) const {
-    const auto last = m_contactPlanes.find({object, node});
-    if (last == m_contactPlanes.end()) return;
-    // 5% of the contact radius, and at least 0.1 mm: float Bullet's GJK wanders by about that.
-    if ((last->second.localPoint - point).length() < btScalar(std::max(0.05 * m_contactRadius, 1e-4)) &&
-        last->second.localNormal.dot(normal) > btScalar(0.9995)) {
-        point = last->second.localPoint;
-        normal = last->second.localNormal;
-    }
 }
 
 void RodBody::refit(double dt, double otherSpeed) {

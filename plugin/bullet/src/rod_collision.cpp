@@ -95,7 +95,22 @@ SurfacePoint closestOnTriangle(const Rod& rod, const SurfaceTriangle& tri, const
 using namespace detail;
 
 void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info) {
+    // The pair's contacts of an earlier detection in the same substep (an app's own
+    // performDiscreteCollisionDetection) are replaced, not added to.
+    RodContactState& state = m_cache->of(rod);
+    const btCollisionObject* object = other->getCollisionObject();
+    auto& pending = state.pending;
+    pending.erase(std::remove_if(pending.begin(), pending.end(), [&](const PendingContact& p) { return p.object == object; }),
+                  pending.end());
+    const size_t first = pending.size();
+    collideInto(rod, other, info, pending);
+    if (gContactAddedCallback) contactsAdded(rod, other, pending, first);
+}
+
+void RodSystem::collideInto(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info,
+                            std::vector<PendingContact>& out) {
     BT_PROFILE("cgarods: rod collision");
+    const RodContactState& state = m_cache->of(rod);
     const btCollisionObject* object = other->getCollisionObject();
     const double ahead = lookahead(rod, object, info.m_timeStep);
     const double r = rod.contactRadius();
@@ -113,7 +128,7 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
     auto wake = [&](double distance) {
         // A moving body that touches a sleeping rod wakes it (Bullet wakes a sleeping body that
         // a kinematic one touches in the same way).
-        if (distance <= 0 && !rod.isActive() && object->isActive() && !isFixed(object)) rod.activate();
+        if (distance <= 0 && !m_querying && !rod.isActive() && object->isActive() && !isFixed(object)) rod.activate();
     };
 
     // Each candidate's contact sphere against the object, by Bullet's closest-point algorithm for
@@ -138,10 +153,10 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
                 wake(gap);
                 gaps[static_cast<size_t>(i)] = std::min(gaps[static_cast<size_t>(i)], gap);
                 btVector3 localPoint = toLocal * h.pointOnObject, localNormal = toLocal.getBasis() * h.normal;
-                if (k == 0) rod.keepContactPlane(object, i, localPoint, localNormal);  // in the object's frame
-                RodBody::PendingContact pc{object, i, localPoint, localNormal, nullptr, -1, -1};
+                if (k == 0) state.keepContactPlane(object, i, r, localPoint, localNormal);  // in the object's frame
+                PendingContact pc{object, i, localPoint, localNormal, nullptr, -1, -1};
                 pc.mainPlane = k == 0;
-                rod.pendingContacts().push_back(pc);
+                out.push_back(pc);
             }
         }
         algorithm->~btCollisionAlgorithm();
@@ -211,10 +226,10 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
                            if (over && gap < ahead && height > -0.5 * rod.section()) {
                                if (isNew(gap, bc.m_barycentricCoords)) {
                                    wake(gap);
-                                   RodBody::PendingContact pc{object, tri[0], toLocal * s, toLocal.getBasis() * -face, nullptr, -1, -1};
+                                   PendingContact pc{object, tri[0], toLocal * s, toLocal.getBasis() * -face, nullptr, -1, -1};
                                    pc.triangle = t;
                                    for (size_t w = 0; w < 3; ++w) pc.weights[w] = double(bc.m_barycentricCoords[w]);
-                                   rod.pendingContacts().push_back(pc);
+                                   out.push_back(pc);
                                }
                                continue;
                            }
@@ -245,14 +260,14 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
                                atCorner = atCorner || std::max({w[0], w[1], w[2]}) > btScalar(0.95);
                                if (!isNew(gap, w)) continue;  // its corners touch first
                                wake(gap);
-                               RodBody::PendingContact pc{object, tri[0], toLocal * h.pointOnObject,
+                               PendingContact pc{object, tri[0], toLocal * h.pointOnObject,
                                                           toLocal.getBasis() * h.normal, nullptr, -1, -1};
                                pc.triangle = t;
                                for (size_t k2 = 0; k2 < 3; ++k2) pc.weights[k2] = std::clamp(double(w[k2]), 0.0, 1.0);
                                const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
                                if (!(sum > 0)) continue;
                                for (double& x : pc.weights) x /= sum;
-                               rod.pendingContacts().push_back(pc);
+                               out.push_back(pc);
                            }
                            if (!atCorner || round) break;
                        }
@@ -264,25 +279,119 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
     // A polyhedron's corners against the triangles: a corner that pokes into the rod's surface
     // presses the triangle it is under (GJK's least separation of a flat triangle and the body
     // may slide the triangle sideways off the corner instead).
-    collideCorners(rod, object, other->getCollisionShape(), other->getWorldTransform(), ahead);
+    collideCorners(rod, object, other->getCollisionShape(), other->getWorldTransform(), ahead, out);
+}
+
+namespace {
+
+// A pending contact's world plane and the rod's signed distance to it (less the skin), m.
+struct WorldContact {
+    btVector3 point, normal;  // on the object; from the object towards the rod
+    btScalar distance;
+};
+
+WorldContact worldContact(const RodBody& rod, const PendingContact& p) {
+    const btTransform& T = p.object->getWorldTransform();
+    WorldContact w{T * p.localPoint, (T.getBasis() * p.localNormal).normalized(), 0};
+    cga::Vec3 x = rod.rod().position(p.node);
+    if (p.triangle >= 0) {
+        const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
+        x = cga::Vec3{0, 0, 0};
+        for (size_t k = 0; k < 3; ++k) x = x + p.weights[k] * rod.rod().position(tri[k]);
+    }
+    w.distance = w.normal.dot(toBt(x) - w.point) - btScalar(rod.contactRadius());
+    return w;
+}
+
+}  // namespace
+
+// gContactAddedCallback for each new contact with an object, when either object asks for it
+// (CF_CUSTOM_MATERIAL_CALLBACK), as btManifoldResult::addContactPoint calls it: the rod is A
+// (partId0 its node, index0 its surface triangle or -1), the object B. The contact's friction
+// is what the callback leaves in m_combinedFriction.
+void RodSystem::contactsAdded(RodBody& rod, const btCollisionObjectWrapper* other, std::vector<PendingContact>& pending,
+                              size_t first) {
+    const btCollisionObject* object = other->getCollisionObject();
+    if (!((rod.getCollisionFlags() | object->getCollisionFlags()) & btCollisionObject::CF_CUSTOM_MATERIAL_CALLBACK)) return;
+    const btCollisionObjectWrapper rodWrap(nullptr, rod.getCollisionShape(), &rod, rod.getWorldTransform(), -1, -1);
+    for (size_t k = first; k < pending.size(); ++k) {
+        PendingContact& p = pending[k];
+        const WorldContact w = worldContact(rod, p);
+        const btVector3 onRod = w.point + w.normal * w.distance;
+        btManifoldPoint cp(onRod, p.localPoint, w.normal, w.distance);
+        cp.m_positionWorldOnA = onRod;
+        cp.m_positionWorldOnB = w.point;
+        cp.m_combinedFriction = gCalculateCombinedFrictionCallback(&rod, object);
+        cp.m_combinedRestitution = gCalculateCombinedRestitutionCallback(&rod, object);
+        cp.m_partId0 = p.node;
+        cp.m_index0 = p.triangle;
+        cp.m_partId1 = other->m_partId;
+        cp.m_index1 = other->m_index;
+        gContactAddedCallback(cp, &rodWrap, cp.m_partId0, cp.m_index0, other, cp.m_partId1, cp.m_index1);
+        p.friction = double(cp.m_combinedFriction);
+        p.customFriction = true;
+    }
+}
+
+// A query's contacts: the pair's found as for a substep, into scratch lists, those touching
+// reported with body0 as A (the rod's point on its surface, the object's on its own).
+void RodSystem::reportQuery(const btCollisionObjectWrapper* body0, const btCollisionObjectWrapper* body1,
+                            const btDispatcherInfo& info, btManifoldResult& result) {
+    RodBody* a = RodBody::upcast(const_cast<btCollisionObject*>(body0->getCollisionObject()));
+    RodBody* b = RodBody::upcast(const_cast<btCollisionObject*>(body1->getCollisionObject()));
+    const btScalar within = std::max(result.m_closestPointDistanceThreshold, btScalar(0));
+    m_querying = true;
+    std::vector<PendingContact> found[2];
+    if (a && b) {
+        collideRodsInto(*a, *b, info, found[0], found[1]);
+        // Each rod's nodes against the other's triangles (the reactions are the same contacts).
+        for (int side = 0; side < 2; ++side) {
+            const RodBody& nodes = side == 0 ? *a : *b;
+            for (const PendingContact& p : found[side]) {
+                if (p.otherNode >= 0) continue;
+                const SurfaceTriangle& tri = p.otherRod->sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
+                const SurfacePoint sp = closestOnTriangle(p.otherRod->rod(), tri, nodes.rod().position(p.node));
+                const btScalar d = btScalar(sp.distance - nodes.contactRadius());
+                if (d > within) continue;
+                const btVector3 onTriangle = toBt(sp.point), n = toBt(sp.normal);  // from the triangle to the node
+                if (side == 0)
+                    result.addContactPoint(n, onTriangle, d);  // A's node against B's triangle
+                else
+                    result.addContactPoint(-n, onTriangle + n * d, d);  // B's node against A's triangle
+            }
+        }
+    } else if (a || b) {
+        RodBody& rod = a ? *a : *b;
+        collideInto(rod, a ? body1 : body0, info, found[0]);
+        for (const PendingContact& p : found[0]) {
+            const WorldContact w = worldContact(rod, p);
+            if (w.distance > within) continue;
+            if (a)
+                result.addContactPoint(w.normal, w.point, w.distance);  // B the object
+            else
+                result.addContactPoint(-w.normal, w.point + w.normal * w.distance, w.distance);  // B the rod
+        }
+    }
+    m_querying = false;
 }
 
 void RodSystem::collideObstacles(RodBody& rod, RodObstacles& obstacles, double dt) {
     // The plane memory in the object's frame is kept in Bullet's scalar: round to it, as the
     // contacts found against Bullet's shapes are, before the obstacle places the plane.
-    auto keep = [&rod](const void* obstacle, int node, cga::Vec3& localPoint, cga::Vec3& localNormal) {
+    const RodContactState& state = m_cache->of(rod);
+    auto keep = [&](const void* obstacle, int node, cga::Vec3& localPoint, cga::Vec3& localNormal) {
         btVector3 p = toBt(localPoint), n = toBt(localNormal);
-        rod.keepContactPlane(obstacle, node, p, n);
+        state.keepContactPlane(obstacle, node, rod.contactRadius(), p, n);
         localPoint = toVec3(p);
         localNormal = toVec3(n);
     };
-    const ObstacleQuery query{rod.rod(), rod.sphereTree(), rod.contactRadius(), rod.section(), rod.pressureReach(),
+    const ObstacleQuery query{rod.rod(), rod.sphereTree(), rod.contactRadius(), rod.section(), state.pressureReach,
                               rod.maxNodeSpeed(), toVec3(rod.aabbMin()), toVec3(rod.aabbMax()), rod.isActive(), keep};
     ObstacleResult found;
     obstacles.collide(query, dt, found);
     if (found.wake) rod.activate();
     for (const ObstacleContact& c : found.contacts) {
-        RodBody::PendingContact pc{nullptr, c.node, toBt(c.point), toBt(c.normal), nullptr, -1, -1};
+        PendingContact pc{nullptr, c.node, toBt(c.point), toBt(c.normal), nullptr, -1, -1};
         pc.obstacle = c.obstacle;
         pc.velocity = toBt(c.velocity);
         pc.friction = c.friction;
@@ -290,15 +399,15 @@ void RodSystem::collideObstacles(RodBody& rod, RodObstacles& obstacles, double d
         pc.mainPlane = c.mainPlane;
         pc.triangle = c.triangle;
         pc.weights = c.weights;
-        rod.pendingContacts().push_back(pc);
+        m_cache->of(rod).pending.push_back(pc);
     }
 }
 
 void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, const btCollisionShape* shape,
-                               const btTransform& T, double ahead) {
+                               const btTransform& T, double ahead, std::vector<PendingContact>& out) {
     if (const auto* compound = dynamic_cast<const btCompoundShape*>(shape)) {
         for (int k = 0; k < compound->getNumChildShapes(); ++k)
-            collideCorners(rod, object, compound->getChildShape(k), T * compound->getChildTransform(k), ahead);
+            collideCorners(rod, object, compound->getChildShape(k), T * compound->getChildTransform(k), ahead, out);
         return;
     }
     const auto* poly = shape->getShapeType() == BOX_SHAPE_PROXYTYPE || shape->getShapeType() == CONVEX_HULL_SHAPE_PROXYTYPE
@@ -343,13 +452,13 @@ void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, co
         for (size_t k = 0; k < 3; ++k)
             nodesGap += double(bc.m_barycentricCoords[k]) * std::min(ahead, m_scratchGaps[static_cast<size_t>(tri[k])]);
         if (!(height - r < nodesGap - 0.25 * r)) return;
-        RodBody::PendingContact pc{object, tri[0], toLocal * point, toLocal.getBasis() * -face, nullptr, -1, -1};
+        PendingContact pc{object, tri[0], toLocal * point, toLocal.getBasis() * -face, nullptr, -1, -1};
         pc.triangle = t;
         for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(double(bc.m_barycentricCoords[w]), 0.0, 1.0);
         const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
         if (!(sum > 0)) return;
         for (double& w : pc.weights) w /= sum;
-        rod.pendingContacts().push_back(pc);
+        out.push_back(pc);
     };
     for (int v = 0; v < poly->getNumVertices(); ++v) {
         btVector3 local;
@@ -401,6 +510,18 @@ void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, co
 // there, moving with it; each rod takes the force on its own nodes (equal and opposite to the
 // other's to first order: rod-rod contact is not exactly momentum-conserving).
 void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info) {
+    // As collide(): the pair's contacts of an earlier detection in the same substep are replaced.
+    auto& pa = m_cache->of(a).pending;
+    auto& pb = m_cache->of(b).pending;
+    if (&a != &b) {
+        pa.erase(std::remove_if(pa.begin(), pa.end(), [&](const PendingContact& p) { return p.otherRod == &b; }), pa.end());
+        pb.erase(std::remove_if(pb.begin(), pb.end(), [&](const PendingContact& p) { return p.otherRod == &a; }), pb.end());
+    }
+    collideRodsInto(a, b, info, pa, pb);
+}
+
+void RodSystem::collideRodsInto(RodBody& a, RodBody& b, const btDispatcherInfo& info, std::vector<PendingContact>& outA,
+                                std::vector<PendingContact>& outB) {
     BT_PROFILE("cgarods: rod-rod collision");
     const double ahead = lookahead(a, &b, info.m_timeStep);
     const bool self = &a == &b;
@@ -446,6 +567,7 @@ void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info
         nodesAgainstTriangles(b, lb, a, la, hits[1]);
     });
     RodBody* rods[2] = {&a, &b};
+    std::vector<PendingContact>* outs[2] = {&outA, &outB};
     for (int side = 0; side < 2; ++side) {
         // Per node: the nearest triangle of each distinct normal (neighbouring triangles report
         // the same face or edge).
@@ -465,10 +587,10 @@ void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info
                 if (same) continue;
                 kept.push_back(h[k].normal);
                 const btVector3 zero(0, 0, 0);
-                rods[side]->pendingContacts().push_back({other, h[k].node, zero, zero, other, h[k].triangle, -1});
+                outs[side]->push_back({other, h[k].node, zero, zero, other, h[k].triangle, -1});
                 // Its reaction on the triangle's corners, so that both rods feel the contact.
                 for (int corner : other->sphereTree().triangles()[static_cast<size_t>(h[k].triangle)])
-                    other->pendingContacts().push_back({rods[side], corner, zero, zero, rods[side], h[k].triangle, h[k].node});
+                    outs[1 - side]->push_back({rods[side], corner, zero, zero, rods[side], h[k].triangle, h[k].node});
             }
             begin = end;
         }

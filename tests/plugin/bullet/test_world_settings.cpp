@@ -59,6 +59,18 @@ TEST(BulletWorldSettings, FrictionComesFromBulletsCombinedFrictionCallback) {
     EXPECT_NEAR(sliding, free, 0.01 * free);
 }
 
+// Expects one substep to refuse the rod: it does not move, and the system's errors name `what`
+// (an exception from inside stepSimulation would leave Bullet's substep half done).
+void expectRefusedInStep(Scene& scene, const RodBody& rod, const std::string& what) {
+    const std::vector<cga::Vec3> before = rod.rod().positions();
+    scene.world.stepSimulation(btScalar(1.0 / 240), 1, btScalar(1.0 / 240));
+    const std::vector<std::string>& errors = scene.world.rodSystem().errors();
+    bool named = false;
+    for (const std::string& e : errors) named = named || e.find(what) != std::string::npos;
+    EXPECT_TRUE(named) << "no error naming " << what << " among " << errors.size();
+    for (size_t i = 0; i < before.size(); ++i) EXPECT_EQ(rod.rod().positions()[i].z, before[i].z) << "node " << i;
+}
+
 // Expects f() to throw std::invalid_argument whose message contains `what`.
 template <class F>
 void expectRefused(F&& f, const std::string& what) {
@@ -97,8 +109,8 @@ TEST(BulletWorldSettings, HardnessSetAfterTheBodyIsMadeIsHonoured) {
 }
 
 // ContactSettings damping, friction and threshold are the world's to set (the damping ratio,
-// Bullet's friction, the contact radius): a changed one is refused by addRod and by the next
-// substep, naming the field.
+// Bullet's friction, the contact radius): a changed one is refused by addRod (it throws) and by
+// the next substep (the rod does not step; RodSystem::errors() names the field).
 TEST(BulletWorldSettings, ContactSettingsTheWorldControlsAreRefused) {
     auto settings = softRod(0.3, 0.04, 3);
     const std::pair<const char*, void (*)(ContactSettings&)> fields[] = {
@@ -124,7 +136,7 @@ TEST(BulletWorldSettings, ContactSettingsTheWorldControlsAreRefused) {
         ContactSettings c = made;
         change(c);
         rod->rod().setContact(c);  // changed in the world: the next substep refuses it
-        expectRefused([&] { scene.world.stepSimulation(btScalar(1.0 / 240), 1, btScalar(1.0 / 240)); }, field);
+        expectRefusedInStep(scene, *rod, field);
         rod->rod().setContact(made);
         scene.run(0.05, 1.0 / 240);  // as made again: it steps
         EXPECT_FALSE(rod->rod().failed()) << rod->rod().error();
@@ -160,8 +172,8 @@ TEST(BulletWorldSettings, ARodsOwnGravityIsHonoured) {
     EXPECT_EQ(moon->rod().gravity().z, -1.62);
 }
 
-// A rod's transform is the identity: RodBody::setWorldTransform refuses any other, and one set
-// through Bullet's base class is refused at the next substep.
+// A rod's transform is the identity: RodBody::setWorldTransform refuses any other (it throws),
+// and one set through Bullet's base class is refused at the next substep (the rod does not step).
 TEST(BulletWorldSettings, ARodsWorldTransformIsRefused) {
     Scene scene;
     RodBody* rod = scene.rod(softRod(0.3, 0.04, 3), at(0, 0, 0.1));
@@ -170,7 +182,7 @@ TEST(BulletWorldSettings, ARodsWorldTransformIsRefused) {
     scene.run(1.0 / 240, 1.0 / 240);
     btCollisionObject* object = rod;
     object->setWorldTransform(at(1, 0, 0));
-    expectRefused([&] { scene.world.stepSimulation(btScalar(1.0 / 240), 1, btScalar(1.0 / 240)); }, "world transform");
+    expectRefusedInStep(scene, *rod, "world transform");
     object->setWorldTransform(btTransform::getIdentity());
     scene.run(1.0 / 240, 1.0 / 240);
     EXPECT_FALSE(rod->rod().failed());

@@ -64,7 +64,6 @@
 
 #include <memory>
 #include <string>
-#include <map>
 #include <utility>
 #include <vector>
 
@@ -197,7 +196,8 @@ public:
                bool disableCollision = true);
     /// Removes an attachment (its index stays taken).
     void detach(int attachment);
-    /// Detaches everything from `body` (called when a body leaves the world).
+    /// Detaches everything from `body` (the world calls it when a body leaves; the world's
+    /// contact state forgets the body too).
     void detachAll(const void* body);
     const std::vector<RodAttachment>& attachments() const { return m_attachments; }
 
@@ -220,65 +220,6 @@ public:
     /// Largest node speed at the last refit, m/s.
     double maxNodeSpeed() const { return m_maxSpeed; }
 
-    /// The contact plane (point, normal in the object's frame) each touching node had in the last
-    /// substep: a new one that differs only by the narrowphase's round-off is replaced by it,
-    /// so that a resting rod does not jitter (float Bullet's GJK wanders by 0.1 mm).
-    struct ContactPlane {
-        btVector3 localPoint, localNormal;
-    };
-    /// A contact found by collision detection, waiting for the next rod step: point and normal
-    /// in the object's frame at detection (so a body that moves before the rods step, as with
-    /// RodAction, keeps it attached).
-    struct PendingContact {
-        const btCollisionObject* object;    // null for an obstacle outside Bullet
-        int node;
-        btVector3 localPoint, localNormal;  // normal towards the node; world for an obstacle
-        // Rod-rod: `node` against surface triangle `otherTriangle` of `otherRod`; or, with
-        // otherNode >= 0, the reaction of otherRod's node `otherNode` on this rod's triangle
-        // `otherTriangle`, whose corner `node` is.
-        const RodBody* otherRod;
-        int otherTriangle;
-        int otherNode;
-        // An obstacle outside Bullet (RodObstacles): its key, its velocity at the point (world,
-        // m/s, held over the substep) and its friction coefficient.
-        const void* obstacle = nullptr;
-        btVector3 velocity{0, 0, 0};
-        double friction = 0;
-        ContactPlane obstaclePlane{};  // in the obstacle's frame, for keepContactPlane
-        bool mainPlane = false;        // the node's first contact with this object
-        // A point of surface triangle `triangle` (its nodes by `weights`; `node` its first) rather
-        // than the node alone.
-        int triangle = -1;
-        std::array<double, 3> weights{1, 0, 0};
-    };
-    std::vector<PendingContact>& pendingContacts() { return m_pending; }
-    std::vector<RodContact>& contactsForUpdate() { return m_contacts; }
-    /// Friction anchors kept from one substep to the next, in the object's frame.
-    std::map<std::pair<const void*, int>, btVector3>& anchors() { return m_anchors; }
-    std::map<std::pair<const void*, int>, ContactPlane>& contactPlanes() { return m_contactPlanes; }
-    /// What each contact (an object and a node, or nodeCount() + a node for the triangle contacts
-    /// nearest that node) ended the last substep with: its true plane in the object's frame (the
-    /// world for an obstacle, moved with it), the depth still forgiven and the force it holds
-    /// (see the top of this file).
-    struct ContactMemory {
-        struct Plane {
-            btVector3 localPoint, localNormal;
-            double offset;    // m
-            double pressure;  // N: the normal force the contact holds into the next substep
-            int triangle;     // the surface triangle of a contact between nodes, or -1
-        };
-        Plane planes[4];  // one per distinct normal, as the contacts are found
-        int count = 0;
-    };
-    std::map<std::pair<const void*, int>, ContactMemory>& contactMemory() { return m_contactMemory; }
-    /// How far beyond their spheres the remembered contacts' held forces reach (pressure / k, the
-    /// largest), m: collision detection looks that much further.
-    double pressureReach() const { return m_pressureReach; }
-    void setPressureReach(double reach) { m_pressureReach = reach; }
-    /// Replaces a node's new main contact plane (point, normal in the frame where the object is
-    /// still) by its last one when they differ only by round-off (5% of the contact radius or 0.1 mm,
-    /// 1.8 degrees).
-    void keepContactPlane(const void* object, int node, btVector3& point, btVector3& normal) const;
     /// Throws std::invalid_argument, naming the field, when a setting that a world controls was
     /// changed (the top of this file): ContactSettings damping, friction or threshold, or the
     /// world transform. Called by addRod and every substep.
@@ -290,22 +231,20 @@ public:
     const std::string& error() const { return m_rod->error(); }
 
 private:
+    friend class RodSystem;  // writes contacts() after each substep
+
     std::unique_ptr<Rod> m_rod;
     RodShape m_shape;
     SphereTree m_tree;
     btVector3 m_aabbMin{0, 0, 0}, m_aabbMax{0, 0, 0};
-    double m_contactRadius = 0, m_section = 0, m_pressureReach = 0, m_selfExclusion = 0, m_sleepingThreshold = 0.01, m_maxSpeed = 0;
+    double m_contactRadius = 0, m_section = 0, m_selfExclusion = 0, m_sleepingThreshold = 0.01, m_maxSpeed = 0;
     double m_dampingRatio = 1.0, m_recoverySpeed = 0.5;
     bool m_selfCollision = false;
     ContactSettings m_madeContact;          // as the body set it: checkWorldSettings
     cga::Vec3 m_worldGravity{0, 0, 0};      // what the world last gave the rod (its own before)
     bool m_ownGravity = false;
     std::vector<RodAttachment> m_attachments;
-    std::vector<PendingContact> m_pending;
     std::vector<RodContact> m_contacts;
-    std::map<std::pair<const void*, int>, btVector3> m_anchors;
-    std::map<std::pair<const void*, int>, ContactPlane> m_contactPlanes;
-    std::map<std::pair<const void*, int>, ContactMemory> m_contactMemory;
 };
 
 }  // namespace CGAROD_ABI_NAMESPACE

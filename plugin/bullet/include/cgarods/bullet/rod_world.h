@@ -39,8 +39,16 @@
 #include "cgarods/bullet/rod_body.h"
 #include "cgarods/rod/obstacles.h"
 
+class btManifoldResult;
+
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
+
+namespace detail {
+struct PendingContact;
+struct RodContactState;
+class ContactCache;
+}  // namespace detail
 
 /// The rods of one Bullet world and their coupling with it (used by RodDynamicsWorld and
 /// RodAction; an app rarely needs it directly). One per dispatcher: it registers the rods'
@@ -79,6 +87,11 @@ public:
     void collide(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info);
     /// Called by the rods' collision algorithm: contacts between two rods.
     void collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info);
+    /// Called by the rods' collision algorithm for a query (contactTest, contactPairTest): the
+    /// pair's touching contacts (closer than result.m_closestPointDistanceThreshold) reported to
+    /// `result` as Bullet's algorithms report theirs; nothing of the simulation changes.
+    void reportQuery(const btCollisionObjectWrapper* body0, const btCollisionObjectWrapper* body1,
+                     const btDispatcherInfo& info, btManifoldResult& result);
     /// Asks obstacles outside Bullet for the rod's contacts and queues them as the rod's pending
     /// contacts (waking the rod when a moving obstacle touched it).
     void collideObstacles(RodBody& rod, RodObstacles& obstacles, double dt);
@@ -114,33 +127,57 @@ private:
     };
     struct Pool;
 
-    void groupRods();
+    // The substep's stages, in order (step()).
+    void beginSubstep(double dt);
+    void collideObstacles(double dt);
+    void buildCouplings();
     void softenLightBodies();
+    void stepGroups(const btVector3& gravity);
+    void groupRods();
+    void applyImpulses();
+    void reportContacts();
+    // Parts of the stages.
+    int couplingBody(const btCollisionObject* object);
+    bool contactCoupling(RodBody& rod, const detail::RodContactState& state, const detail::PendingContact& p,
+                         NodeCoupling& c);
+    void attachmentCouplings(RodBody& rod, std::vector<NodeCoupling>& couplings);
     void selfCollide(RodBody& rod, btScalar dt);
+    void collideInto(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info,
+                     std::vector<detail::PendingContact>& out);
+    void collideRodsInto(RodBody& a, RodBody& b, const btDispatcherInfo& info, std::vector<detail::PendingContact>& outA,
+                         std::vector<detail::PendingContact>& outB);
     void collideCorners(RodBody& rod, const btCollisionObject* object, const btCollisionShape* shape, const btTransform& T,
-                        double ahead);
+                        double ahead, std::vector<detail::PendingContact>& out);
+    void contactsAdded(RodBody& rod, const btCollisionObjectWrapper* other, std::vector<detail::PendingContact>& pending,
+                       size_t first);
     double lookahead(const RodBody& rod, const btCollisionObject* other, btScalar dt) const;
 
     btCollisionWorld* m_world;
     btCollisionDispatcher* m_dispatcher;
     struct CreateFunc;
-    CreateFunc* m_createFunc;
+    CreateFunc* m_createFunc;  // the contact-points table's (the world's collision detection)
+    CreateFunc* m_queryFunc;   // the closest-points table's (contactTest, contactPairTest)
     std::vector<RodBody*> m_rods;
     std::vector<RodObstacles*> m_obstacles;
     int m_maxRodSteps = 1000, m_lastRodSteps = 0;
     double m_maxRigidSpeed = 0;
     std::vector<std::string> m_errors;
-    // Per step, kept to avoid allocation.
+    // Every rod's contacts between detection and its step, and from one substep to the next.
+    std::unique_ptr<detail::ContactCache> m_cache;
+    // Per substep, kept to avoid allocation.
     std::vector<CouplingBody> m_bodies;
     std::vector<btRigidBody*> m_bodyObjects;
+    std::unordered_map<const btCollisionObject*, int> m_bodyIndex;  // into m_bodies
     std::vector<std::vector<NodeCoupling>> m_couplings;
     std::vector<std::vector<int>> m_sources;  // per rod: the pending contact of each contact coupling
-    std::vector<char> m_awake;  // per rod, this substep
+    std::vector<char> m_awake;    // per rod, this substep
+    std::vector<char> m_refused;  // per rod, this substep: a setting the world controls was refused
     std::vector<RodGroup> m_groups;
     std::unordered_map<const btCollisionObject*, double> m_bodyScales;  // softenLightBodies, last substep
     std::vector<int> m_scratchNodes;     // collide: candidate nodes
     std::vector<double> m_scratchGaps;   // collide: each node's least gap to the object
     double m_substep = 0;
+    bool m_querying = false;       // collision detection for a query: it wakes nothing
     std::unique_ptr<Pool> m_pool;  // null: one thread
 };
 
