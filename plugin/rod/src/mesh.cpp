@@ -394,9 +394,11 @@ TetMesh generateRod(const RodMeshSettings& settings) {
     return mesh;
 }
 
-TetMesh loadTetGen(const std::string& nodeFile, const std::string& eleFile) {
-    TetMesh mesh;
+namespace {
 
+// TetGen's .node file into mesh.nodes; the line of each node (for messages) into `nodeLines` and
+// the file's first index (0 or 1) into `first`. Returns the number of points.
+int readTetGenNodes(const std::string& nodeFile, TetMesh& mesh, std::vector<int>& nodeLines, int& first) {
     // .node: "<#points> <dimension> <#attributes> <#boundary markers>", then
     // "<index> x y z [attributes] [marker]"
     RecordReader nodes(nodeFile);
@@ -410,9 +412,8 @@ TetMesh loadTetGen(const std::string& nodeFile, const std::string& eleFile) {
     const size_t nodeFields = 4 + static_cast<size_t>(nodeHeader[2]) + nodeHeader[3];
     // a corrupt header must not allocate gigabytes up front
     mesh.nodes.reserve(std::min(pointCount, 1 << 20));
-    std::vector<int> nodeLines;
     nodeLines.reserve(mesh.nodes.capacity());
-    int first = 0;
+    first = 0;
     for (int i = 0; i < pointCount; ++i) {
         if (!nodes.next())
             nodes.fail("end of file after " + std::to_string(i) + " of the " + std::to_string(pointCount) +
@@ -435,7 +436,12 @@ TetMesh loadTetGen(const std::string& nodeFile, const std::string& eleFile) {
         nodeLines.push_back(nodes.line());
     }
     nodes.expectEnd(pointCount, "points");
+    return pointCount;
+}
 
+// TetGen's .ele file into mesh.elements and mesh.order, node indices checked against the
+// pointCount nodes numbered from `first`; marks the nodes the elements use in `used`.
+void readTetGenElements(const std::string& eleFile, TetMesh& mesh, int pointCount, int first, std::vector<char>& used) {
     // .ele: "<#tetrahedra> <nodes per tetrahedron> <#attributes>", then
     // "<index> n1 ... nK [attributes]"
     RecordReader eles(eleFile);
@@ -451,7 +457,7 @@ TetMesh loadTetGen(const std::string& nodeFile, const std::string& eleFile) {
     const long long hi = static_cast<long long>(first) + pointCount - 1;
     const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
     mesh.elements.reserve(std::min(elementCount, 1 << 20));
-    std::vector<char> used(mesh.nodes.size(), 0);
+    used.assign(mesh.nodes.size(), 0);
     int firstElement = 0;
     for (int e = 0; e < elementCount; ++e) {
         if (!eles.next())
@@ -483,7 +489,17 @@ TetMesh loadTetGen(const std::string& nodeFile, const std::string& eleFile) {
         mesh.elements.push_back(n);
     }
     eles.expectEnd(elementCount, "tetrahedra");
+}
 
+}  // namespace
+
+TetMesh loadTetGen(const std::string& nodeFile, const std::string& eleFile) {
+    TetMesh mesh;
+    std::vector<int> nodeLines;
+    int first = 0;
+    const int pointCount = readTetGenNodes(nodeFile, mesh, nodeLines, first);
+    std::vector<char> used;
+    readTetGenElements(eleFile, mesh, pointCount, first, used);
     for (int i = 0; i < pointCount; ++i) {
         if (!used[i])
             throw MeshError(nodeFile + ":" + std::to_string(nodeLines[i]) + ": node " +
