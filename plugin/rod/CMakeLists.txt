@@ -6,6 +6,18 @@ cgarods_add_library(rod
     src/fem.cpp
     src/material.cpp
     src/mesh.cpp
-    src/rod.cpp
-    src/sphere_tree.cpp)
+    src/sphere_tree.cpp
+    # The rod, one job a file (private headers beside them: rod_internal.h, elastic_model.h,
+    # implicit_system.h).
+    src/rod_settings.cpp
+    src/rod_state.cpp
+    src/rod_contact.cpp
+    src/elastic_linear.cpp
+    src/elastic_per_vertex.cpp
+    src/elastic_per_element.cpp
+    src/explicit_integrator.cpp
+    src/implicit_integrator.cpp
+    src/static_solver.cpp
+    src/rod_step.cpp
+    src/rod_diagnostics.cpp)
 target_link_libraries(cgarods_rod PUBLIC cgarods::cga Eigen3::Eigen)

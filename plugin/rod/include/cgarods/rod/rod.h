@@ -21,10 +21,8 @@
 // warping is not exactly momentum-conserving (its "ghost" forces are measured in the tests).
 #pragma once
 
-#include <Eigen/Core>
-#include <Eigen/IterativeLinearSolvers>
-#include <Eigen/SparseCholesky>
 #include <array>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
@@ -36,6 +34,8 @@
 #include "cgarods/rod/mesh.h"
 
 namespace cgarods {
+
+class ElasticModel;
 
 /// Time integration scheme of a rod.
 enum class Integrator {
@@ -275,7 +275,7 @@ public:
     const std::vector<cga::Vec3>& forces() const { return m_forces; }
     /// The rotations of the warped model in the present state: per element (PerElement), per
     /// node (PerVertex), none (None). Transient: do not store.
-    const std::vector<cga::Rotor>& rotations() const { return m_rotors; }
+    const std::vector<cga::Rotor>& rotations() const;
     /// Turns and moves nodes (all when `nodes` is empty) by a motor: S <- M S. The rest shape
     /// stays: this deforms the rod, or, applied to all nodes, moves it rigidly (then the linear
     /// model's spurious rotation forces appear).
@@ -368,19 +368,20 @@ private:
         double startTime;
     };
 
+    // The implicit and static solvers' system and factorisations (implicit_system.h).
+    struct LinearSystem;
+    // One static solve's iteration (static_solver.cpp).
+    struct StaticIteration;
+
     double stableStep(bool elastic, bool contact, double bodyRate2 = 0, double bodyDampingRate = 0) const;
+    void addPlaneContact(size_t node, const cga::Vec3& x, const cga::Vec3& v, cga::Vec3& force, bool updateAnchors);
     void couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                         std::vector<cga::Vec3>& force, bool updateAnchors);
+    void couplingTarget(const NodeCoupling& c, double since, cga::Vec3& point, cga::Vec3& velocity) const;
     void kickCouplings(double weight);
     void computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                        std::vector<cga::Vec3>& force, bool updateAnchors, bool damping = true);
-    void elasticForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
-    void elasticForcesPerElement(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
-    void elasticForcesPerVertex(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
-    void assembleWarpedStiffness();
     StaticReport solveStaticFrom(int maxIterations, double tolerance);
-    void buildSystemPattern();
-    void fillSystem(double massFactor, double stiffnessFactor);
     void bodyAcceleration(int node, const cga::Vec3& force, const cga::Twist& V, cga::Twist& acceleration) const;
     void advanceDrives(double t, double dt);
     void presentAccelerations();
@@ -408,6 +409,7 @@ private:
     // Boundary conditions and loads.
     std::vector<char> m_fixed;  // 1 for pinned and driven nodes
     std::vector<int> m_freeNodes;
+    std::vector<int> m_freeDof;  // node -> first free DOF or -1
     std::vector<Drive> m_drives;
     std::vector<cga::Vec3> m_externalForces, m_externalTorques;
     bool m_hasExternalWrenches = false;
@@ -429,34 +431,19 @@ private:
     std::vector<std::array<double, 2>> m_nodeCouplingSums;  // per node: sum of k and of c
     double m_evalAhead = 0;  // how far past the bodies' present state a force evaluation is, s
 
-    // Work buffers, kept to avoid allocation in step().
-    Eigen::VectorXd m_u, m_Ku, m_v, m_Kv;
+    // The elastic model (elastic_model.h) and the forces of the present state.
+    std::unique_ptr<ElasticModel> m_elasticModel;
+    std::vector<cga::Vec3> m_elastic;
     std::vector<cga::Vec3> m_forces;
+
+    // The step's saved state (to restore a failed step) and the powers of the energy budget.
     std::vector<cga::Motor> m_savedScrews;
     std::vector<cga::Twist> m_savedTwists;
     double m_drivePower = 0, m_loadPower = 0, m_fixedKinetic = 0;
 
-    // Warping: the rotations (per element or node, warm starts of the next extraction), their
-    // matrices, and the elastic forces of the present state.
-    std::vector<cga::Rotor> m_rotors;
-    std::vector<std::array<double, 9>> m_rotationMatrices;
-    std::vector<cga::Vec3> m_elastic;
-    std::vector<double> m_warpedValues;  // K_R in the block structure of K (implicit, static)
-    cga::Rotor m_bestFit;                // PerVertex: the rod's best-fit rotation, for its energy
-
-    // Implicit and static solves: A = a M + b K (K warped or not) over the free DOFs, with the
-    // position in A of every block entry of K (-1: a fixed DOF) and of the mass diagonal.
-    Eigen::SparseMatrix<double> m_system;
-    std::vector<int> m_systemIndex, m_systemDiagonal;
-    bool m_patternValid = false;
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> m_solver;
-    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> m_cg;
-    Eigen::VectorXd m_lastSolution;
+    // Implicit and static solves.
+    std::unique_ptr<LinearSystem> m_system;
     WarpedSolver m_warpedSolver = WarpedSolver::ConjugateGradient;
-    double m_solverDt = 0;
-    bool m_solverValid = false;
-    bool m_analysed = false;
-    std::vector<int> m_freeDof;  // node -> first free DOF or -1
 
     RodDiagnostics m_diagnostics;
     std::string m_error;

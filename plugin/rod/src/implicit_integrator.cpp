@@ -1,0 +1,193 @@
+// The implicit integrator: linearised backward Euler, and the linear system that it (and the
+// static solver) solve, by a direct LDL^T factorisation or by warm-started CG.
+#include <algorithm>
+#include <stdexcept>
+
+#include "elastic_model.h"
+#include "implicit_system.h"
+#include "rod_internal.h"
+
+namespace cgarods {
+
+using detail::inverse;
+using detail::turn;
+
+void Rod::LinearSystem::invalidate() {
+    factorised = false;
+    patternValid = false;
+    lastSolution.resize(0);
+}
+
+void Rod::LinearSystem::buildPattern(const Rod& rod, const BlockMatrix3& K) {
+    const std::vector<int>& start = K.rowStart();
+    const std::vector<int>& cols = K.columns();
+    const Eigen::Index nFree = static_cast<Eigen::Index>(3 * rod.m_freeNodes.size());
+    // Every entry of every block between two free nodes: f(block entry, row, column in A).
+    auto forFreeEntries = [&](const auto& f) {
+        for (size_t i = 0; i + 1 < start.size(); ++i) {
+            const int fr = rod.m_freeDof[i];
+            if (fr < 0) continue;
+            for (int b = start[i]; b < start[i + 1]; ++b) {
+                const int fc = rod.m_freeDof[static_cast<size_t>(cols[static_cast<size_t>(b)])];
+                if (fc < 0) continue;
+                for (int r = 0; r < 3; ++r)
+                    for (int c = 0; c < 3; ++c) f(static_cast<size_t>(9 * b + 3 * r + c), fr + r, fc + c);
+            }
+        }
+    };
+    std::vector<Eigen::Triplet<double>> t;
+    forFreeEntries([&](size_t, int row, int col) { t.emplace_back(row, col, 1.0); });
+    matrix.resize(nFree, nFree);
+    matrix.setFromTriplets(t.begin(), t.end());
+    matrix.makeCompressed();
+    index.assign(K.values().size(), -1);
+    forFreeEntries([&](size_t entry, int row, int col) {
+        index[entry] = static_cast<int>(&matrix.coeffRef(row, col) - matrix.valuePtr());
+    });
+    diagonal.resize(static_cast<size_t>(nFree));
+    for (Eigen::Index d = 0; d < nFree; ++d)
+        diagonal[static_cast<size_t>(d)] = static_cast<int>(&matrix.coeffRef(d, d) - matrix.valuePtr());
+    patternValid = true;
+    analysed = false;
+}
+
+void Rod::LinearSystem::fill(const Rod& rod, const BlockMatrix3& K, const double* values, double massFactor,
+                             double stiffnessFactor) {
+    if (!patternValid) buildPattern(rod, K);
+    if (!values) values = K.values().data();
+    double* a = matrix.valuePtr();
+    std::fill(a, a + matrix.nonZeros(), 0.0);
+    for (size_t k = 0; k < K.values().size(); ++k)
+        if (index[k] >= 0) a[index[k]] += stiffnessFactor * values[k];
+    const auto& masses = rod.m_settings->masses();
+    for (int i : rod.m_freeNodes)
+        for (int r = 0; r < 3; ++r)
+            a[diagonal[static_cast<size_t>(rod.m_freeDof[static_cast<size_t>(i)] + r)]] += massFactor * masses[static_cast<size_t>(i)];
+}
+
+void Rod::LinearSystem::refactorise() {
+    if (!analysed) {
+        ldlt.analyzePattern(matrix);
+        analysed = true;
+    }
+    ldlt.factorize(matrix);
+    if (ldlt.info() != Eigen::Success) throw std::domain_error("the implicit system could not be factorised");
+    vNext = ldlt.solve(rhs);
+}
+
+void Rod::LinearSystem::conjugateGradient(const Rod& rod) {
+    const Eigen::Index nFree = matrix.rows();
+    if (lastSolution.size() != nFree) {
+        lastSolution.resize(nFree);
+        for (int i : rod.m_freeNodes)
+            lastSolution.segment<3>(rod.m_freeDof[static_cast<size_t>(i)])
+                << v0[static_cast<size_t>(i)].x, v0[static_cast<size_t>(i)].y, v0[static_cast<size_t>(i)].z;
+    }
+    cg.setTolerance(1e-10);
+    cg.setMaxIterations(std::max<Eigen::Index>(100, nFree));
+    cg.compute(matrix);
+    vNext = cg.solveWithGuess(rhs, lastSolution);
+    // A step long against the rod's fastest modes makes the system ill-conditioned for
+    // Jacobi-preconditioned CG: this step is then solved directly.
+    if (cg.info() != Eigen::Success) refactorise();
+}
+
+void Rod::LinearSystem::drivenLoad(const Rod& rod, double beta, bool turnFrame, const double* tangent) {
+    const size_t n = rod.m_screws.size();
+    const cga::Rotor toFrame = inverse(rod.m_placementRotor);
+    z.resize(static_cast<Eigen::Index>(3 * n));
+    Kz.resize(z.size());
+    z.setZero();
+    bool anyDriven = false;
+    for (size_t i = 0; i < n; ++i) {
+        if (!rod.m_fixed[i]) continue;
+        cga::Vec3 d = (rod.m_positions[i] - x0[i]) + beta * rod.m_velocities[i];
+        if (turnFrame) d = cga::apply(toFrame, d);
+        z.segment<3>(static_cast<Eigen::Index>(3 * i)) << d.x, d.y, d.z;
+        anyDriven = anyDriven || cga::dot(d, d) > 0;
+    }
+    if (anyDriven) {
+        rod.m_elasticModel->pattern().multiply(z.data(), Kz.data(), tangent);
+    } else {
+        Kz.setZero();
+    }
+}
+
+void Rod::LinearSystem::rightHandSide(const Rod& rod, double dt, bool turnFrame) {
+    const auto& masses = rod.m_settings->masses();
+    const cga::Rotor toFrame = inverse(rod.m_placementRotor);
+    rhs.resize(static_cast<Eigen::Index>(3 * rod.m_freeNodes.size()));
+    for (int i : rod.m_freeNodes) {
+        const size_t k = static_cast<size_t>(i);
+        cga::Vec3 b = masses[k] * v0[k] + dt * rod.m_forces[k];
+        if (turnFrame) b = cga::apply(toFrame, b);
+        const Eigen::Index r = rod.m_freeDof[k], q = static_cast<Eigen::Index>(3 * k);
+        rhs.segment<3>(r) << b.x - dt * Kz[q], b.y - dt * Kz[q + 1], b.z - dt * Kz[q + 2];
+    }
+}
+
+// Linearised backward Euler: with f(x+) = f(x) - K (x+ - x) (K warped by this step's rotations),
+//   ((1 + dt alpha) M + (dt^2 + dt beta) K_ff) v+_f = M v_f + dt (f_f - K_fk (dx_k + beta v+_k)),
+// f without Rayleigh damping. Unwarped, A is constant and factorised once; warped, it changes
+// every step and is solved as setWarpedSolver says. Contact and couplings are explicit.
+void Rod::stepImplicit(double dt) {
+    const Material& mat = m_settings->material();
+    const double alpha = mat.rayleighAlpha(), beta = mat.rayleighBeta();
+    const bool warped = m_settings->warping() != Warping::None;
+    LinearSystem& S = *m_system;
+
+    S.x0 = m_positions;
+    S.v0 = m_velocities;
+    m_evalAhead = 0;
+    computeForces(S.x0, S.v0, m_forces, true, false);  // and this state's rotations
+    kickCouplings(dt);
+    const double* tangent = warped ? m_elasticModel->tangent() : nullptr;
+
+    // The solve's frame: K's rest frame for the unwarped model (turned by the placement), the
+    // world for the warped one (its K_R is in the world already).
+    const bool turnFrame = !warped && m_placementTurns;
+
+    advanceDrives(m_time + dt, dt);
+    refreshPositions();
+    S.drivenLoad(*this, beta, turnFrame, tangent);
+    S.rightHandSide(*this, dt, turnFrame);
+
+    const double massFactor = 1.0 + dt * alpha, stiffnessFactor = dt * dt + dt * beta;
+    const BlockMatrix3& K = m_elasticModel->pattern();
+    if (!warped) {
+        if (!S.factorised || dt != S.factorisedDt) {
+            S.fill(*this, K, nullptr, massFactor, stiffnessFactor);
+            S.ldlt.compute(S.matrix);
+            if (S.ldlt.info() != Eigen::Success) throw std::domain_error("the implicit system could not be factorised");
+            S.factorisedDt = dt;
+            S.factorised = true;
+        }
+        S.vNext = S.ldlt.solve(S.rhs);
+    } else {
+        S.fill(*this, K, tangent, massFactor, stiffnessFactor);
+        if (m_warpedSolver == WarpedSolver::Refactorize)
+            S.refactorise();
+        else
+            S.conjugateGradient(*this);
+        S.lastSolution = S.vNext;
+    }
+
+    // eq. (11) with T(t + dt): the free nodes move with their new twists.
+    for (int i : m_freeNodes) {
+        const size_t k = static_cast<size_t>(i);
+        const Eigen::Index r = m_freeDof[k];
+        cga::Vec3 v{S.vNext[r], S.vNext[r + 1], S.vNext[r + 2]};
+        if (turnFrame) v = cga::apply(m_placementRotor, v);
+        const cga::Rotor Rinv = inverse(cga::rotorPart(m_screws[k]));
+        cga::Vec3 omega = cga::angular(m_twists[k]);
+        if (m_hasExternalWrenches) omega = omega + dt * turn(Rinv, m_externalTorques[k]);
+        m_twists[k] = cga::twist(omega, turn(Rinv, v));
+        m_screws[k] = m_screws[k] * cga::exp(0.5 * dt * m_twists[k]);
+    }
+    refreshPositions();
+    m_evalAhead = dt;
+    computeForces(m_positions, m_velocities, m_forces, false);  // energies of the new state
+    m_evalAhead = 0;
+}
+
+}  // namespace cgarods

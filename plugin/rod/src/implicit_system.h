@@ -1,0 +1,50 @@
+// The linear system of the implicit and static solves (private: not installed), kept out of
+// rod.h so that its users do not compile Eigen's solvers: A = a M + b K over the free DOFs (K
+// warped or not), with the position in A of every block entry of K (-1: a fixed DOF) and of the
+// mass diagonal, its LDL^T and CG solvers, and the implicit step's work vectors.
+#pragma once
+
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/SparseCholesky>
+#include <vector>
+
+#include "cgarods/rod/rod.h"
+
+namespace cgarods {
+
+struct Rod::LinearSystem {
+    /// Forgets the pattern and the factorisation (the free nodes or the loads changed).
+    void invalidate();
+    /// The pattern of A over the free DOFs (the pattern's), and where each entry of its blocks
+    /// and each mass diagonal lands in A's values.
+    void buildPattern(const Rod& rod, const BlockMatrix3& pattern);
+    /// A = massFactor M + stiffnessFactor K over the free DOFs, with `values` in K's block
+    /// structure (a warped K), or K's own when null.
+    void fill(const Rod& rod, const BlockMatrix3& K, const double* values, double massFactor, double stiffnessFactor);
+    /// v+ = A^-1 rhs for a warped rod: a new LDL^T factorisation (the pattern analysed once).
+    void refactorise();
+    /// v+ for a warped rod by CG, warm-started from the last step's velocities (v0 the first
+    /// time); a step whose CG does not converge is factorised instead.
+    void conjugateGradient(const Rod& rod);
+    /// K z for the fixed nodes' motion over the step, z = dx_k + beta v+_k (zero when none moves).
+    void drivenLoad(const Rod& rod, double beta, bool turnFrame, const double* tangent);
+    /// rhs = M v_f + dt (f_f - K_fk z) in the solve's frame.
+    void rightHandSide(const Rod& rod, double dt, bool turnFrame);
+
+    Eigen::SparseMatrix<double> matrix;
+    std::vector<int> index, diagonal;
+    bool patternValid = false;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> cg;
+    Eigen::VectorXd lastSolution;
+    double factorisedDt = 0;  // the unwarped implicit A's dt
+    bool factorised = false;  // the unwarped implicit A is factorised for factorisedDt
+    bool analysed = false;    // ldlt's pattern analysed (warped: refactorised every step)
+
+    // The implicit step's work vectors, kept so that the step itself does not allocate (Eigen's
+    // solvers may still allocate their own temporaries).
+    std::vector<cga::Vec3> x0, v0;    // the state at the step's start
+    Eigen::VectorXd z, Kz, rhs, vNext;  // driven DOFs' displacements, K z, right side, v+
+};
+
+}  // namespace cgarods

@@ -1,0 +1,296 @@
+// Contact and couplings: penalty contact with planes (section 4.2, eqs. 19, 20) and the
+// couplings of a batch (contacts with and attachments to bodies, whose velocities the rod's
+// impulses change at every one of its steps).
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "rod_internal.h"
+
+namespace cgarods {
+
+using detail::times;
+
+namespace {
+
+// Penalty contact of one node with a surface (eqs. 19, 20): eps > 0 the penetration, n the unit
+// normal, vRel the node's velocity relative to the surface, `anchor` where the node first touched
+// (in the surface's present position). The force is eq. (20) f = n eps k plus damping, never
+// pulling, and friction: a tangential spring to the anchor capped at the Coulomb limit, beyond
+// which the anchor slides along. Adds the springs' energy to `energy`.
+cga::Vec3 penaltyForce(double eps, const cga::Vec3& n, const cga::Vec3& x, const cga::Vec3& vRel, cga::Vec3& anchor,
+                       bool& anchored, double k, double c, double mu, bool updateAnchors, double& energy) {
+    const double vn = cga::dot(vRel, n);
+    const double fn = std::max(0.0, k * eps - c * vn);
+    if (!anchored) anchor = x;
+    cga::Vec3 slip = x - anchor;
+    slip = slip - cga::dot(slip, n) * n;
+    cga::Vec3 ft = -k * slip - c * (vRel - vn * n);
+    const double ftMag = cga::norm(ft), limit = mu * fn;
+    double spring2 = cga::dot(slip, slip);  // the friction spring's squared stretch
+    if (ftMag > limit) {
+        spring2 = std::min(spring2, (limit / k) * (limit / k));  // sliding: it holds the limit only
+        ft = (ftMag > 0 ? limit / ftMag : 0.0) * ft;
+        if (updateAnchors) {
+            // Slide: move the anchor so that the spring alone carries the limit.
+            const double slipMag = cga::norm(slip);
+            const double keep = limit / k;
+            if (slipMag > keep) anchor = anchor + ((slipMag - keep) / slipMag) * slip;
+        }
+    }
+    if (updateAnchors) anchored = true;
+    energy += 0.5 * k * (eps * eps + spring2);
+    return fn * n + ft;
+}
+
+}  // namespace
+
+int Rod::addPlane(const cga::Plane& plane) {
+    const cga::Vec3 n{plane.e1, plane.e2, plane.e3};
+    if (!cga::isFinite(n) || !std::isfinite(plane.einf) || std::abs(cga::norm(n) - 1.0) > 1e-9)
+        throw std::invalid_argument("Rod::addPlane: plane must be finite and normalised (|n| = 1; use cga::plane)");
+    m_planes.push_back(plane);
+    m_anchors.emplace_back(m_screws.size(), cga::Vec3{});
+    m_anchored.emplace_back(m_screws.size(), 0);
+    markConstraintsChanged();
+    return static_cast<int>(m_planes.size()) - 1;
+}
+
+void Rod::setContact(const ContactSettings& c) {
+    auto check = [](double v, bool positive, const char* field) {
+        if (!std::isfinite(v) || !(positive ? v > 0 : v >= 0)) {
+            std::ostringstream msg;
+            msg << "ContactSettings." << field << " must be finite and " << (positive ? "> 0" : ">= 0") << ", got " << v;
+            throw std::invalid_argument(msg.str());
+        }
+    };
+    check(c.hardness, true, "hardness");
+    check(c.damping, false, "damping");
+    check(c.friction, false, "friction");
+    check(c.threshold, false, "threshold");
+    m_contact = c;
+    markConstraintsChanged();
+}
+
+// The planes' contact on node i at x, v, added to `force` plane by plane.
+void Rod::addPlaneContact(size_t i, const cga::Vec3& x, const cga::Vec3& v, cga::Vec3& f, bool updateAnchors) {
+    for (size_t p = 0; p < m_planes.size(); ++p) {
+        const cga::Plane& pl = m_planes[p];
+        // eq. (19): d = pi . (S e0 ~S), with x = S e0 ~S.
+        const double dist = cga::kernels::planePointDistance(pl, cga::kernels::pointFromCoordinates(x));
+        const double eps = m_contact.threshold - dist;
+        if (eps <= 0) {
+            if (updateAnchors) m_anchored[p][i] = 0;
+            continue;
+        }
+        bool anchored = m_anchored[p][i] != 0;
+        f = f + penaltyForce(eps, {pl.e1, pl.e2, pl.e3}, x, v, m_anchors[p][i], anchored, m_contact.hardness,
+                             m_contact.damping, m_contact.friction, updateAnchors, m_contactEnergy);
+        m_anchored[p][i] = anchored ? 1 : 0;
+        m_maxPenetration = std::max(m_maxPenetration, eps);
+        ++m_contactCount;
+    }
+}
+
+// Where a coupling's point is and how fast it moves, `since` seconds into the batch: carried by
+// another rod's nodes (read live), by its body (advanced to m_evalAhead past the body's
+// state), or moving with its own velocity.
+void Rod::couplingTarget(const NodeCoupling& c, double since, cga::Vec3& p, cga::Vec3& vp) const {
+    p = c.point;
+    vp = c.velocity;
+    if (c.other) {
+        p = c.otherOffset * c.normal;
+        vp = cga::Vec3{0, 0, 0};
+        for (size_t k = 0; k < 3; ++k) {
+            p = p + c.otherWeights[k] * c.other->position(c.otherNodes[k]);
+            vp = vp + c.otherWeights[k] * c.other->velocity(c.otherNodes[k]);
+        }
+    } else if (c.body >= 0) {
+        const CouplingBody& b = (*m_couplingBodies)[static_cast<size_t>(c.body)];
+        const cga::Vec3 turn = b.rotation + m_evalAhead * b.angularVelocity;
+        const cga::Vec3 arm = c.point - b.centre;
+        p = c.point + b.displacement + m_evalAhead * b.linearVelocity + cga::cross(turn, arm);
+        vp = b.linearVelocity + cga::cross(b.angularVelocity, p - (b.centre + b.displacement));
+    } else {
+        p = p + since * vp;
+    }
+}
+
+// Forces of the batch's couplings at positions x and velocities v, added to `force`: each
+// coupling's point moves with its body (advanced to m_evalAhead past the bodies' state).
+void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
+                         std::vector<cga::Vec3>& force, bool updateAnchors) {
+    m_couplingPower = 0;
+    const double since = m_time + m_evalAhead - m_couplingStart;
+    for (NodeCoupling& c : *m_couplings) {
+        const size_t i = static_cast<size_t>(c.node);
+        // The rod's side: its node, or a point of a surface triangle by its weights.
+        cga::Vec3 xr = x[i], vr = v[i];
+        if (c.onTriangle()) {
+            xr = vr = cga::Vec3{0, 0, 0};
+            for (size_t k = 0; k < 3; ++k) {
+                xr = xr + c.weights[k] * x[static_cast<size_t>(c.nodes[k])];
+                vr = vr + c.weights[k] * v[static_cast<size_t>(c.nodes[k])];
+            }
+        }
+        cga::Vec3 p, vp;
+        couplingTarget(c, since, p, vp);
+        const cga::Vec3 shift = p - c.point;  // the body's motion at the point since the batch began
+        cga::Vec3 f{0, 0, 0};
+        if (c.kind == NodeCoupling::Kind::Attachment) {
+            const cga::Vec3 d = p - xr;
+            f = c.hardness * d + c.damping * (vp - vr);
+            m_contactEnergy += 0.5 * c.hardness * cga::dot(d, d);
+            c.penetration = std::max(c.penetration, cga::norm(d));
+        } else {
+            double left = 0;  // the forgiven depth still left, receding at the recovery speed
+            if (c.offset > 0) {
+                left = std::max(0.0, c.offset - c.recoverySpeed * since);
+                if (left > 0) {
+                    p = p - left * c.normal;
+                    vp = vp + c.recoverySpeed * c.normal;
+                }
+            }
+            // eq. (19) for the plane through p with normal n: d = pi . x.
+            const cga::Plane plane{c.normal.x, c.normal.y, c.normal.z, cga::dot(c.normal, p)};
+            const double dist = cga::kernels::planePointDistance(plane, cga::kernels::pointFromCoordinates(xr));
+            // The force the contact holds (pressure) as the spring's reach beyond its sphere:
+            // f = pressure + k eps at the surface, continuous down to zero a reach above it.
+            const double reach = c.pressure / c.hardness;
+            c.depth = c.radius - dist;
+            const double eps = c.depth + reach;
+            if (eps <= 0) {
+                // A node that chatters on a hard surface keeps its friction anchor until it is
+                // clearly off (a quarter of its radius, at least 0.1 mm), so that static friction holds.
+                if (updateAnchors && eps < -std::max(0.25 * c.radius, 1e-4)) c.anchored = false;
+                c.force = f;
+                continue;
+            }
+            cga::Vec3 anchor = c.anchor + shift;
+            f = penaltyForce(eps, c.normal, xr, vr - vp, anchor, c.anchored, c.hardness, c.damping, c.friction,
+                             updateAnchors, m_contactEnergy);
+            if (updateAnchors) c.anchor = anchor - shift;
+            c.penetration = std::max(c.penetration, c.depth + left);  // the true depth
+            m_maxPenetration = std::max(m_maxPenetration, c.depth);
+            ++m_contactCount;
+        }
+        c.force = f;
+        if (c.onTriangle())
+            for (size_t k = 0; k < 3; ++k) force[static_cast<size_t>(c.nodes[k])] = force[static_cast<size_t>(c.nodes[k])] + c.weights[k] * f;
+        else
+            force[i] = force[i] + f;
+        m_couplingPower += cga::dot(f, vp);
+    }
+}
+
+// The couplings' share of a velocity kick of `weight` seconds: their impulses, and the opposite
+// impulse on their bodies, which changes the bodies' velocities at once.
+void Rod::kickCouplings(double weight) {
+    if (!m_couplings) return;
+    for (NodeCoupling& c : *m_couplings) {
+        const cga::Vec3 J = weight * c.force;
+        c.impulse = c.impulse + J;
+        if (c.body < 0) continue;
+        CouplingBody& b = (*m_couplingBodies)[static_cast<size_t>(c.body)];
+        // On the line of the node's force, so that linear and angular momentum pass exactly: about
+        // the batch start's centre, where the owner applies the sum (and the body's centre then
+        // moves with its final velocity, which adds no moment).
+        const cga::Vec3 L = cga::cross(couplingPoint(c) - b.centre, J);
+        b.impulse = b.impulse - J;
+        b.angularImpulse = b.angularImpulse - L;
+        b.linearVelocity = b.linearVelocity - b.inverseMass * J;
+        b.angularVelocity = b.angularVelocity - times(b.inverseInertia, L);
+    }
+}
+
+cga::Vec3 Rod::couplingPoint(const NodeCoupling& c) const {
+    if (!c.onTriangle()) return m_positions[static_cast<size_t>(c.node)];
+    cga::Vec3 x{0, 0, 0};
+    for (size_t k = 0; k < 3; ++k) x = x + c.weights[k] * m_positions[static_cast<size_t>(c.nodes[k])];
+    return x;
+}
+
+void Rod::advanceCouplingBody(CouplingBody& b, double dt) {
+    b.displacement = b.displacement + dt * b.linearVelocity;
+    b.rotation = b.rotation + dt * b.angularVelocity;
+}
+
+void Rod::advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt) {
+    for (CouplingBody& b : bodies) advanceCouplingBody(b, dt);
+}
+
+void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupling>* couplings) {
+    if (couplings) {
+        const size_t nBodies = bodies ? bodies->size() : 0;
+        // What is wrong with a coupling, or null; the message is built only for a bad one
+        // (this runs for every coupling at every substep).
+        auto problem = [&](const NodeCoupling& c) -> const char* {
+            if (c.node < 0 || c.node >= nodeCount()) return "node out of range";
+            if (c.onTriangle()) {
+                double sum = 0;
+                for (size_t k = 0; k < 3; ++k) {
+                    if (c.nodes[k] < 0 || c.nodes[k] >= nodeCount()) return "a triangle node out of range";
+                    if (!std::isfinite(c.weights[k]) || c.weights[k] < -1e-9) return "a triangle weight is negative or not finite";
+                    sum += c.weights[k];
+                }
+                if (std::abs(sum - 1.0) > 1e-6 || c.nodes[0] != c.node) return "triangle weights must sum to 1 and nodes[0] be the node";
+            }
+            if (c.other)
+                for (int i : c.otherNodes)
+                    if (i < 0 || i >= c.other->nodeCount()) return "a node of the other rod is out of range";
+            if (c.body < -1 || c.body >= static_cast<int>(nBodies)) return "body index out of range";
+            if (!std::isfinite(c.hardness) || !(c.hardness > 0) || !std::isfinite(c.damping) || c.damping < 0 ||
+                !std::isfinite(c.friction) || c.friction < 0 || !std::isfinite(c.radius) || c.radius < 0 ||
+                !std::isfinite(c.offset) || c.offset < 0 || !std::isfinite(c.recoverySpeed) || c.recoverySpeed < 0 ||
+                !std::isfinite(c.pressure) || c.pressure < 0)
+                return "hardness must be > 0 and damping, friction, radius, offset, recovery speed and pressure >= 0, all finite";
+            if (!cga::isFinite(c.point) || !cga::isFinite(c.velocity) || !cga::isFinite(c.anchor) ||
+                (c.kind == NodeCoupling::Kind::Contact && std::abs(cga::norm(c.normal) - 1.0) > 1e-6))
+                return "point, velocity and anchor must be finite and a contact's normal of unit length";
+            return nullptr;
+        };
+        for (size_t k = 0; k < couplings->size(); ++k) {
+            const NodeCoupling& c = (*couplings)[k];
+            if (const char* why = problem(c)) {
+                std::ostringstream msg;
+                msg << "Rod::setCouplings: coupling " << k << " (node " << c.node << ", body " << c.body << "): " << why;
+                throw std::invalid_argument(msg.str());
+            }
+        }
+    }
+    m_couplingBodies = couplings ? bodies : nullptr;
+    m_couplings = couplings;
+    m_couplingStart = m_time;
+    // The stable step counts every coupling on a node together: k and c summed per node.
+    m_couplingRate2 = m_couplingDampingRate = m_couplingPower = 0;
+    if (couplings) {
+        m_nodeCouplingSums.assign(m_screws.size(), {0.0, 0.0});
+        for (NodeCoupling& c : *couplings) {
+            c.impulse = c.force = cga::Vec3{0, 0, 0};
+            c.penetration = c.depth = 0;
+            if (!c.reachable) continue;
+            // A triangle's spring k w w^T adds at most k w_k to node k's row (its Gershgorin
+            // bound), so the per-node sums stay an upper bound of the coupling's frequency.
+            for (size_t k = 0; k < (c.onTriangle() ? 3u : 1u); ++k) {
+                auto& sum = m_nodeCouplingSums[static_cast<size_t>(c.onTriangle() ? c.nodes[k] : c.node)];
+                const double w = c.onTriangle() ? c.weights[k] : 1.0;
+                sum[0] += c.hardness * w;
+                sum[1] += c.damping * w;
+            }
+        }
+        for (size_t i = 0; i < m_screws.size(); ++i) {
+            const double mass = m_settings->masses()[i];
+            m_couplingRate2 = std::max(m_couplingRate2, m_nodeCouplingSums[i][0] / mass);
+            m_couplingDampingRate = std::max(m_couplingDampingRate, m_nodeCouplingSums[i][1] / mass);
+        }
+    }
+    // The forces change with the couplings; so does the contact energy, by what the new
+    // couplings hold at once (not work done by the rod), which the energy budget takes in.
+    const double before = m_diagnostics.totalEnergy();
+    presentAccelerations();
+    updateDiagnostics(0.0);
+    m_diagnostics.energyBudget += m_diagnostics.totalEnergy() - before;
+}
+
+}  // namespace cgarods

@@ -1,0 +1,95 @@
+// Stepping a rod: the step's checks, its integrator, the recovery from a failed step, and the
+// largest stable steps of the integrators.
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "rod_internal.h"
+
+namespace cgarods {
+
+StepReport Rod::step(double dt) {
+    StepReport report;
+    if (!std::isfinite(dt) || !(dt > 0)) {
+        std::ostringstream msg;
+        msg << "Rod::step: dt must be finite and > 0, got " << dt;
+        throw std::invalid_argument(msg.str());
+    }
+    if (failed()) {
+        report.ok = false;
+        report.message = m_error;
+        return report;
+    }
+    const Integrator integrator = m_settings->integrator();
+    if (integrator != Integrator::Implicit && dt > criticalTimeStep()) {
+        report.exceededCriticalStep = true;
+        std::ostringstream msg;
+        msg << "dt = " << dt << " s exceeds the explicit critical time step " << criticalTimeStep() << " s";
+        report.message = msg.str();
+    }
+
+    m_savedScrews = m_screws;
+    m_savedTwists = m_twists;
+    std::string why;
+    try {
+        if (integrator == Integrator::Implicit)
+            stepImplicit(dt);
+        else
+            stepExplicit(dt, integrator == Integrator::VerletIC);
+        updateDiagnostics(dt);
+        m_time += dt;
+        m_diagnostics.time = m_time;
+        checkState(why);
+    } catch (const std::domain_error& e) {
+        why = e.what();
+    }
+    if (!why.empty()) {
+        // Keep the last finite state; nothing non-finite reaches the outputs.
+        m_screws = m_savedScrews;
+        m_twists = m_savedTwists;
+        refreshPositions();
+        m_accelerationsValid = false;
+        std::ostringstream msg;
+        msg << "rod stopped at t = " << m_time << " s: " << why;
+        m_error = msg.str();
+        report.ok = false;
+        report.message = m_error;
+    }
+    return report;
+}
+
+double Rod::criticalTimeStep() const {
+    return stableStep(true, !m_planes.empty() || (m_couplings && !m_couplings->empty()));
+}
+
+double Rod::maxStableTimeStep(bool withContact, double bodyRate2, double bodyDampingRate) const {
+    const bool contact = withContact || !m_planes.empty() || (m_couplings && !m_couplings->empty());
+    if (m_settings->integrator() != Integrator::Implicit) return stableStep(true, contact, bodyRate2, bodyDampingRate);
+    return contact ? stableStep(false, true, bodyRate2, bodyDampingRate) : INFINITY;
+}
+
+// Central differences with modal damping ratio xi at the highest frequency omega:
+// dt < 2/omega (sqrt(1 + xi^2) - xi). `elastic`: the rod's own frequencies and Rayleigh damping;
+// `contact`: the contact's (or coupling's) spring and damper on the lightest node; a coupled
+// body's own rates add to them (a node and a body joined by a spring of stiffness k oscillate at
+// omega^2 = k (1/m_node + 1/m_body)).
+double Rod::stableStep(bool elastic, bool contact, double bodyRate2, double bodyDampingRate) const {
+    const Material& mat = m_settings->material();
+    double omega2 = elastic ? m_settings->maxAngularFrequency() * m_settings->maxAngularFrequency() : 0.0;
+    double contactDamping = 0;  // c / m, 1/s
+    if (contact) {
+        // The planes' contact on the lightest node, or the stiffest coupling on its own node.
+        const auto& m = m_settings->masses();
+        const double mMin = *std::min_element(m.begin(), m.end());
+        omega2 += std::max(m_contact.hardness / mMin, m_couplingRate2) + bodyRate2;
+        contactDamping = std::max(m_contact.damping / mMin, m_couplingDampingRate) + bodyDampingRate;
+    }
+    const double omega = std::sqrt(omega2);
+    if (!(omega > 0)) return INFINITY;
+    const double rayleigh = elastic ? mat.rayleighAlpha() / omega + mat.rayleighBeta() * omega : 0.0;
+    const double xi = 0.5 * (rayleigh + contactDamping / omega);
+    return 2.0 / omega * (std::sqrt(1.0 + xi * xi) - xi);
+}
+
+}  // namespace cgarods
