@@ -441,7 +441,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
             const cga::Vec3 g = toVec3(gravity);
             const cga::Vec3& was = rod.rod().gravity();
             if (g.x != was.x || g.y != was.y || g.z != was.z) rod.rod().setGravity(g);
-            rod.rod().setCouplings(&m_bodies, &m_couplings[k]);
+            rod.rod().beginCouplings({m_bodies, m_couplings[k]});
         }
         groupRods();
         // Each group steps on one thread, its rods in the order they were added: the result does
@@ -532,7 +532,7 @@ void RodSystem::step(btScalar dtScalar, const btVector3& gravity) {
                 }
             }
             rod.pendingContacts().clear();
-            rod.rod().setCouplings(nullptr, nullptr);
+            rod.rod().endCouplings();
         }
 
     }

@@ -23,7 +23,7 @@ public:
 
     // f = -K u - beta K v, u = x - x0 in the rest frame; K u and K v in one pass over K (the
     // product is bound by K's memory traffic).
-    double forces(const NodeState& s, double beta, std::vector<cga::Vec3>& force, std::vector<cga::Vec3>*) override {
+    double forces(const NodeState& s, double beta, std::vector<cga::Vec3>& force, std::vector<cga::Vec3>*, bool) override {
         const size_t n = s.x.size();
         const cga::Rotor toRest = inverse(m_placement);
         for (size_t i = 0; i < n; ++i) {

@@ -41,9 +41,16 @@ public:
     /// Elastic forces plus stiffness-proportional damping (beta in s, >= 0; 0 for none) at
     /// `state`, world frame, into `force` (one per node, overwritten, N) and, for a model with
     /// rotational DOFs, torques about the nodes into `torque` (N m; null otherwise). Returns the
-    /// elastic energy in J. Updates the model's rotations (warm starts of the next call).
+    /// elastic energy in J. Extracts the model's rotations at `state` first (each warm-started
+    /// from the last), unless `extractRotations` is false: then it uses those of the last
+    /// extraction, which must have been at this state (refreshRotations).
     virtual double forces(const NodeState& state, double beta, std::vector<cga::Vec3>& force,
-                          std::vector<cga::Vec3>* torque) = 0;
+                          std::vector<cga::Vec3>* torque, bool extractRotations) = 0;
+    /// The rotation extraction of forces() alone, at `state`: the warm starts move on as if
+    /// forces() had run there. A rod whose couplings end calls it instead of evaluating its
+    /// forces, so that every later extraction, and so every later state, stays bit for bit what
+    /// it was when the batch's end evaluated the forces. Nothing for a model without rotations.
+    virtual void refreshRotations(const NodeState&) {}
     /// Whether forces() writes torques: false for the translational models of today.
     virtual bool rotationalDofs() const { return false; }
     /// The block pattern of the tangent (for today's models, K's).

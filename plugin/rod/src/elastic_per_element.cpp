@@ -36,21 +36,24 @@ public:
         m_rotationMatrices.assign(ne, cga::toMatrix(placement));
     }
 
-    double forces(const NodeState& s, double beta, std::vector<cga::Vec3>& force, std::vector<cga::Vec3>*) override {
+    double forces(const NodeState& s, double beta, std::vector<cga::Vec3>& force, std::vector<cga::Vec3>*,
+                  bool extractRotations) override {
         std::fill(force.begin(), force.end(), cga::Vec3{});
         const bool linear = m_mesh.order == ElementOrder::Linear;
         double energy = 0;
         for (int e = 0; e < m_mesh.elementCount(); ++e) {
             const std::array<double, 9> F = deformationGradient(e, s.x);
-            cga::Rotor& R = m_rotors[static_cast<size_t>(e)];
-            R = cga::polarRotor(F, R, kRotationIterations);
-            m_rotationMatrices[static_cast<size_t>(e)] = cga::toMatrix(R);
+            if (extractRotations) extractRotation(e, F);
             if (linear)
                 energy += constantStrainForces(e, F, s.v, beta, force);
             else
                 energy += 0.5 * quadraticForces(e, F, s, beta, force);
         }
         return energy;
+    }
+
+    void refreshRotations(const NodeState& s) override {
+        for (int e = 0; e < m_mesh.elementCount(); ++e) extractRotation(e, deformationGradient(e, s.x));
     }
 
     const BlockMatrix3& pattern() const override { return m_settings.stiffnessBlocks(); }
@@ -77,6 +80,13 @@ public:
     const std::vector<cga::Rotor>& rotations() const override { return m_rotors; }
 
 private:
+    // R_e, the rotation of F (warm-started from the last), and its matrix.
+    void extractRotation(int e, const std::array<double, 9>& F) {
+        cga::Rotor& R = m_rotors[static_cast<size_t>(e)];
+        R = cga::polarRotor(F, R, kRotationIterations);
+        m_rotationMatrices[static_cast<size_t>(e)] = cga::toMatrix(R);
+    }
+
     // The element's rest shape gradients dN_a/dX at the centroid, k rows of 3.
     const double* gradients(int e) const {
         return m_settings.elementGradients().data() + static_cast<size_t>(e) * static_cast<size_t>(3 * m_mesh.nodesPerElement());

@@ -34,21 +34,15 @@ public:
         m_rotationMatrices.assign(n, cga::toMatrix(placement));
     }
 
-    double forces(const NodeState& s, double beta, std::vector<cga::Vec3>& force, std::vector<cga::Vec3>*) override {
-        const double energy = bestFitEnergy(s.x);
+    double forces(const NodeState& s, double beta, std::vector<cga::Vec3>& force, std::vector<cga::Vec3>*,
+                  bool extractRotations) override {
+        const double energy = bestFitEnergy(s.x, extractRotations);
         const std::vector<int>& start = m_K.rowStart();
         const std::vector<int>& cols = m_K.columns();
         const double* blocks = m_K.values().data();
         for (size_t i = 0; i < s.x.size(); ++i) {
-            std::array<double, 9> A{};
-            for (int b = start[i]; b < start[i + 1]; ++b) {
-                const size_t j = static_cast<size_t>(cols[static_cast<size_t>(b)]);
-                addOuter(A, s.x[j] - s.x[i], m_mesh.nodes[j] - m_mesh.nodes[i]);
-            }
-            cga::Rotor& R = m_rotors[i];
-            R = cga::polarRotor(A, R, kRotationIterations);
-            std::array<double, 9>& Rm = m_rotationMatrices[i];
-            Rm = cga::toMatrix(R);
+            if (extractRotations) extractRotation(i, s.x);
+            const std::array<double, 9>& Rm = m_rotationMatrices[i];
             cga::Vec3 y{0, 0, 0};
             for (int b = start[i]; b < start[i + 1]; ++b) {
                 const size_t j = static_cast<size_t>(cols[static_cast<size_t>(b)]);
@@ -61,6 +55,11 @@ public:
             force[i] = -1.0 * times(Rm, y);
         }
         return energy;
+    }
+
+    void refreshRotations(const NodeState& s) override {
+        bestFit(s.x);
+        for (size_t i = 0; i < s.x.size(); ++i) extractRotation(i, s.x);
     }
 
     const BlockMatrix3& pattern() const override { return m_K; }
@@ -85,18 +84,11 @@ private:
     // the rod's best-fit frame (displacements about the centroids, turned back by the rotation
     // that best maps the rest shape onto the present one): never negative, zero for rigid
     // motions, the linear energy for small rotations.
-    double bestFitEnergy(const std::vector<cga::Vec3>& x) {
+    double bestFitEnergy(const std::vector<cga::Vec3>& x, bool extractRotation) {
         const size_t n = x.size();
-        cga::Vec3 c{0, 0, 0}, C{0, 0, 0};
-        for (size_t i = 0; i < n; ++i) {
-            c = c + x[i];
-            C = C + m_mesh.nodes[i];
-        }
-        c = (1.0 / static_cast<double>(n)) * c;
-        C = (1.0 / static_cast<double>(n)) * C;
-        std::array<double, 9> fit{};
-        for (size_t i = 0; i < n; ++i) addOuter(fit, x[i] - c, m_mesh.nodes[i] - C);
-        m_bestFit = cga::polarRotor(fit, m_bestFit, kRotationIterations);
+        cga::Vec3 c, C;
+        centroids(x, c, C);
+        if (extractRotation) bestFit(x);
         const std::array<double, 9> Fm = cga::toMatrix(m_bestFit);
         for (size_t i = 0; i < n; ++i) {
             const cga::Vec3 d = timesTransposed(Fm, x[i] - c) - (m_mesh.nodes[i] - C);
@@ -104,6 +96,41 @@ private:
         }
         m_K.multiply(m_u.data(), m_Ku.data());
         return 0.5 * m_u.dot(m_Ku);
+    }
+
+    // The centroids of the present (c) and rest (C) nodes.
+    void centroids(const std::vector<cga::Vec3>& x, cga::Vec3& c, cga::Vec3& C) const {
+        const size_t n = x.size();
+        c = C = cga::Vec3{0, 0, 0};
+        for (size_t i = 0; i < n; ++i) {
+            c = c + x[i];
+            C = C + m_mesh.nodes[i];
+        }
+        c = (1.0 / static_cast<double>(n)) * c;
+        C = (1.0 / static_cast<double>(n)) * C;
+    }
+
+    // The rod's best-fit rotation of its rest shape onto x (warm-started from the last).
+    void bestFit(const std::vector<cga::Vec3>& x) {
+        cga::Vec3 c, C;
+        centroids(x, c, C);
+        std::array<double, 9> fit{};
+        for (size_t i = 0; i < x.size(); ++i) addOuter(fit, x[i] - c, m_mesh.nodes[i] - C);
+        m_bestFit = cga::polarRotor(fit, m_bestFit, kRotationIterations);
+    }
+
+    // Node i's rotation: the best fit of its rest offsets to its neighbours onto the present
+    // ones (warm-started from the last), and its matrix.
+    void extractRotation(size_t i, const std::vector<cga::Vec3>& x) {
+        const std::vector<int>& start = m_K.rowStart();
+        const std::vector<int>& cols = m_K.columns();
+        std::array<double, 9> A{};
+        for (int b = start[i]; b < start[i + 1]; ++b) {
+            const size_t j = static_cast<size_t>(cols[static_cast<size_t>(b)]);
+            addOuter(A, x[j] - x[i], m_mesh.nodes[j] - m_mesh.nodes[i]);
+        }
+        m_rotors[i] = cga::polarRotor(A, m_rotors[i], kRotationIterations);
+        m_rotationMatrices[i] = cga::toMatrix(m_rotors[i]);
     }
 
     const TetMesh& m_mesh;

@@ -22,9 +22,9 @@ void Rod::bodyAcceleration(int node, const cga::Vec3& force, const cga::Twist& V
 }
 
 // Forces and body accelerations of the present state, for the next explicit step's first kick.
-void Rod::presentAccelerations() {
+void Rod::presentAccelerations(bool extractRotations) {
     m_evalAhead = 0;
-    computeForces(m_positions, m_velocities, m_forces, false);
+    computeForces(m_positions, m_velocities, m_forces, false, true, extractRotations);
     for (int i : m_freeNodes)
         bodyAcceleration(i, m_forces[static_cast<size_t>(i)], m_twists[static_cast<size_t>(i)],
                          m_accelerations[static_cast<size_t>(i)]);

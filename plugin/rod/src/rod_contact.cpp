@@ -5,7 +5,10 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
+#include "elastic_model.h"
 #include "rod_internal.h"
 
 namespace cgarods {
@@ -220,77 +223,120 @@ void Rod::advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt) {
     for (CouplingBody& b : bodies) advanceCouplingBody(b, dt);
 }
 
-void Rod::setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupling>* couplings) {
-    if (couplings) {
-        const size_t nBodies = bodies ? bodies->size() : 0;
-        // What is wrong with a coupling, or null; the message is built only for a bad one
-        // (this runs for every coupling at every substep).
-        auto problem = [&](const NodeCoupling& c) -> const char* {
-            if (c.node < 0 || c.node >= nodeCount()) return "node out of range";
-            if (c.onTriangle()) {
-                double sum = 0;
-                for (size_t k = 0; k < 3; ++k) {
-                    if (c.nodes[k] < 0 || c.nodes[k] >= nodeCount()) return "a triangle node out of range";
-                    if (!std::isfinite(c.weights[k]) || c.weights[k] < -1e-9) return "a triangle weight is negative or not finite";
-                    sum += c.weights[k];
-                }
-                if (std::abs(sum - 1.0) > 1e-6 || c.nodes[0] != c.node) return "triangle weights must sum to 1 and nodes[0] be the node";
-            }
-            if (c.other)
-                for (int i : c.otherNodes)
-                    if (i < 0 || i >= c.other->nodeCount()) return "a node of the other rod is out of range";
-            if (c.body < -1 || c.body >= static_cast<int>(nBodies)) return "body index out of range";
-            if (!std::isfinite(c.hardness) || !(c.hardness > 0) || !std::isfinite(c.damping) || c.damping < 0 ||
-                !std::isfinite(c.friction) || c.friction < 0 || !std::isfinite(c.radius) || c.radius < 0 ||
-                !std::isfinite(c.offset) || c.offset < 0 || !std::isfinite(c.recoverySpeed) || c.recoverySpeed < 0 ||
-                !std::isfinite(c.pressure) || c.pressure < 0)
-                return "hardness must be > 0 and damping, friction, radius, offset, recovery speed and pressure >= 0, all finite";
-            if (!cga::isFinite(c.point) || !cga::isFinite(c.velocity) || !cga::isFinite(c.anchor) ||
-                (c.kind == NodeCoupling::Kind::Contact && std::abs(cga::norm(c.normal) - 1.0) > 1e-6))
-                return "point, velocity and anchor must be finite and a contact's normal of unit length";
-            return nullptr;
-        };
-        for (size_t k = 0; k < couplings->size(); ++k) {
-            const NodeCoupling& c = (*couplings)[k];
-            if (const char* why = problem(c)) {
-                std::ostringstream msg;
-                msg << "Rod::setCouplings: coupling " << k << " (node " << c.node << ", body " << c.body << "): " << why;
-                throw std::invalid_argument(msg.str());
-            }
+namespace {
+
+// "<field> must be finite and > 0, got v" (positive) or ">= 0"; empty when it is.
+std::string badValue(double v, bool positive, const char* field) {
+    if (std::isfinite(v) && (positive ? v > 0 : v >= 0)) return {};
+    std::ostringstream msg;
+    msg << field << " must be finite and " << (positive ? "> 0" : ">= 0") << ", got " << v;
+    return msg.str();
+}
+
+// What is wrong with a coupling of a rod of `nodes` nodes in a batch of `bodies` bodies, naming
+// the field; empty when nothing is.
+std::string couplingProblem(const NodeCoupling& c, int nodes, size_t bodies) {
+    if (c.node < 0 || c.node >= nodes) return "node out of range";
+    if (c.onTriangle()) {
+        double sum = 0;
+        for (size_t k = 0; k < 3; ++k) {
+            if (c.nodes[k] < 0 || c.nodes[k] >= nodes) return "a triangle node out of range";
+            if (!std::isfinite(c.weights[k]) || c.weights[k] < -1e-9) return "a triangle weight is negative or not finite";
+            sum += c.weights[k];
+        }
+        if (std::abs(sum - 1.0) > 1e-6 || c.nodes[0] != c.node) return "triangle weights must sum to 1 and nodes[0] be the node";
+    }
+    if (c.other)
+        for (int i : c.otherNodes)
+            if (i < 0 || i >= c.other->nodeCount()) return "a node of the other rod is out of range";
+    if (c.body < -1 || c.body >= static_cast<int>(bodies)) return "body index out of range";
+    const std::pair<double, const char*> positive[] = {{c.hardness, "hardness"}};
+    const std::pair<double, const char*> nonNegative[] = {{c.damping, "damping"},        {c.friction, "friction"},
+                                                          {c.radius, "radius"},          {c.offset, "offset"},
+                                                          {c.recoverySpeed, "recoverySpeed"}, {c.pressure, "pressure"}};
+    for (const auto& [v, field] : positive)
+        if (std::string why = badValue(v, true, field); !why.empty()) return why;
+    for (const auto& [v, field] : nonNegative)
+        if (std::string why = badValue(v, false, field); !why.empty()) return why;
+    if (!cga::isFinite(c.point)) return "point is not finite";
+    if (!cga::isFinite(c.velocity)) return "velocity is not finite";
+    if (!cga::isFinite(c.anchor)) return "anchor is not finite";
+    if (c.kind == NodeCoupling::Kind::Contact && std::abs(cga::norm(c.normal) - 1.0) > 1e-6) {
+        std::ostringstream msg;
+        msg << "normal must be of unit length (a contact's), got |normal| = " << cga::norm(c.normal);
+        return msg.str();
+    }
+    return {};
+}
+
+}  // namespace
+
+void Rod::beginCouplings(const CouplingBatch& batch) {
+    if (m_couplings) throw std::logic_error("Rod::beginCouplings: a batch is open (endCouplings ends it)");
+    // Validated once, at the batch's start: the steps then trust the couplings.
+    std::vector<NodeCoupling>& couplings = batch.couplings;
+    for (size_t k = 0; k < couplings.size(); ++k) {
+        const NodeCoupling& c = couplings[k];
+        const std::string why = couplingProblem(c, nodeCount(), batch.bodies.size());
+        if (!why.empty()) {
+            std::ostringstream msg;
+            msg << "Rod::beginCouplings: coupling " << k << " (node " << c.node << ", body " << c.body << "): " << why;
+            throw std::invalid_argument(msg.str());
         }
     }
-    m_couplingBodies = couplings ? bodies : nullptr;
-    m_couplings = couplings;
+    m_couplingBodies = &batch.bodies;
+    m_couplings = &couplings;
     m_couplingStart = m_time;
     // The stable step counts every coupling on a node together: k and c summed per node.
     m_couplingRate2 = m_couplingDampingRate = m_couplingPower = 0;
-    if (couplings) {
-        m_nodeCouplingSums.assign(m_screws.size(), {0.0, 0.0});
-        for (NodeCoupling& c : *couplings) {
-            c.impulse = c.force = cga::Vec3{0, 0, 0};
-            c.penetration = c.depth = 0;
-            if (!c.reachable) continue;
-            // A triangle's spring k w w^T adds at most k w_k to node k's row (its Gershgorin
-            // bound), so the per-node sums stay an upper bound of the coupling's frequency.
-            for (size_t k = 0; k < (c.onTriangle() ? 3u : 1u); ++k) {
-                auto& sum = m_nodeCouplingSums[static_cast<size_t>(c.onTriangle() ? c.nodes[k] : c.node)];
-                const double w = c.onTriangle() ? c.weights[k] : 1.0;
-                sum[0] += c.hardness * w;
-                sum[1] += c.damping * w;
-            }
-        }
-        for (size_t i = 0; i < m_screws.size(); ++i) {
-            const double mass = m_settings->masses()[i];
-            m_couplingRate2 = std::max(m_couplingRate2, m_nodeCouplingSums[i][0] / mass);
-            m_couplingDampingRate = std::max(m_couplingDampingRate, m_nodeCouplingSums[i][1] / mass);
+    m_nodeCouplingSums.assign(m_screws.size(), {0.0, 0.0});
+    for (NodeCoupling& c : couplings) {
+        c.impulse = c.force = cga::Vec3{0, 0, 0};
+        c.penetration = c.depth = 0;
+        if (!c.reachable) continue;
+        // A triangle's spring k w w^T adds at most k w_k to node k's row (its Gershgorin
+        // bound), so the per-node sums stay an upper bound of the coupling's frequency.
+        for (size_t k = 0; k < (c.onTriangle() ? 3u : 1u); ++k) {
+            auto& sum = m_nodeCouplingSums[static_cast<size_t>(c.onTriangle() ? c.nodes[k] : c.node)];
+            const double w = c.onTriangle() ? c.weights[k] : 1.0;
+            sum[0] += c.hardness * w;
+            sum[1] += c.damping * w;
         }
     }
-    // The forces change with the couplings; so does the contact energy, by what the new
-    // couplings hold at once (not work done by the rod), which the energy budget takes in.
+    for (size_t i = 0; i < m_screws.size(); ++i) {
+        const double mass = m_settings->masses()[i];
+        m_couplingRate2 = std::max(m_couplingRate2, m_nodeCouplingSums[i][0] / mass);
+        m_couplingDampingRate = std::max(m_couplingDampingRate, m_nodeCouplingSums[i][1] / mass);
+    }
+    settleForces(true);
+}
+
+void Rod::endCouplings() {
+    if (!m_couplings) return;
+    m_couplingBodies = nullptr;
+    m_couplings = nullptr;
+    m_couplingRate2 = m_couplingDampingRate = m_couplingPower = 0;
+    // The forces and accelerations held the batch's couplings: the next step (or batch, or
+    // change) evaluates them again, and the energy budget takes in then what the couplings held.
+    m_accelerationsValid = false;
+    m_forcesHoldEndedBatch = true;
+    // A warped model's rotations move on as a force evaluation here would move them (their
+    // extraction is warm-started), so that every later state is the same, bit for bit, as when
+    // the batch's end evaluated the forces: no product with K, the extraction only.
+    m_elasticModel->refreshRotations({m_screws, m_positions, m_velocities});
+}
+
+// The forces and accelerations of the present state with the present couplings (none, or a new
+// batch's), after the couplings changed. So does the contact energy, by what the couplings hold
+// (not work done by the rod): the energy budget takes in the difference. A new batch extracts
+// the rotations again (as its start always did); after a batch's end they are those that
+// endCouplings refreshed at this state.
+void Rod::settleForces(bool extractRotations) {
     const double before = m_diagnostics.totalEnergy();
-    presentAccelerations();
+    presentAccelerations(extractRotations);
     updateDiagnostics(0.0);
     m_diagnostics.energyBudget += m_diagnostics.totalEnergy() - before;
+    m_forcesHoldEndedBatch = false;
 }
 
 }  // namespace cgarods

@@ -120,6 +120,7 @@ void Rod::setExternalWrench(int node, const cga::Wrench& W) {
     requireNode(*this, node, "setExternalWrench");
     const cga::Vec3 f = cga::force(W), tau = cga::torque(W);
     if (!cga::isFinite(f) || !cga::isFinite(tau)) throw std::invalid_argument("Rod::setExternalWrench: wrench is not finite");
+    if (m_forcesHoldEndedBatch) settleForces(false);  // the ended batch's budget, with the old loads
     m_externalForces[static_cast<size_t>(node)] = f;
     m_externalTorques[static_cast<size_t>(node)] = tau;
     m_hasExternalWrenches = true;
@@ -147,6 +148,7 @@ void Rod::setExternalWrench(const std::vector<int>& nodes, const cga::Wrench& W)
     const Eigen::Vector3d w = J.completeOrthogonalDecomposition().solve(t);
     if ((J * w - t).norm() > 1e-9 * std::max(1.0, t.norm()))
         throw std::invalid_argument("Rod::setExternalWrench: the nodes lie on a line, a torque about it cannot act on them");
+    if (m_forcesHoldEndedBatch) settleForces(false);  // the ended batch's budget, with the old loads
     for (int i : nodes) {
         const cga::Vec3 r = m_positions[static_cast<size_t>(i)] - c;
         m_externalForces[static_cast<size_t>(i)] = share * F + share * cga::cross({w.x(), w.y(), w.z()}, r);
@@ -157,6 +159,7 @@ void Rod::setExternalWrench(const std::vector<int>& nodes, const cga::Wrench& W)
 }
 
 void Rod::clearExternalWrenches() {
+    if (m_forcesHoldEndedBatch) settleForces(false);  // the ended batch's budget, with the old loads
     std::fill(m_externalForces.begin(), m_externalForces.end(), cga::Vec3{});
     std::fill(m_externalTorques.begin(), m_externalTorques.end(), cga::Vec3{});
     m_hasExternalWrenches = false;
@@ -177,6 +180,7 @@ void Rod::markConstraintsChanged() {
         }
     m_accelerationsValid = false;
     m_system->invalidate();
+    m_forcesHoldEndedBatch = false;  // the budget starts again below
     computeForces(m_positions, m_velocities, m_forces, false);
     updateDiagnostics(0.0);
     m_diagnostics.energyBudget = m_diagnostics.totalEnergy();
@@ -186,13 +190,14 @@ void Rod::markConstraintsChanged() {
 // Rayleigh damping, gravity, external wrenches and plane contact
 // (eqs. 19, 20). Also the elastic and contact energies of that state.
 void Rod::computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
-                        std::vector<cga::Vec3>& force, bool updateAnchors, bool damping) {
+                        std::vector<cga::Vec3>& force, bool updateAnchors, bool damping, bool extractRotations) {
     const size_t n = x.size();
     const auto& masses = m_settings->masses();
     const Material& mat = m_settings->material();
     const double alpha = damping ? mat.rayleighAlpha() : 0.0;
+    ++m_forceEvaluations;
     m_diagnostics.elasticEnergy =
-        m_elasticModel->forces({m_screws, x, v}, damping ? mat.rayleighBeta() : 0.0, m_elastic, nullptr);
+        m_elasticModel->forces({m_screws, x, v}, damping ? mat.rayleighBeta() : 0.0, m_elastic, nullptr, extractRotations);
     m_contactEnergy = 0;
     m_maxPenetration = 0;
     m_contactCount = 0;

@@ -21,6 +21,7 @@ StepReport Rod::step(double dt) {
         report.message = m_error;
         return report;
     }
+    if (m_forcesHoldEndedBatch) settleForces(false);  // a batch ended: its couplings leave the forces
     const Integrator integrator = m_settings->integrator();
     if (integrator != Integrator::Implicit && dt > criticalTimeStep()) {
         report.exceededCriticalStep = true;

@@ -373,10 +373,12 @@ TEST(Couplings, BadCouplingsAreRejectedNamingThem) {
     auto message = [&](const NodeCoupling& c) {
         std::vector<NodeCoupling> couplings{c};
         try {
-            rod.setCouplings(&bodies, &couplings);
+            rod.beginCouplings({bodies, couplings});
         } catch (const std::invalid_argument& e) {
+            EXPECT_FALSE(rod.hasCouplings());  // a refused batch is not opened
             return std::string(e.what());
         }
+        rod.endCouplings();
         return std::string("(accepted)");
     };
     NodeCoupling good;
@@ -386,17 +388,17 @@ TEST(Couplings, BadCouplingsAreRejectedNamingThem) {
     EXPECT_EQ(message(good), "(accepted)");
     NodeCoupling c = good;
     c.node = 100000;
-    EXPECT_EQ(message(c), "Rod::setCouplings: coupling 0 (node 100000, body -1): node out of range");
+    EXPECT_EQ(message(c), "Rod::beginCouplings: coupling 0 (node 100000, body -1): node out of range");
     c = good;
     c.body = 1;
-    EXPECT_EQ(message(c), "Rod::setCouplings: coupling 0 (node 0, body 1): body index out of range");
+    EXPECT_EQ(message(c), "Rod::beginCouplings: coupling 0 (node 0, body 1): body index out of range");
     c = good;
     c.hardness = 0;
-    EXPECT_NE(message(c).find("hardness must be > 0"), std::string::npos);
+    EXPECT_EQ(message(c), "Rod::beginCouplings: coupling 0 (node 0, body -1): hardness must be finite and > 0, got 0");
     c = good;
     c.normal = {0, 0, 2};
-    EXPECT_NE(message(c).find("normal of unit length"), std::string::npos);
-    rod.setCouplings(nullptr, nullptr);
+    EXPECT_EQ(message(c),
+              "Rod::beginCouplings: coupling 0 (node 0, body -1): normal must be of unit length (a contact's), got |normal| = 2");
 }
 
 }  // namespace

@@ -207,6 +207,15 @@ struct NodeCoupling {
     double depth = 0;            ///< Contact: eps at the last evaluation, m (< 0: apart), pressure's reach not in it
 };
 
+/// One batch of couplings for a rod (the Bullet plugin's substep): the bodies, shared by every
+/// rod of the batch, and this rod's couplings. A view: the caller owns both vectors and keeps
+/// them alive, neither resized nor moved, from Rod::beginCouplings to Rod::endCouplings; the
+/// rod writes the couplings' results and the bodies' velocities and impulses.
+struct CouplingBatch {
+    std::vector<CouplingBody>& bodies;       ///< indexed by NodeCoupling::body
+    std::vector<NodeCoupling>& couplings;    ///< this rod's
+};
+
 /// Per-step figures of a rod.
 struct RodDiagnostics {
     double time = 0;              ///< simulated time in s
@@ -313,11 +322,18 @@ public:
     /// bodies). Throws std::invalid_argument naming a bad field.
     void setContact(const ContactSettings& contact);
     const ContactSettings& contact() const { return m_contact; }
-    /// Couples nodes to bodies for the following steps (a batch; the Bullet plugin's substep).
-    /// The rod keeps the pointers until the next call (nullptr ends the batch); it writes the
-    /// couplings' results and the bodies' velocities and impulses. Throws std::invalid_argument
-    /// on a bad node, body index or value.
-    void setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupling>* couplings);
+    /// Couples nodes to bodies for the following steps, until endCouplings(). Validates every
+    /// coupling once, here (std::invalid_argument naming the coupling and the bad field; the rod
+    /// is then unchanged), zeroes their results, and evaluates the forces of the present state
+    /// with them (the next explicit step's first kick and the energy budget start there).
+    /// Throws std::logic_error while a batch is open.
+    void beginCouplings(const CouplingBatch& batch);
+    /// Ends the batch: the rod lets go of the batch's vectors (the results stay in them). No
+    /// force evaluation: forces() and diagnostics() keep the last step's figures, couplings
+    /// included, until the next step, batch or change settles them. Nothing when none is open.
+    void endCouplings();
+    /// Whether a batch of couplings is open.
+    bool hasCouplings() const { return m_couplings != nullptr; }
     /// Advances the batch's bodies by their velocities over dt (once per step, after every rod
     /// that shares them has stepped).
     static void advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt);
@@ -359,6 +375,9 @@ public:
     const std::string& error() const { return m_error; }
     /// Figures of the last step (or of the initial state). Transient: do not store.
     const RodDiagnostics& diagnostics() const { return m_diagnostics; }
+    /// How many times the rod has evaluated its forces (for the linear model, each one product
+    /// with K): a cost figure for tests and benchmarks.
+    std::uint64_t forceEvaluations() const { return m_forceEvaluations; }
 
 private:
     struct Drive {
@@ -380,11 +399,12 @@ private:
     void couplingTarget(const NodeCoupling& c, double since, cga::Vec3& point, cga::Vec3& velocity) const;
     void kickCouplings(double weight);
     void computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
-                       std::vector<cga::Vec3>& force, bool updateAnchors, bool damping = true);
+                       std::vector<cga::Vec3>& force, bool updateAnchors, bool damping = true,
+                       bool extractRotations = true);
     StaticReport solveStaticFrom(int maxIterations, double tolerance);
     void bodyAcceleration(int node, const cga::Vec3& force, const cga::Twist& V, cga::Twist& acceleration) const;
     void advanceDrives(double t, double dt);
-    void presentAccelerations();
+    void presentAccelerations(bool extractRotations = true);
     void stepExplicit(double dt, bool verlet);
     void stepImplicit(double dt);
     void updateDiagnostics(double dt);
@@ -392,6 +412,7 @@ private:
     void refreshVelocities();
     bool checkState(std::string& why) const;
     void markConstraintsChanged();
+    void settleForces(bool extractRotations);
 
     std::shared_ptr<const RodSettings> m_settings;
     cga::Rotor m_placementRotor;
@@ -423,9 +444,11 @@ private:
     double m_contactEnergy = 0, m_maxPenetration = 0;
     int m_contactCount = 0;
 
-    // Couplings of the present batch (owned by the caller) and when it began.
+    // Couplings of the present batch (owned by the caller) and when it began; whether the forces
+    // and diagnostics still hold the last batch's couplings (settleForces clears them).
     std::vector<CouplingBody>* m_couplingBodies = nullptr;
     std::vector<NodeCoupling>* m_couplings = nullptr;
+    bool m_forcesHoldEndedBatch = false;
     double m_couplingStart = 0, m_couplingPower = 0;
     double m_couplingRate2 = 0, m_couplingDampingRate = 0;  // largest k/m (1/s^2) and c/m (1/s) on a node
     std::vector<std::array<double, 2>> m_nodeCouplingSums;  // per node: sum of k and of c
@@ -435,6 +458,7 @@ private:
     std::unique_ptr<ElasticModel> m_elasticModel;
     std::vector<cga::Vec3> m_elastic;
     std::vector<cga::Vec3> m_forces;
+    std::uint64_t m_forceEvaluations = 0;
 
     // The step's saved state (to restore a failed step) and the powers of the energy budget.
     std::vector<cga::Motor> m_savedScrews;

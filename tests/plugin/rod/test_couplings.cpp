@@ -1,0 +1,128 @@
+// The coupling batch (Rod::beginCouplings / endCouplings): validated once at its start, naming
+// the bad coupling and field; and what it costs, counted in force evaluations (for the linear
+// model each is one product with K).
+#include <stdexcept>
+#include <string>
+
+#include "rod_test_util.h"
+
+namespace cgarods::test {
+namespace {
+
+std::shared_ptr<RodSettings> cantilever(Integrator integrator) {
+    Beam beam;
+    return std::make_shared<RodSettings>(beam.mesh(ElementOrder::Linear, 5, 1), beam.material(), integrator);
+}
+
+// A rod clamped at x = 0 under gravity.
+std::unique_ptr<Rod> clampedRod(Integrator integrator) {
+    auto rod = std::make_unique<Rod>(cantilever(integrator));
+    rod->pin(nodesWhere(rod->settings().mesh(), [](const cga::Vec3& x) { return x.x < 1e-9; }));
+    rod->setGravity({0, 0, -9.81});
+    return rod;
+}
+
+// A contact of the tip node with a body below it, and an attachment of another tip node.
+std::vector<NodeCoupling> tipCouplings(const Rod& rod) {
+    const std::vector<int> tip = nodesWhere(rod.settings().mesh(), [](const cga::Vec3& x) { return x.x > 1 - 1e-9; });
+    std::vector<NodeCoupling> couplings(2);
+    couplings[0].node = tip[0];
+    couplings[0].body = 0;
+    couplings[0].point = rod.position(tip[0]) - cga::Vec3{0, 0, 0.001};
+    couplings[0].normal = {0, 0, 1};
+    couplings[0].radius = 0.002;
+    couplings[0].hardness = 1e4;
+    couplings[0].damping = 1;
+    couplings[0].friction = 0.5;
+    couplings[1].kind = NodeCoupling::Kind::Attachment;
+    couplings[1].node = tip[1];
+    couplings[1].point = rod.position(tip[1]);
+    couplings[1].hardness = 1e3;
+    couplings[1].damping = 0.5;
+    return couplings;
+}
+
+TEST(CouplingBatch, RefusesABadCouplingNamingItAndTheField) {
+    auto rod = clampedRod(Integrator::VerletIC);
+    std::vector<CouplingBody> bodies(1);
+    bodies[0].inverseMass = 1;
+    std::vector<NodeCoupling> couplings = tipCouplings(*rod);
+    couplings[1].damping = -0.5;
+    const std::uint64_t evaluations = rod->forceEvaluations();
+    try {
+        rod->beginCouplings({bodies, couplings});
+        ADD_FAILURE() << "a negative damping was accepted";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_EQ(std::string(e.what()), "Rod::beginCouplings: coupling 1 (node " + std::to_string(couplings[1].node) +
+                                             ", body -1): damping must be finite and >= 0, got -0.5");
+    }
+    // Refused before anything: no batch, no force evaluation.
+    EXPECT_FALSE(rod->hasCouplings());
+    EXPECT_EQ(rod->forceEvaluations(), evaluations);
+    couplings[1].damping = 0.5;
+    couplings[0].recoverySpeed = std::nan("");
+    try {
+        rod->beginCouplings({bodies, couplings});
+        ADD_FAILURE() << "a NaN recovery speed was accepted";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("coupling 0 (node " + std::to_string(couplings[0].node) +
+                                             ", body 0): recoverySpeed must be finite and >= 0, got nan"),
+                  std::string::npos)
+            << e.what();
+    }
+    couplings[0].recoverySpeed = 0;
+    rod->beginCouplings({bodies, couplings});
+    EXPECT_TRUE(rod->hasCouplings());
+    EXPECT_THROW(rod->beginCouplings({bodies, couplings}), std::logic_error);  // one batch at a time
+    rod->endCouplings();
+    EXPECT_FALSE(rod->hasCouplings());
+    rod->endCouplings();  // none open: nothing
+}
+
+// An implicit rod evaluates its forces twice a step (at the start, with the couplings' kick, and
+// for the new state's energies) and once at a batch's start; the batch's end costs nothing.
+// Before the batch API it also evaluated them at every batch's end: 2 N + 2 a batch of N steps.
+TEST(CouplingBatch, ImplicitRodEvaluatesOnceAtTheBatchStartAndNotAtItsEnd) {
+    auto rod = clampedRod(Integrator::Implicit);
+    std::vector<CouplingBody> bodies(1);
+    bodies[0].inverseMass = 1;
+    bodies[0].inverseInertia = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    const double dt = 1e-3;
+    constexpr int kSteps = 4;
+    for (int batch = 0; batch < 3; ++batch) {
+        std::vector<NodeCoupling> couplings = tipCouplings(*rod);
+        const std::uint64_t before = rod->forceEvaluations();
+        rod->beginCouplings({bodies, couplings});
+        EXPECT_EQ(rod->forceEvaluations() - before, 1u);
+        for (int s = 0; s < kSteps; ++s) {
+            ASSERT_TRUE(rod->step(dt).ok);
+            Rod::advanceCouplingBodies(bodies, dt);
+        }
+        rod->endCouplings();
+        EXPECT_EQ(rod->forceEvaluations() - before, 1u + 2u * kSteps) << "batch " << batch;
+        EXPECT_NE(cga::norm(couplings[1].impulse), 0.0);  // the results stay in the caller's vectors
+    }
+    // A step after a batch settles the forces without the couplings first: one more evaluation.
+    const std::uint64_t before = rod->forceEvaluations();
+    ASSERT_TRUE(rod->step(dt).ok);
+    EXPECT_EQ(rod->forceEvaluations() - before, 3u);
+    ASSERT_TRUE(rod->step(dt).ok);
+    EXPECT_EQ(rod->forceEvaluations() - before, 5u);
+}
+
+// An explicit rod needs the batch's start evaluation for its first kick, and no other.
+TEST(CouplingBatch, VerletRodEvaluatesOnceAStepAndOnceAtTheBatchStart) {
+    auto rod = clampedRod(Integrator::VerletIC);
+    std::vector<CouplingBody> bodies(1);
+    bodies[0].inverseMass = 1;
+    const double dt = 0.5 * rod->criticalTimeStep();
+    std::vector<NodeCoupling> couplings = tipCouplings(*rod);
+    const std::uint64_t before = rod->forceEvaluations();
+    rod->beginCouplings({bodies, couplings});
+    for (int s = 0; s < 5; ++s) ASSERT_TRUE(rod->step(dt).ok);
+    rod->endCouplings();
+    EXPECT_EQ(rod->forceEvaluations() - before, 6u);
+}
+
+}  // namespace
+}  // namespace cgarods::test
