@@ -27,8 +27,8 @@ void Rod::updateDiagnostics(double dt) {
         }
     }
     loadPower += m_couplingPower;  // what moving bodies do on the rod
-    // Energy budget: what the loads and drives put in (rectangle rule over the step), and the
-    // kinetic energy the drives gave their own nodes.
+    // Energy budget: what the loads and drives put in (trapezoid rule over the step: the mean of
+    // the powers at its start and end), and the kinetic energy the drives gave their own nodes.
     m_diagnostics.energyBudget += dt * (0.5 * (drivePower + m_drivePower) + 0.5 * (loadPower + m_loadPower));
     m_drivePower = drivePower;
     m_loadPower = loadPower;

@@ -280,7 +280,8 @@ public:
     /// Sets the linear velocity of one free node (world, m/s).
     void setVelocity(int node, const cga::Vec3& v);
     /// Total force on each node in the present state (world, N): elastic, damping, gravity,
-    /// external and contact. Transient: do not store.
+    /// external and contact (after endCouplings, until the next step: the last step's, the
+    /// batch's couplings included). Transient: do not store.
     const std::vector<cga::Vec3>& forces() const { return m_forces; }
     /// The rotations of the warped model in the present state: per element (PerElement), per
     /// node (PerVertex), none (None). Transient: do not store.
@@ -373,7 +374,8 @@ public:
     bool failed() const { return !m_error.empty(); }
     /// Why the rod stopped, or empty.
     const std::string& error() const { return m_error; }
-    /// Figures of the last step (or of the initial state). Transient: do not store.
+    /// Figures of the last step (or of the initial state; after endCouplings they still count
+    /// the batch's couplings until the next step). Transient: do not store.
     const RodDiagnostics& diagnostics() const { return m_diagnostics; }
     /// How many times the rod has evaluated its forces (for the linear model, each one product
     /// with K): a cost figure for tests and benchmarks.
