@@ -41,11 +41,11 @@ struct Rod::StaticIteration {
         return std::sqrt(sum);
     }
 
-    // The free nodes' positions in the solve's frame.
-    Eigen::VectorXd freePositions() const {
+    // The free nodes' values (positions, forces) in the solve's frame, one vector.
+    Eigen::VectorXd freeValues(const std::vector<cga::Vec3>& values) const {
         Eigen::VectorXd p(nFree);
         for (int i : rod.m_freeNodes) {
-            cga::Vec3 x = rod.m_positions[static_cast<size_t>(i)];
+            cga::Vec3 x = values[static_cast<size_t>(i)];
             if (turnFrame) x = cga::apply(toFrame, x);
             p.segment<3>(rod.m_freeDof[static_cast<size_t>(i)]) << x.x, x.y, x.z;
         }
@@ -78,15 +78,7 @@ struct Rod::StaticIteration {
     }
 
     // The update g = K_ff^-1 f of the present residual forces.
-    Eigen::VectorXd update() const {
-        Eigen::VectorXd f(nFree);
-        for (int i : rod.m_freeNodes) {
-            cga::Vec3 b = rod.m_forces[static_cast<size_t>(i)];
-            if (turnFrame) b = cga::apply(toFrame, b);
-            f.segment<3>(rod.m_freeDof[static_cast<size_t>(i)]) << b.x, b.y, b.z;
-        }
-        return rod.m_system->ldlt.solve(f);
-    }
+    Eigen::VectorXd update() const { return rod.m_system->ldlt.solve(freeValues(rod.m_forces)); }
 
     // Anderson: x + g - (dX + dG) gamma, gamma = argmin |g - dG gamma|, tried from `before`;
     // whether it lowered the largest residual below `worst`.
@@ -164,7 +156,7 @@ StaticReport Rod::solveStaticFrom(int maxIterations, double tolerance) {
             factorised = true;
         }
         const Eigen::VectorXd g = it.update();
-        const Eigen::VectorXd x = it.freePositions();
+        const Eigen::VectorXd x = it.freeValues(m_positions);
         settled = g.cwiseAbs().maxCoeff() < 1e-10 * size;
         const std::vector<cga::Motor> before = m_screws;
         const double worst = it.largest;
