@@ -230,7 +230,7 @@ void RodSystem::reportContacts() {
             }
         }
         state.clearPending();
-        rod.rod().setCouplings(nullptr, nullptr);
+        rod.rod().endCouplings();
     }
 }
 

@@ -222,7 +222,7 @@ void RodSystem::stepGroups(const btVector3& gravity) {
     for (size_t k = 0; k < m_rods.size(); ++k) {
         if (!m_awake[k]) continue;
         m_rods[k]->takeWorldGravity(gravity);
-        m_rods[k]->rod().setCouplings(&m_bodies, &m_couplings[k]);
+        m_rods[k]->rod().beginCouplings({m_bodies, m_couplings[k]});
     }
     groupRods();
     auto stepGroup = [&](size_t g) {

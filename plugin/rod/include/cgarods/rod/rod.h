@@ -21,10 +21,8 @@
 // warping is not exactly momentum-conserving (its "ghost" forces are measured in the tests).
 #pragma once
 
-#include <Eigen/Core>
-#include <Eigen/IterativeLinearSolvers>
-#include <Eigen/SparseCholesky>
 #include <array>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
@@ -36,6 +34,8 @@
 #include "cgarods/rod/mesh.h"
 
 namespace cgarods {
+
+class ElasticModel;
 
 /// Time integration scheme of a rod.
 enum class Integrator {
@@ -207,6 +207,15 @@ struct NodeCoupling {
     double depth = 0;            ///< Contact: eps at the last evaluation, m (< 0: apart), pressure's reach not in it
 };
 
+/// One batch of couplings for a rod (the Bullet plugin's substep): the bodies, shared by every
+/// rod of the batch, and this rod's couplings. A view: the caller owns both vectors and keeps
+/// them alive, neither resized nor moved, from Rod::beginCouplings to Rod::endCouplings; the
+/// rod writes the couplings' results and the bodies' velocities and impulses.
+struct CouplingBatch {
+    std::vector<CouplingBody>& bodies;       ///< indexed by NodeCoupling::body
+    std::vector<NodeCoupling>& couplings;    ///< this rod's
+};
+
 /// Per-step figures of a rod.
 struct RodDiagnostics {
     double time = 0;              ///< simulated time in s
@@ -271,11 +280,12 @@ public:
     /// Sets the linear velocity of one free node (world, m/s).
     void setVelocity(int node, const cga::Vec3& v);
     /// Total force on each node in the present state (world, N): elastic, damping, gravity,
-    /// external and contact. Transient: do not store.
+    /// external and contact (after endCouplings, until the next step: the last step's, the
+    /// batch's couplings included). Transient: do not store.
     const std::vector<cga::Vec3>& forces() const { return m_forces; }
     /// The rotations of the warped model in the present state: per element (PerElement), per
     /// node (PerVertex), none (None). Transient: do not store.
-    const std::vector<cga::Rotor>& rotations() const { return m_rotors; }
+    const std::vector<cga::Rotor>& rotations() const;
     /// Turns and moves nodes (all when `nodes` is empty) by a motor: S <- M S. The rest shape
     /// stays: this deforms the rod, or, applied to all nodes, moves it rigidly (then the linear
     /// model's spurious rotation forces appear).
@@ -313,11 +323,18 @@ public:
     /// bodies). Throws std::invalid_argument naming a bad field.
     void setContact(const ContactSettings& contact);
     const ContactSettings& contact() const { return m_contact; }
-    /// Couples nodes to bodies for the following steps (a batch; the Bullet plugin's substep).
-    /// The rod keeps the pointers until the next call (nullptr ends the batch); it writes the
-    /// couplings' results and the bodies' velocities and impulses. Throws std::invalid_argument
-    /// on a bad node, body index or value.
-    void setCouplings(std::vector<CouplingBody>* bodies, std::vector<NodeCoupling>* couplings);
+    /// Couples nodes to bodies for the following steps, until endCouplings(). Validates every
+    /// coupling once, here (std::invalid_argument naming the coupling and the bad field; the rod
+    /// is then unchanged), zeroes their results, and evaluates the forces of the present state
+    /// with them (the next explicit step's first kick and the energy budget start there).
+    /// Throws std::logic_error while a batch is open.
+    void beginCouplings(const CouplingBatch& batch);
+    /// Ends the batch: the rod lets go of the batch's vectors (the results stay in them). No
+    /// force evaluation: forces() and diagnostics() keep the last step's figures, couplings
+    /// included, until the next step, batch or change settles them. Nothing when none is open.
+    void endCouplings();
+    /// Whether a batch of couplings is open.
+    bool hasCouplings() const { return m_couplings != nullptr; }
     /// Advances the batch's bodies by their velocities over dt (once per step, after every rod
     /// that shares them has stepped).
     static void advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt);
@@ -357,8 +374,12 @@ public:
     bool failed() const { return !m_error.empty(); }
     /// Why the rod stopped, or empty.
     const std::string& error() const { return m_error; }
-    /// Figures of the last step (or of the initial state). Transient: do not store.
+    /// Figures of the last step (or of the initial state; after endCouplings they still count
+    /// the batch's couplings until the next step). Transient: do not store.
     const RodDiagnostics& diagnostics() const { return m_diagnostics; }
+    /// How many times the rod has evaluated its forces (for the linear model, each one product
+    /// with K): a cost figure for tests and benchmarks.
+    std::uint64_t forceEvaluations() const { return m_forceEvaluations; }
 
 private:
     struct Drive {
@@ -368,22 +389,24 @@ private:
         double startTime;
     };
 
+    // The implicit and static solvers' system and factorisations (implicit_system.h).
+    struct LinearSystem;
+    // One static solve's iteration (static_solver.cpp).
+    struct StaticIteration;
+
     double stableStep(bool elastic, bool contact, double bodyRate2 = 0, double bodyDampingRate = 0) const;
+    void addPlaneContact(size_t node, const cga::Vec3& x, const cga::Vec3& v, cga::Vec3& force, bool updateAnchors);
     void couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                         std::vector<cga::Vec3>& force, bool updateAnchors);
+    void couplingTarget(const NodeCoupling& c, double since, cga::Vec3& point, cga::Vec3& velocity) const;
     void kickCouplings(double weight);
     void computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
-                       std::vector<cga::Vec3>& force, bool updateAnchors, bool damping = true);
-    void elasticForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
-    void elasticForcesPerElement(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
-    void elasticForcesPerVertex(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v, double beta);
-    void assembleWarpedStiffness();
+                       std::vector<cga::Vec3>& force, bool updateAnchors, bool damping = true,
+                       bool extractRotations = true);
     StaticReport solveStaticFrom(int maxIterations, double tolerance);
-    void buildSystemPattern();
-    void fillSystem(double massFactor, double stiffnessFactor);
     void bodyAcceleration(int node, const cga::Vec3& force, const cga::Twist& V, cga::Twist& acceleration) const;
     void advanceDrives(double t, double dt);
-    void presentAccelerations();
+    void presentAccelerations(bool extractRotations = true);
     void stepExplicit(double dt, bool verlet);
     void stepImplicit(double dt);
     void updateDiagnostics(double dt);
@@ -391,6 +414,7 @@ private:
     void refreshVelocities();
     bool checkState(std::string& why) const;
     void markConstraintsChanged();
+    void settleForces(bool extractRotations);
 
     std::shared_ptr<const RodSettings> m_settings;
     cga::Rotor m_placementRotor;
@@ -408,6 +432,7 @@ private:
     // Boundary conditions and loads.
     std::vector<char> m_fixed;  // 1 for pinned and driven nodes
     std::vector<int> m_freeNodes;
+    std::vector<int> m_freeDof;  // node -> first free DOF or -1
     std::vector<Drive> m_drives;
     std::vector<cga::Vec3> m_externalForces, m_externalTorques;
     bool m_hasExternalWrenches = false;
@@ -421,42 +446,30 @@ private:
     double m_contactEnergy = 0, m_maxPenetration = 0;
     int m_contactCount = 0;
 
-    // Couplings of the present batch (owned by the caller) and when it began.
+    // Couplings of the present batch (owned by the caller) and when it began; whether the forces
+    // and diagnostics still hold the last batch's couplings (settleForces clears them).
     std::vector<CouplingBody>* m_couplingBodies = nullptr;
     std::vector<NodeCoupling>* m_couplings = nullptr;
+    bool m_forcesHoldEndedBatch = false;
     double m_couplingStart = 0, m_couplingPower = 0;
     double m_couplingRate2 = 0, m_couplingDampingRate = 0;  // largest k/m (1/s^2) and c/m (1/s) on a node
     std::vector<std::array<double, 2>> m_nodeCouplingSums;  // per node: sum of k and of c
     double m_evalAhead = 0;  // how far past the bodies' present state a force evaluation is, s
 
-    // Work buffers, kept to avoid allocation in step().
-    Eigen::VectorXd m_u, m_Ku, m_v, m_Kv;
+    // The elastic model (elastic_model.h) and the forces of the present state.
+    std::unique_ptr<ElasticModel> m_elasticModel;
+    std::vector<cga::Vec3> m_elastic;
     std::vector<cga::Vec3> m_forces;
+    std::uint64_t m_forceEvaluations = 0;
+
+    // The step's saved state (to restore a failed step) and the powers of the energy budget.
     std::vector<cga::Motor> m_savedScrews;
     std::vector<cga::Twist> m_savedTwists;
     double m_drivePower = 0, m_loadPower = 0, m_fixedKinetic = 0;
 
-    // Warping: the rotations (per element or node, warm starts of the next extraction), their
-    // matrices, and the elastic forces of the present state.
-    std::vector<cga::Rotor> m_rotors;
-    std::vector<std::array<double, 9>> m_rotationMatrices;
-    std::vector<cga::Vec3> m_elastic;
-    std::vector<double> m_warpedValues;  // K_R in the block structure of K (implicit, static)
-    cga::Rotor m_bestFit;                // PerVertex: the rod's best-fit rotation, for its energy
-
-    // Implicit and static solves: A = a M + b K (K warped or not) over the free DOFs, with the
-    // position in A of every block entry of K (-1: a fixed DOF) and of the mass diagonal.
-    Eigen::SparseMatrix<double> m_system;
-    std::vector<int> m_systemIndex, m_systemDiagonal;
-    bool m_patternValid = false;
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> m_solver;
-    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> m_cg;
-    Eigen::VectorXd m_lastSolution;
+    // Implicit and static solves.
+    std::unique_ptr<LinearSystem> m_system;
     WarpedSolver m_warpedSolver = WarpedSolver::ConjugateGradient;
-    double m_solverDt = 0;
-    bool m_solverValid = false;
-    bool m_analysed = false;
-    std::vector<int> m_freeDof;  // node -> first free DOF or -1
 
     RodDiagnostics m_diagnostics;
     std::string m_error;
