@@ -10,6 +10,8 @@ cgarods_add_library(bullet
     src/rod_body.cpp
     src/rod_collision.cpp
     src/rod_collision_algorithm.cpp
+    src/rod_collision_features.cpp
+    src/rod_contact_queries.cpp
     src/rod_couplings.cpp
     src/rod_dynamics_world.cpp
     src/rod_world.cpp)

@@ -11,6 +11,7 @@
 #include <cmath>
 
 #include "cgarods/bullet/rod_world.h"
+#include "collision_pass.h"
 #include "contact_rules.h"
 #include "convert.h"
 
@@ -58,6 +59,16 @@ private:
     Hit m_hits[4];
     int m_count = 0;
 };
+
+// Whether a triangle's feature at barycentric weights w with gap `gap` is new: nearer, by more
+// than `tolerance`, than its corners' contacts make it there (their gaps interpolated). Against
+// a round body (no edges, no corners) the triangle is new only where it is nearer than all its
+// corners: its surface bulges between nodes but never comes down on a touching corner's
+// triangle unseen.
+bool isNewFeature(const std::array<double, 3>& cornerGaps, bool round, double tolerance, double gap, const btScalar* w) {
+    if (round) return gap < std::min({cornerGaps[0], cornerGaps[1], cornerGaps[2]}) - tolerance;
+    return gap < double(w[0]) * cornerGaps[0] + double(w[1]) * cornerGaps[1] + double(w[2]) * cornerGaps[2] - tolerance;
+}
 
 }  // namespace
 
@@ -110,269 +121,182 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
 void RodSystem::collideInto(RodBody& rod, const btCollisionObjectWrapper* other, const btDispatcherInfo& info,
                             std::vector<PendingContact>& out) {
     BT_PROFILE("cgarods: rod collision");
-    const RodContactState& state = m_cache->of(rod);
     const btCollisionObject* object = other->getCollisionObject();
     const double ahead = lookahead(rod, object, info.m_timeStep);
     const double r = rod.contactRadius();
     btVector3 lo, hi;
     other->getCollisionShape()->getAabb(other->getWorldTransform(), lo, hi);
     const cga::Vec3 grow{r + ahead, r + ahead, r + ahead};
-    const cga::Vec3 boxLo = toVec3(lo) - grow, boxHi = toVec3(hi) + grow;
-
-    // Candidates: the nodes of the tree's leaves that reach into the object's box.
-    const Rod& rodState = rod.rod();
-    std::vector<int>& candidates = m_scratchNodes;
-    candidates.clear();
-    rod.sphereTree().nodesTouchingBox(boxLo, boxHi, r, rodState.positions(), candidates);  // may be none: a fin between nodes
-    const btTransform toLocal = object->getWorldTransform().inverse();
-    auto wake = [&](double distance) {
-        // A moving body that touches a sleeping rod wakes it (Bullet wakes a sleeping body that
-        // a kinematic one touches in the same way).
-        if (distance <= 0 && !m_querying && !rod.isActive() && object->isActive() && !isFixed(object)) rod.activate();
-    };
-
-    // Each candidate's contact sphere against the object, by Bullet's closest-point algorithm for
-    // the pair (one algorithm serves all the rod's nodes against this object). Each node's least
-    // gap is kept for the triangles below.
-    std::vector<double>& gaps = m_scratchGaps;
-    gaps.assign(static_cast<size_t>(rodState.nodeCount()), INFINITY);
-    {
-        btSphereShape sphere{btScalar(r)};
-        btCollisionObject probe;
-        probe.setCollisionShape(&sphere);
-        btCollisionObjectWrapper probeWrap(nullptr, &sphere, &probe, probe.getWorldTransform(), -1, -1);
-        btCollisionAlgorithm* algorithm = m_dispatcher->findAlgorithm(&probeWrap, other, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
-        if (!algorithm) return;
-        for (int i : candidates) {
-            probe.getWorldTransform().setOrigin(toBt(rodState.position(i)));
-            NodeQueryResult result(&probeWrap, other, btScalar(ahead));
-            algorithm->processCollision(&probeWrap, other, info, &result);
-            for (int k = 0; k < result.count(); ++k) {
-                const NodeQueryResult::Hit& h = result.hit(k);
-                const double gap = double(h.distance);
-                wake(gap);
-                gaps[static_cast<size_t>(i)] = std::min(gaps[static_cast<size_t>(i)], gap);
-                btVector3 localPoint = toLocal * h.pointOnObject, localNormal = toLocal.getBasis() * h.normal;
-                if (k == 0) state.keepContactPlane(object, i, r, localPoint, localNormal);  // in the object's frame
-                PendingContact pc{object, i, localPoint, localNormal, nullptr, -1, -1};
-                pc.mainPlane = k == 0;
-                out.push_back(pc);
-            }
-        }
-        algorithm->~btCollisionAlgorithm();
-        m_dispatcher->freeCollisionAlgorithm(algorithm);
-    }
-
-    // The surface triangles against the object: an edge or corner of it that comes between the
-    // nodes (a box's edge across a coarse rod, a thin fin, a cone's apex) is nearer to a
-    // triangle than to any of its corners. A plane has none.
-    // A plane has none. Meshes and heightfields are left to the nodes too (stated limit): GJK
-    // between a rod triangle and each mesh triangle gives one arbitrary point where they lie flat
-    // on each other, and the rod never settled on a mesh with them.
-    if (other->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE || other->getCollisionShape()->isConcave()) return;
-    const SphereTree& tree = rod.sphereTree();
-    btTriangleShape triangle(btVector3(0, 0, 0), btVector3(1, 0, 0), btVector3(0, 1, 0));
-    triangle.setMargin(0);
-    btCollisionObject probe;
-    probe.setCollisionShape(&triangle);
-    btCollisionObjectWrapper probeWrap(nullptr, &triangle, &probe, probe.getWorldTransform(), -1, -1);
-    btCollisionAlgorithm* algorithm = m_dispatcher->findAlgorithm(&probeWrap, other, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
-    if (!algorithm) return;
-    btVoronoiSimplexSolver barycentric;
-    const double tolerance = 0.25 * r;
-    const bool compound = other->getCollisionShape()->isCompound();
-    const btConvexShape* convex = other->getCollisionShape()->isConvex()
-                                      ? static_cast<const btConvexShape*>(other->getCollisionShape())
-                                      : nullptr;
-    const btTransform& T = other->getWorldTransform();
-    const bool round = convex && !other->getCollisionShape()->isPolyhedral();
-    // A box's features are probed one by one below (corners, edges); GJK's single point per
-    // triangle would jump about a face lying flat on it.
-    if (other->getCollisionShape()->getShapeType() != BOX_SHAPE_PROXYTYPE) tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, boxLo, boxHi); },
-               [&](const SphereTree::Node& leaf) {
-                   for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
-                       const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
-                       // A feature is new only where the triangle is nearer than its corners'
-                       // contacts make it (their gaps interpolated at the point, a corner out
-                       // of reach counting as the look-ahead): a flat face under the triangle is
-                       // the corners' already.
-                       std::array<double, 3> cornerGaps;
-                       for (size_t k = 0; k < 3; ++k) cornerGaps[k] = std::min(double(ahead), gaps[static_cast<size_t>(tri[k])]);
-                       // Against a round body (no edges, no corners) the triangle is new only
-                       // where it is nearer than all its corners: its surface bulges between
-                       // nodes but never comes down on a touching corner's triangle unseen.
-                       auto isNew = [&](double gap, const btScalar* w) {
-                           if (round) return gap < std::min({cornerGaps[0], cornerGaps[1], cornerGaps[2]}) - tolerance;
-                           return gap < double(w[0]) * cornerGaps[0] + double(w[1]) * cornerGaps[1] + double(w[2]) * cornerGaps[2] - tolerance;
-                       };
-                       btVector3 v[3];
-                       for (int k = 0; k < 3; ++k) v[k] = toBt(rodState.position(tri[static_cast<size_t>(k)]));
-                       btVector3 face = (v[1] - v[0]).cross(v[2] - v[0]);
-                       if (!(face.length2() > btScalar(0))) continue;
-                       face.normalize();
-                       // A round body's deepest point through the face (its support point along
-                       // the inward normal) when it lies over the triangle: the push is then into
-                       // the face, where GJK/EPA's least separation of a flat triangle may slide
-                       // it sideways instead. (A polyhedron's support point jumps between its
-                       // corners as it rocks; its corners are probed one by one below.)
-                       if (round) {
-                           const btVector3 s = T * convex->localGetSupportingVertex(T.getBasis().transpose() * -face);
-                           btSubSimplexClosestResult bc;
-                           barycentric.closestPtPointTriangle(s, v[0], v[1], v[2], bc);
-                           const double height = double(face.dot(s - v[0]));  // < 0: inside
-                           bool over = true;
-                           for (int k = 0; k < 3; ++k) over = over && bc.m_barycentricCoords[k] > btScalar(1e-6);
-                           const double gap = height - r;
-                           if (over && gap < ahead && height > -0.5 * rod.section()) {
-                               if (isNew(gap, bc.m_barycentricCoords)) {
-                                   wake(gap);
-                                   PendingContact pc{object, tri[0], toLocal * s, toLocal.getBasis() * -face, nullptr, -1, -1};
-                                   pc.triangle = t;
-                                   for (size_t w = 0; w < 3; ++w) pc.weights[w] = double(bc.m_barycentricCoords[w]);
-                                   out.push_back(pc);
-                               }
-                               continue;
-                           }
-                       }
-                       // The triangle as it is; where its nearest point is a corner (which the
-                       // node's own contact holds) a second time shrunk by a tenth towards its
-                       // centre, so that a touching corner does not hide an edge coming down
-                       // between nodes (GJK reports one nearest point per triangle).
-                       const btVector3 centre = (v[0] + v[1] + v[2]) / btScalar(3);
-                       for (int pass = 0; pass < 2; ++pass) {
-                           const btScalar scale = pass == 0 ? btScalar(1) : btScalar(0.9);
-                           for (int k = 0; k < 3; ++k) triangle.m_vertices1[k] = centre + (v[k] - centre) * scale;
-                           NodeQueryResult result(&probeWrap, other, btScalar(ahead));
-                           algorithm->processCollision(&probeWrap, other, info, &result);
-                           bool atCorner = false;
-                           for (int k = 0; k < result.count(); ++k) {
-                               const NodeQueryResult::Hit& h = result.hit(k);
-                               // The triangle's own gap is its distance less the skin.
-                               const double gap = double(h.distance) - r;
-                               // Against a compound, only a push into the triangle's face (within
-                               // 60 degrees of its inward normal; the triangles are outward): a
-                               // sideways one is an internal face, the seam of two children.
-                               if (compound && !(h.normal.dot(-face) > btScalar(0.5))) continue;
-                               const btVector3 onTriangle = h.pointOnObject + h.normal * h.distance;
-                               btSubSimplexClosestResult bc;
-                               barycentric.closestPtPointTriangle(onTriangle, v[0], v[1], v[2], bc);
-                               const btScalar* w = bc.m_barycentricCoords;
-                               atCorner = atCorner || std::max({w[0], w[1], w[2]}) > btScalar(0.95);
-                               if (!isNew(gap, w)) continue;  // its corners touch first
-                               wake(gap);
-                               PendingContact pc{object, tri[0], toLocal * h.pointOnObject,
-                                                          toLocal.getBasis() * h.normal, nullptr, -1, -1};
-                               pc.triangle = t;
-                               for (size_t k2 = 0; k2 < 3; ++k2) pc.weights[k2] = std::clamp(double(w[k2]), 0.0, 1.0);
-                               const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
-                               if (!(sum > 0)) continue;
-                               for (double& x : pc.weights) x /= sum;
-                               out.push_back(pc);
-                           }
-                           if (!atCorner || round) break;
-                       }
-                   }
-               });
-    algorithm->~btCollisionAlgorithm();
-    m_dispatcher->freeCollisionAlgorithm(algorithm);
-
+    ObjectPass pass{rod, m_cache->of(rod), other, object, info, r, ahead, toVec3(lo) - grow, toVec3(hi) + grow,
+                    object->getWorldTransform().inverse(), m_scratchGaps, out, m_querying};
+    if (!nodeContacts(pass)) return;
+    // The surface triangles against the object. A plane has none. Meshes and heightfields are
+    // left to the nodes too (stated limit): GJK between a rod triangle and each mesh triangle gives
+    // one arbitrary point where they lie flat on each other, and the rod never settled on a mesh
+    // with them.
+    const btCollisionShape* shape = other->getCollisionShape();
+    if (shape->getShapeType() == STATIC_PLANE_PROXYTYPE || shape->isConcave()) return;
+    if (!triangleContacts(pass)) return;
     // A polyhedron's corners against the triangles: a corner that pokes into the rod's surface
     // presses the triangle it is under (GJK's least separation of a flat triangle and the body
     // may slide the triangle sideways off the corner instead).
-    collideCorners(rod, object, other->getCollisionShape(), other->getWorldTransform(), ahead, out);
+    collideCorners(pass, shape, other->getWorldTransform());
 }
 
-namespace {
+// Each candidate node's contact sphere against the object (the nodes of the tree's leaves that
+// reach into its box; may be none: a fin between nodes), by Bullet's closest-point algorithm for
+// the pair (one algorithm serves all the rod's nodes against this object). Each node's least gap
+// is kept for the triangles. False when Bullet has no algorithm for the pair.
+bool RodSystem::nodeContacts(ObjectPass& pass) {
+    const Rod& rodState = pass.rod.rod();
+    std::vector<int>& candidates = m_scratchNodes;
+    candidates.clear();
+    pass.rod.sphereTree().nodesTouchingBox(pass.boxLo, pass.boxHi, pass.r, rodState.positions(), candidates);
+    pass.gaps.assign(static_cast<size_t>(rodState.nodeCount()), INFINITY);
+    btSphereShape sphere{btScalar(pass.r)};
+    btCollisionObject probe;
+    probe.setCollisionShape(&sphere);
+    btCollisionObjectWrapper probeWrap(nullptr, &sphere, &probe, probe.getWorldTransform(), -1, -1);
+    btCollisionAlgorithm* algorithm = m_dispatcher->findAlgorithm(&probeWrap, pass.other, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
+    if (!algorithm) return false;
+    for (int i : candidates) {
+        probe.getWorldTransform().setOrigin(toBt(rodState.position(i)));
+        NodeQueryResult result(&probeWrap, pass.other, btScalar(pass.ahead));
+        algorithm->processCollision(&probeWrap, pass.other, pass.info, &result);
+        for (int k = 0; k < result.count(); ++k) {
+            const NodeQueryResult::Hit& h = result.hit(k);
+            const double gap = double(h.distance);
+            pass.wake(gap);
+            pass.gaps[static_cast<size_t>(i)] = std::min(pass.gaps[static_cast<size_t>(i)], gap);
+            btVector3 localPoint = pass.toLocal * h.pointOnObject, localNormal = pass.toLocal.getBasis() * h.normal;
+            if (k == 0) pass.state.keepContactPlane(pass.object, i, pass.r, localPoint, localNormal);  // in the object's frame
+            PendingContact pc{pass.object, i, localPoint, localNormal, nullptr, -1, -1};
+            pc.mainPlane = k == 0;
+            pass.out.push_back(pc);
+        }
+    }
+    algorithm->~btCollisionAlgorithm();
+    m_dispatcher->freeCollisionAlgorithm(algorithm);
+    return true;
+}
 
-// A pending contact's world plane and the rod's signed distance to it (less the skin), m.
-struct WorldContact {
-    btVector3 point, normal;  // on the object; from the object towards the rod
-    btScalar distance;
+// One rod triangle as a Bullet shape, and Bullet's closest-point algorithm of it and the object.
+struct RodSystem::TriangleProbe {
+    btTriangleShape triangle{btVector3(0, 0, 0), btVector3(1, 0, 0), btVector3(0, 1, 0)};
+    btCollisionObject object;
+    btCollisionObjectWrapper wrap{nullptr, &triangle, &object, object.getWorldTransform(), -1, -1};
+    btCollisionAlgorithm* algorithm = nullptr;
+    btVoronoiSimplexSolver barycentric;
+    bool compound = false, round = false;
+    const btConvexShape* convex = nullptr;
 };
 
-WorldContact worldContact(const RodBody& rod, const PendingContact& p) {
-    const btTransform& T = p.object->getWorldTransform();
-    WorldContact w{T * p.localPoint, (T.getBasis() * p.localNormal).normalized(), 0};
-    cga::Vec3 x = rod.rod().position(p.node);
-    if (p.triangle >= 0) {
-        const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
-        x = cga::Vec3{0, 0, 0};
-        for (size_t k = 0; k < 3; ++k) x = x + p.weights[k] * rod.rod().position(tri[k]);
-    }
-    w.distance = w.normal.dot(toBt(x) - w.point) - btScalar(rod.contactRadius());
-    return w;
+// The surface triangles against the object: an edge or corner of it that comes between the nodes
+// (a box's edge across a coarse rod, a thin fin, a cone's apex) is nearer to a triangle than to
+// any of its corners. A box's features are probed one by one instead (collideCorners: corners,
+// edges): GJK's single point per triangle would jump about a face lying flat on it. False when
+// Bullet has no algorithm for the pair.
+bool RodSystem::triangleContacts(ObjectPass& pass) {
+    const btCollisionShape* shape = pass.other->getCollisionShape();
+    TriangleProbe probe;
+    probe.triangle.setMargin(0);
+    probe.object.setCollisionShape(&probe.triangle);
+    probe.algorithm = m_dispatcher->findAlgorithm(&probe.wrap, pass.other, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
+    if (!probe.algorithm) return false;
+    probe.compound = shape->isCompound();
+    probe.convex = shape->isConvex() ? static_cast<const btConvexShape*>(shape) : nullptr;
+    probe.round = probe.convex && !shape->isPolyhedral();
+    const SphereTree& tree = pass.rod.sphereTree();
+    if (shape->getShapeType() != BOX_SHAPE_PROXYTYPE)
+        tree.query([&](const cga::Vec3& c, double radius) { return sphereTouchesBox(c, radius, pass.boxLo, pass.boxHi); },
+                   [&](const SphereTree::Node& leaf) {
+                       for (int t = leaf.first; t < leaf.first + leaf.count; ++t) triangleContact(pass, probe, t);
+                   });
+    probe.algorithm->~btCollisionAlgorithm();
+    m_dispatcher->freeCollisionAlgorithm(probe.algorithm);
+    return true;
 }
 
-}  // namespace
-
-// gContactAddedCallback for each new contact with an object, when either object asks for it
-// (CF_CUSTOM_MATERIAL_CALLBACK), as btManifoldResult::addContactPoint calls it: the rod is A
-// (partId0 its node, index0 its surface triangle or -1), the object B. The contact's friction
-// is what the callback leaves in m_combinedFriction.
-void RodSystem::contactsAdded(RodBody& rod, const btCollisionObjectWrapper* other, std::vector<PendingContact>& pending,
-                              size_t first) {
-    const btCollisionObject* object = other->getCollisionObject();
-    if (!((rod.getCollisionFlags() | object->getCollisionFlags()) & btCollisionObject::CF_CUSTOM_MATERIAL_CALLBACK)) return;
-    const btCollisionObjectWrapper rodWrap(nullptr, rod.getCollisionShape(), &rod, rod.getWorldTransform(), -1, -1);
-    for (size_t k = first; k < pending.size(); ++k) {
-        PendingContact& p = pending[k];
-        const WorldContact w = worldContact(rod, p);
-        const btVector3 onRod = w.point + w.normal * w.distance;
-        btManifoldPoint cp(onRod, p.localPoint, w.normal, w.distance);
-        cp.m_positionWorldOnA = onRod;
-        cp.m_positionWorldOnB = w.point;
-        cp.m_combinedFriction = gCalculateCombinedFrictionCallback(&rod, object);
-        cp.m_combinedRestitution = gCalculateCombinedRestitutionCallback(&rod, object);
-        cp.m_partId0 = p.node;
-        cp.m_index0 = p.triangle;
-        cp.m_partId1 = other->m_partId;
-        cp.m_index1 = other->m_index;
-        gContactAddedCallback(cp, &rodWrap, cp.m_partId0, cp.m_index0, other, cp.m_partId1, cp.m_index1);
-        p.friction = double(cp.m_combinedFriction);
-        p.customFriction = true;
-    }
-}
-
-// A query's contacts: the pair's found as for a substep, into scratch lists, those touching
-// reported with body0 as A (the rod's point on its surface, the object's on its own).
-void RodSystem::reportQuery(const btCollisionObjectWrapper* body0, const btCollisionObjectWrapper* body1,
-                            const btDispatcherInfo& info, btManifoldResult& result) {
-    RodBody* a = RodBody::upcast(const_cast<btCollisionObject*>(body0->getCollisionObject()));
-    RodBody* b = RodBody::upcast(const_cast<btCollisionObject*>(body1->getCollisionObject()));
-    const btScalar within = std::max(result.m_closestPointDistanceThreshold, btScalar(0));
-    m_querying = true;
-    std::vector<PendingContact> found[2];
-    if (a && b) {
-        collideRodsInto(*a, *b, info, found[0], found[1]);
-        // Each rod's nodes against the other's triangles (the reactions are the same contacts).
-        for (int side = 0; side < 2; ++side) {
-            const RodBody& nodes = side == 0 ? *a : *b;
-            for (const PendingContact& p : found[side]) {
-                if (p.otherNode >= 0) continue;
-                const SurfaceTriangle& tri = p.otherRod->sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
-                const SurfacePoint sp = closestOnTriangle(p.otherRod->rod(), tri, nodes.rod().position(p.node));
-                const btScalar d = btScalar(sp.distance - nodes.contactRadius());
-                if (d > within) continue;
-                const btVector3 onTriangle = toBt(sp.point), n = toBt(sp.normal);  // from the triangle to the node
-                if (side == 0)
-                    result.addContactPoint(n, onTriangle, d);  // A's node against B's triangle
-                else
-                    result.addContactPoint(-n, onTriangle + n * d, d);  // B's node against A's triangle
+void RodSystem::triangleContact(ObjectPass& pass, TriangleProbe& probe, int t) {
+    const SurfaceTriangle& tri = pass.rod.sphereTree().triangles()[static_cast<size_t>(t)];
+    // A feature is new only where the triangle is nearer than its corners' contacts make it (their
+    // gaps interpolated at the point, a corner out of reach counting as the look-ahead): a flat
+    // face under the triangle is the corners' already.
+    std::array<double, 3> cornerGaps;
+    for (size_t k = 0; k < 3; ++k) cornerGaps[k] = std::min(double(pass.ahead), pass.gaps[static_cast<size_t>(tri[k])]);
+    btVector3 v[3];
+    for (int k = 0; k < 3; ++k) v[k] = toBt(pass.rod.rod().position(tri[static_cast<size_t>(k)]));
+    btVector3 face = (v[1] - v[0]).cross(v[2] - v[0]);
+    if (!(face.length2() > btScalar(0))) return;
+    face.normalize();
+    // A round body's deepest point through the face (its support point along the inward normal)
+    // when it lies over the triangle: the push is then into the face, where GJK/EPA's least
+    // separation of a flat triangle may slide it sideways instead. (A polyhedron's support point
+    // jumps between its corners as it rocks; its corners are probed one by one.)
+    if (probe.round) {
+        const btTransform& T = pass.other->getWorldTransform();
+        const btVector3 s = T * probe.convex->localGetSupportingVertex(T.getBasis().transpose() * -face);
+        btSubSimplexClosestResult bc;
+        probe.barycentric.closestPtPointTriangle(s, v[0], v[1], v[2], bc);
+        const double height = double(face.dot(s - v[0]));  // < 0: inside
+        bool over = true;
+        for (int k = 0; k < 3; ++k) over = over && bc.m_barycentricCoords[k] > btScalar(1e-6);
+        const double gap = height - pass.r;
+        if (over && gap < pass.ahead && height > -0.5 * pass.rod.section()) {
+            if (isNewFeature(cornerGaps, true, 0.25 * pass.r, gap, bc.m_barycentricCoords)) {
+                pass.wake(gap);
+                PendingContact pc{pass.object, tri[0], pass.toLocal * s, pass.toLocal.getBasis() * -face, nullptr, -1, -1};
+                pc.triangle = t;
+                for (size_t w = 0; w < 3; ++w) pc.weights[w] = double(bc.m_barycentricCoords[w]);
+                pass.out.push_back(pc);
             }
-        }
-    } else if (a || b) {
-        RodBody& rod = a ? *a : *b;
-        collideInto(rod, a ? body1 : body0, info, found[0]);
-        for (const PendingContact& p : found[0]) {
-            const WorldContact w = worldContact(rod, p);
-            if (w.distance > within) continue;
-            if (a)
-                result.addContactPoint(w.normal, w.point, w.distance);  // B the object
-            else
-                result.addContactPoint(-w.normal, w.point + w.normal * w.distance, w.distance);  // B the rod
+            return;
         }
     }
-    m_querying = false;
+    // The triangle as it is; where its nearest point is a corner (which the node's own contact
+    // holds) a second time shrunk by a tenth towards its centre, so that a touching corner does not
+    // hide an edge coming down between nodes (GJK reports one nearest point per triangle).
+    const btVector3 centre = (v[0] + v[1] + v[2]) / btScalar(3);
+    for (int shrink = 0; shrink < 2; ++shrink) {
+        const btScalar scale = shrink == 0 ? btScalar(1) : btScalar(0.9);
+        for (int k = 0; k < 3; ++k) probe.triangle.m_vertices1[k] = centre + (v[k] - centre) * scale;
+        const bool atCorner = gjkTriangleContacts(pass, probe, t, v, face, cornerGaps);
+        if (!atCorner || probe.round) break;
+    }
+}
+
+// The probe triangle's nearest points with the object by Bullet's GJK/EPA, each a contact where it
+// is new; whether the nearest point was one of the triangle's corners.
+bool RodSystem::gjkTriangleContacts(ObjectPass& pass, TriangleProbe& probe, int t, const btVector3* v, const btVector3& face,
+                                    const std::array<double, 3>& cornerGaps) {
+    const SurfaceTriangle& tri = pass.rod.sphereTree().triangles()[static_cast<size_t>(t)];
+    NodeQueryResult result(&probe.wrap, pass.other, btScalar(pass.ahead));
+    probe.algorithm->processCollision(&probe.wrap, pass.other, pass.info, &result);
+    bool atCorner = false;
+    for (int k = 0; k < result.count(); ++k) {
+        const NodeQueryResult::Hit& h = result.hit(k);
+        // The triangle's own gap is its distance less the skin.
+        const double gap = double(h.distance) - pass.r;
+        // Against a compound, only a push into the triangle's face (within 60 degrees of its inward
+        // normal; the triangles are outward): a sideways one is an internal face, the seam of two
+        // children.
+        if (probe.compound && !(h.normal.dot(-face) > btScalar(0.5))) continue;
+        const btVector3 onTriangle = h.pointOnObject + h.normal * h.distance;
+        btSubSimplexClosestResult bc;
+        probe.barycentric.closestPtPointTriangle(onTriangle, v[0], v[1], v[2], bc);
+        const btScalar* w = bc.m_barycentricCoords;
+        atCorner = atCorner || std::max({w[0], w[1], w[2]}) > btScalar(0.95);
+        if (!isNewFeature(cornerGaps, probe.round, 0.25 * pass.r, gap, w)) continue;  // its corners touch first
+        pass.wake(gap);
+        PendingContact pc{pass.object, tri[0], pass.toLocal * h.pointOnObject, pass.toLocal.getBasis() * h.normal, nullptr, -1, -1};
+        pc.triangle = t;
+        for (size_t k2 = 0; k2 < 3; ++k2) pc.weights[k2] = std::clamp(double(w[k2]), 0.0, 1.0);
+        const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
+        if (!(sum > 0)) continue;
+        for (double& x : pc.weights) x /= sum;
+        pass.out.push_back(pc);
+    }
+    return atCorner;
 }
 
 void RodSystem::collideObstacles(RodBody& rod, RodObstacles& obstacles, double dt) {
@@ -400,107 +324,6 @@ void RodSystem::collideObstacles(RodBody& rod, RodObstacles& obstacles, double d
         pc.triangle = c.triangle;
         pc.weights = c.weights;
         m_cache->of(rod).pending.push_back(pc);
-    }
-}
-
-void RodSystem::collideCorners(RodBody& rod, const btCollisionObject* object, const btCollisionShape* shape,
-                               const btTransform& T, double ahead, std::vector<PendingContact>& out) {
-    if (const auto* compound = dynamic_cast<const btCompoundShape*>(shape)) {
-        for (int k = 0; k < compound->getNumChildShapes(); ++k)
-            collideCorners(rod, object, compound->getChildShape(k), T * compound->getChildTransform(k), ahead, out);
-        return;
-    }
-    const auto* poly = shape->getShapeType() == BOX_SHAPE_PROXYTYPE || shape->getShapeType() == CONVEX_HULL_SHAPE_PROXYTYPE
-                           ? static_cast<const btPolyhedralConvexShape*>(shape)
-                           : nullptr;
-    if (!poly) return;
-    const Rod& state = rod.rod();
-    const SphereTree& tree = rod.sphereTree();
-    // Features are probed up to a tenth of the section (at least 2 mm) behind the face: an edge
-    // or corner is found as it comes (the look-ahead), and a deep overlap (a rod spawned inside a
-    // box) is the nodes' to resolve, where an edge through the rod's middle would push its faces
-    // every way.
-    const double r = rod.contactRadius(), deepest = std::max(0.1 * rod.section(), 2e-3);
-    const btTransform toLocal = object->getWorldTransform().inverse();
-    btVoronoiSimplexSolver closest;
-    // f(t, tri, x, face) for each surface triangle whose leaf reaches into [lo, hi] grown by the
-    // probe's reach: its index, nodes, corners and unit outward normal.
-    auto forTrianglesNear = [&](const cga::Vec3& lo, const cga::Vec3& hi, auto&& f) {
-        const cga::Vec3 reach{deepest + ahead, deepest + ahead, deepest + ahead};
-        tree.query([&](const cga::Vec3& centre, double radius) { return sphereTouchesBox(centre, radius, lo - reach, hi + reach); },
-                   [&](const SphereTree::Node& leaf) {
-                       for (int t = leaf.first; t < leaf.first + leaf.count; ++t) {
-                           const SurfaceTriangle& tri = tree.triangles()[static_cast<size_t>(t)];
-                           btVector3 x[3];
-                           for (int k = 0; k < 3; ++k) x[k] = toBt(state.position(tri[static_cast<size_t>(k)]));
-                           btVector3 face = (x[1] - x[0]).cross(x[2] - x[0]);
-                           if (!(face.length2() > btScalar(0))) continue;
-                           f(t, tri, x, face.normalized());
-                       }
-                   });
-    };
-    // A contact of the body's point over triangle t, pushing into its face, where the point comes
-    // nearer than the triangle's nodes do (their gaps interpolated there: a box lying flat on
-    // nodes is theirs), behind the face (inside the rod) or within the look-ahead in front.
-    auto addContact = [&](int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face,
-                          const btVector3& point) {
-        btSubSimplexClosestResult bc;
-        closest.closestPtPointTriangle(point, x[0], x[1], x[2], bc);
-        const double height = double(face.dot(point - x[0]));
-        if (height > ahead + r || height < -deepest) return;
-        double nodesGap = 0;
-        for (size_t k = 0; k < 3; ++k)
-            nodesGap += double(bc.m_barycentricCoords[k]) * std::min(ahead, m_scratchGaps[static_cast<size_t>(tri[k])]);
-        if (!(height - r < nodesGap - 0.25 * r)) return;
-        PendingContact pc{object, tri[0], toLocal * point, toLocal.getBasis() * -face, nullptr, -1, -1};
-        pc.triangle = t;
-        for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(double(bc.m_barycentricCoords[w]), 0.0, 1.0);
-        const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
-        if (!(sum > 0)) return;
-        for (double& w : pc.weights) w /= sum;
-        out.push_back(pc);
-    };
-    for (int v = 0; v < poly->getNumVertices(); ++v) {
-        btVector3 local;
-        poly->getVertex(v, local);
-        const btVector3 corner = T * local;
-        forTrianglesNear(toVec3(corner), toVec3(corner),
-                         [&](int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face) {
-                             // Only a corner over the triangle's interior.
-                             btSubSimplexClosestResult bc;
-                             closest.closestPtPointTriangle(corner - face * face.dot(corner - x[0]), x[0], x[1], x[2], bc);
-                             for (int k = 0; k < 3; ++k)
-                                 if (!(bc.m_barycentricCoords[k] > btScalar(1e-6))) return;
-                             addContact(t, tri, x, face, corner);
-                         });
-    }
-    // A box's edges where they cross a triangle's footprint (its prism along the face normal):
-    // the points where an edge enters and leaves it (a fin's top edges across a coarse rod, a
-    // box's edge across it). The edge's own ends inside the footprint are the corners above. The
-    // height along an edge is linear, so its deepest point over the triangle is one of these two.
-    if (shape->getShapeType() != BOX_SHAPE_PROXYTYPE) return;
-    for (int e = 0; e < poly->getNumEdges(); ++e) {
-        btVector3 la, lb;
-        poly->getEdge(e, la, lb);
-        const btVector3 a = T * la, b = T * lb;
-        const cga::Vec3 ca = toVec3(a), cb = toVec3(b);
-        const cga::Vec3 lo{std::min(ca.x, cb.x), std::min(ca.y, cb.y), std::min(ca.z, cb.z)};
-        const cga::Vec3 hi{std::max(ca.x, cb.x), std::max(ca.y, cb.y), std::max(ca.z, cb.z)};
-        forTrianglesNear(lo, hi, [&](int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face) {
-            // Clip the edge to the prism: inside every side plane of the triangle.
-            double t0 = 0, t1 = 1;
-            for (int k = 0; k < 3 && t0 <= t1; ++k) {
-                const btVector3& p = x[k];
-                const btVector3 inward = face.cross(x[(k + 1) % 3] - p);  // towards the inside
-                const double da = double(inward.dot(a - p)), db = double(inward.dot(b - p));
-                if (da < 0 && db < 0) t1 = -1;
-                else if (da < 0) t0 = std::max(t0, da / (da - db));
-                else if (db < 0) t1 = std::min(t1, da / (da - db));
-            }
-            if (!(t0 <= t1)) return;
-            for (double tc : {t0, t1})
-                if (tc > 1e-9 && tc < 1 - 1e-9) addContact(t, tri, x, face, a + (b - a) * btScalar(tc));  // not an end
-        });
     }
 }
 

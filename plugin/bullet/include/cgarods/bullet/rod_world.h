@@ -30,6 +30,7 @@
 
 #include <btBulletDynamicsCommon.h>
 
+#include <array>
 #include <memory>
 #include <string>
 #include <unordered_map>
@@ -45,6 +46,7 @@ namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
 
 namespace detail {
+struct ObjectPass;
 struct PendingContact;
 struct RodContactState;
 class ContactCache;
@@ -146,8 +148,13 @@ private:
                      std::vector<detail::PendingContact>& out);
     void collideRodsInto(RodBody& a, RodBody& b, const btDispatcherInfo& info, std::vector<detail::PendingContact>& outA,
                          std::vector<detail::PendingContact>& outB);
-    void collideCorners(RodBody& rod, const btCollisionObject* object, const btCollisionShape* shape, const btTransform& T,
-                        double ahead, std::vector<detail::PendingContact>& out);
+    struct TriangleProbe;
+    bool nodeContacts(detail::ObjectPass& pass);
+    bool triangleContacts(detail::ObjectPass& pass);
+    void triangleContact(detail::ObjectPass& pass, TriangleProbe& probe, int t);
+    bool gjkTriangleContacts(detail::ObjectPass& pass, TriangleProbe& probe, int t, const btVector3* v, const btVector3& face,
+                             const std::array<double, 3>& cornerGaps);
+    static void collideCorners(const detail::ObjectPass& pass, const btCollisionShape* shape, const btTransform& T);
     void contactsAdded(RodBody& rod, const btCollisionObjectWrapper* other, std::vector<detail::PendingContact>& pending,
                        size_t first);
     double lookahead(const RodBody& rod, const btCollisionObject* other, btScalar dt) const;
