@@ -4,7 +4,7 @@
 // performDiscreteCollisionDetection, calculateOverlappingPairs, dispatchAllCollisionPairs,
 // solveConstraints, integrateTransforms, updateActivationState, ...), and so does cgarods
 // ("cgarods: refit", "cgarods: rod collision", "cgarods: obstacles", "cgarods: couplings",
-// "cgarods: rod steps", "cgarods: impulses and contacts"). Bullet calls a hook for every zone
+// "cgarods: rod steps", "cgarods: impulses", "cgarods: contacts"). Bullet calls a hook for every zone
 // (btSetCustomEnterProfileZoneFunc) even in its release builds; StageProfiler is that hook: while
 // one exists, it sums the wall time and the calls of every zone, nested as they are entered.
 // An app adds its own stages with StageProfiler::Zone (or Bullet's BT_PROFILE).
