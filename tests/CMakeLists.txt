@@ -204,6 +204,7 @@ endif()
 
 if(TARGET cgarods_scene)
     cgarods_test_suite(contact_tests contact cgarods_scene contact)
+    target_link_libraries(contact_tests PRIVATE cgarods_bullet_scene)  # test_mesh_features.cpp
     target_compile_definitions(contact_tests PRIVATE CGAROD_DEMO_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
     if(TARGET cgarods_fcl)
         target_compile_definitions(contact_tests PRIVATE CGAROD_CONTACT_WITH_FCL)

@@ -130,12 +130,16 @@ void RodSystem::collideInto(RodBody& rod, const btCollisionObjectWrapper* other,
     ObjectPass pass{rod, m_cache->of(rod), other, object, info, r, ahead, toVec3(lo) - grow, toVec3(hi) + grow,
                     object->getWorldTransform().inverse(), m_scratchGaps, out, m_querying};
     if (!nodeContacts(pass)) return;
-    // The surface triangles against the object. A plane has none. Meshes and heightfields are
-    // left to the nodes too (stated limit): GJK between a rod triangle and each mesh triangle gives
-    // one arbitrary point where they lie flat on each other, and the rod never settled on a mesh
-    // with them.
+    // The surface triangles against the object. A plane has none. A triangle mesh or a heightfield
+    // meets them by its vertices and edges (as a box by its corners and edges): GJK between a rod
+    // triangle and each mesh triangle gives one arbitrary point where they lie flat on each other,
+    // and the rod never settled on a mesh with it.
     const btCollisionShape* shape = other->getCollisionShape();
-    if (shape->getShapeType() == STATIC_PLANE_PROXYTYPE || shape->isConcave()) return;
+    if (shape->getShapeType() == STATIC_PLANE_PROXYTYPE) return;
+    if (shape->isConcave()) {
+        collideMeshFeatures(pass, static_cast<const btConcaveShape*>(shape), other->getWorldTransform());
+        return;
+    }
     if (!triangleContacts(pass)) return;
     // A polyhedron's corners against the triangles: a corner that pokes into the rod's surface
     // presses the triangle it is under (GJK's least separation of a flat triangle and the body

@@ -155,6 +155,7 @@ private:
     bool gjkTriangleContacts(detail::ObjectPass& pass, TriangleProbe& probe, int t, const btVector3* v, const btVector3& face,
                              const std::array<double, 3>& cornerGaps);
     static void collideCorners(const detail::ObjectPass& pass, const btCollisionShape* shape, const btTransform& T);
+    static void collideMeshFeatures(const detail::ObjectPass& pass, const btConcaveShape* shape, const btTransform& T);
     void contactsAdded(RodBody& rod, const btCollisionObjectWrapper* other, std::vector<detail::PendingContact>& pending,
                        size_t first);
     double lookahead(const RodBody& rod, const btCollisionObject* other, btScalar dt) const;
