@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
+#include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
 
 #include <filesystem>
 #include <fstream>
@@ -248,6 +249,82 @@ TEST(Fcl, FinsBetweenNodesHoldTheRodAsBulletsDo) {
         EXPECT_EQ(f.nodeContacts, 0);
         EXPECT_NEAR(f.mean.z, bullet.mean.z, 0.25 * 4e-4);
     }
+}
+
+// The true overlap of a rod and a box-shaped FCL mesh [lo, hi], from the geometry alone (the
+// contacts are not looked at): points of the box's surface (a grid of 2 mm, its edges on it) inside
+// the rod's closed surface (generalized winding number), as deep as their distance to it, and the
+// rod's nodes inside the box, as deep as their distance to its nearest face.
+// (cgarods/bullet/penetration.h measures Bullet's objects only, not FCL's.)
+double boxMeshPenetration(const RodBody& rod, const cga::Vec3& lo, const cga::Vec3& hi) {
+    std::vector<std::array<btVector3, 3>> surface;
+    btVector3 rodLo(BT_LARGE_FLOAT, BT_LARGE_FLOAT, BT_LARGE_FLOAT), rodHi = -rodLo;
+    for (const SurfaceTriangle& t : rod.sphereTree().triangles()) {
+        surface.push_back({toBtVector(rod.rod().position(t[0])), toBtVector(rod.rod().position(t[1])), toBtVector(rod.rod().position(t[2]))});
+        for (const btVector3& x : surface.back()) rodLo.setMin(x), rodHi.setMax(x);
+    }
+    double deepest = 0;
+    auto probe = [&](const btVector3& p) {
+        for (int k = 0; k < 3; ++k)
+            if (p[k] < rodLo[k] || p[k] > rodHi[k]) return;
+        double w = 0, distance = INFINITY;
+        btVoronoiSimplexSolver solver;
+        btSubSimplexClosestResult on;
+        for (const auto& t : surface) {  // solid angles (Van Oosterom and Strackee)
+            const btVector3 a = t[0] - p, b = t[1] - p, c = t[2] - p;
+            const double la = a.length(), lb = b.length(), lc = c.length();
+            w += 2.0 * std::atan2(double(a.dot(b.cross(c))),
+                                  la * lb * lc + double(a.dot(b)) * lc + double(b.dot(c)) * la + double(c.dot(a)) * lb);
+            solver.closestPtPointTriangle(p, t[0], t[1], t[2], on);
+            distance = std::min(distance, double((on.m_closestPointOnSimplex - p).length()));
+        }
+        if (std::abs(w / (4 * M_PI)) > 0.5) deepest = std::max(deepest, distance);
+    };
+    const btVector3 l = toBtVector(lo), h = toBtVector(hi);
+    for (int n = 0; n < 3; ++n) {  // each face on a grid of at most 2 mm, its edges included
+        const int u = (n + 1) % 3, v = (n + 2) % 3;
+        const int su = static_cast<int>(std::ceil(double(h[u] - l[u]) / 2e-3)), sv = static_cast<int>(std::ceil(double(h[v] - l[v]) / 2e-3));
+        for (const btScalar side : {l[n], h[n]})
+            for (int i = 0; i <= su; ++i)
+                for (int j = 0; j <= sv; ++j) {
+                    btVector3 p;
+                    p[n] = side;
+                    p[u] = l[u] + (h[u] - l[u]) * btScalar(i) / btScalar(su);
+                    p[v] = l[v] + (h[v] - l[v]) * btScalar(j) / btScalar(sv);
+                    probe(p);
+                }
+    }
+    for (int i = 0; i < rod.rod().nodeCount(); ++i) {
+        const cga::Vec3& x = rod.rod().position(i);
+        const double in = std::min({x.x - lo.x, hi.x - x.x, x.y - lo.y, hi.y - x.y, x.z - lo.z, hi.z - x.z});
+        deepest = std::max(deepest, in);
+    }
+    return deepest;
+}
+
+// A coarse rod (0.8 m x 4 cm, 4 quadratic cells: cross-sections of nodes 0.1 m apart) dropped
+// across a thin fin, an FCL mesh (a closed box 1 cm thick, 0.4 m long, 0.3 m tall, 12
+// triangles), whose top edge falls midway between two cross-sections: no node's sphere reaches
+// it, the mesh's vertices and edges against the rod's surface triangles do. Measured from the
+// geometry over 1.5 s. With the nodes' spheres alone (before the mesh's features) the fin passed
+// between the nodes: 40.9 mm, the rod's whole thickness.
+TEST(Fcl, ThinMeshFinBetweenNodesHoldsTheRod) {
+    Scene scene;
+    scene.body(scene.shape<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0)), 0, btVector3(0, 0, 0));
+    FclEnvironment env(scene.world.rodSystem());
+    const cga::Vec3 lo{0.045, -0.2, 0}, hi{0.055, 0.2, 0.3};
+    env.add(object(fclMesh(boxMesh(lo, hi)), pose(0, 0, 0)));
+    RodBody* rod = scene.rod(softRod(0.8, 0.04, 4), at(0, 0, 0.3 + 0.02 + 0.01));
+    rod->setFriction(1);
+    double deepest = 0, at = 0, time = 0;
+    scene.run(1.5, 1.0 / 240, [&] {
+        time += 1.0 / 240;
+        const double d = boxMeshPenetration(*rod, lo, hi);
+        if (d > deepest) deepest = d, at = time;
+    });
+    std::printf("fcl mesh fin between nodes: true penetration %.3g mm at %.2f s (bound 2 mm)\n", 1e3 * deepest, at);
+    EXPECT_FALSE(rod->rod().failed()) << rod->rod().error();
+    EXPECT_LE(deepest, 0.002);
 }
 
 TEST(Fcl, KinematicBoxPushesARestingRod) {
