@@ -1,7 +1,8 @@
 // The FCL environment of the rods: FCL's dynamic AABB tree, the rods' sphere trees descended
 // against its candidates, FCL's distance and collide queries at the leaves: each surface node's
-// contact sphere, each surface triangle (FCL's GJK and EPA with the triangle as a TriangleP) and a
-// polyhedron's corners, as RodSystem::collide does against Bullet's shapes.
+// contact sphere, each surface triangle (FCL's GJK and EPA with the triangle as a TriangleP), a
+// polyhedron's corners and a mesh's vertices and edges (fcl_mesh_features.cpp), as
+// RodSystem::collide does against Bullet's shapes.
 #include "cgarods/fcl/environment.h"
 
 #include <algorithm>
@@ -10,12 +11,13 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "fcl_pass.h"
+
 namespace cgarods {
 
-namespace {
+using namespace fcl_detail;
 
-Eigen::Vector3d eigen(const cga::Vec3& v) { return {v.x, v.y, v.z}; }
-cga::Vec3 vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+namespace {
 
 // Broadphase candidates of a query object: the obstacles (user data set) it overlaps.
 bool collectCandidate(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b, void* data) {
@@ -44,21 +46,6 @@ double boundingRadius(const fcl::CollisionObjectd& o) {
 // Below this distance (m) FCL's nearest points have no usable direction: the collide query's
 // depth and normal are asked instead.
 constexpr double kTouching = 1e-9;
-
-using Triangle = std::array<Eigen::Vector3d, 3>;
-
-// The point of triangle q nearest to p and its barycentric weights, by FCL's own projection
-// (fcl::detail::Project, Voronoi regions of the edges). Weights all zero for a degenerate triangle.
-struct OnTriangle {
-    Eigen::Vector3d point;
-    std::array<double, 3> weights;
-};
-
-OnTriangle closestOnTriangle(const Eigen::Vector3d& p, const Triangle& q) {
-    const auto projected = fcl::detail::Projectd::projectTriangle(q[0], q[1], q[2], p);
-    const std::array<double, 3> w{projected.parameterization[0], projected.parameterization[1], projected.parameterization[2]};
-    return {w[0] * q[0] + w[1] * q[1] + w[2] * q[2], w};
-}
 
 // A rod triangle's nearest points with an object, in the object's frame: the point on the
 // object, the point on the triangle, the unit normal from the object towards the triangle and
@@ -127,9 +114,9 @@ void sphereAgainstTriangle(double R, const Triangle& q, double ahead, std::vecto
 
 // The rod triangle q (in the object's frame) against the object: its hits, nearest per normal.
 // Planes and half-spaces have no edges
-// between the nodes and get none; meshes and octrees neither, as on the Bullet side (stated
-// limit: a mesh's triangle lying flat on the rod's gave one arbitrary point each substep, and the
-// rod never settled); their nodes' spheres touch them.
+// between the nodes and get none; meshes and octrees neither (a mesh's triangle lying flat on the
+// rod's gave one arbitrary point each substep, and the rod never settled): a mesh's vertices and
+// edges are its features (meshFeatureContacts); an octree's only its nodes' spheres touch.
 void triangleHits(const fcl::detail::GJKSolver_indep<double>& solver, const fcl::CollisionObjectd& object,
                   const Triangle& q, double ahead, std::vector<TriangleHit>& hits) {
     const fcl::CollisionGeometryd* g = object.collisionGeometry().get();
@@ -247,30 +234,6 @@ void FclEnvironment::beginSubstep(double dt) {
         if (o->sinceLastPose > o->interval * (1 + 1e-9)) o->linear.setZero(), o->angular.setZero();
     }
 }
-
-// One candidate obstacle against one rod: what the node, triangle and corner passes share.
-struct FclEnvironment::Pass {
-    const ObstacleQuery& rod;
-    const fcl::CollisionObjectd& object;
-    const Obstacle& o;
-    double r, ahead;                      // the contact radius; the look-ahead beyond it, m
-    cga::Vec3 boxLo, boxHi;               // the object's AABB grown by both
-    fcl::Transform3d pose, toLocal;
-    std::vector<double>& gaps;            // each node's least gap (distance less the skin)
-    ObstacleResult& out;
-
-    // A contact of the object's world point p and normal n (towards the rod), moving with it.
-    ObstacleContact contact(int node, const Eigen::Vector3d& p, const Eigen::Vector3d& n) const {
-        ObstacleContact c;
-        c.obstacle = &o;
-        c.node = node;
-        c.point = vec3(p);
-        c.normal = vec3(n);
-        c.velocity = vec3(o.linear + o.angular.cross(p - object.getTranslation()));
-        c.friction = o.friction;
-        return c;
-    }
-};
 
 namespace {
 
@@ -391,6 +354,7 @@ void FclEnvironment::collide(const ObstacleQuery& rod, double dt, ObstacleResult
         if (type != fcl::GEOM_PLANE && type != fcl::GEOM_HALFSPACE && object->getObjectType() != fcl::OT_BVH)
             triangleContacts(pass);
         cornerContacts(pass);
+        if (object->getObjectType() == fcl::OT_BVH) meshFeatureContacts(pass);
     }
 }
 

@@ -236,9 +236,9 @@ FinRest restOnFins(Fins fins) {
 
 TEST(Fcl, FinsBetweenNodesHoldTheRodAsBulletsDo) {
     const FinRest bullet = restOnFins(Fins::BulletBoxes);
-    // FCL boxes only: meshes are left to the nodes' spheres on both back-ends (stated limit: a
-    // mesh triangle lying flat on a rod triangle gave one arbitrary point each substep); the same
-    // fins as FCL meshes let the rod fall between them.
+    // FCL boxes only: an FCL mesh's fins press the rod's triangles by their vertices and edges
+    // (Fcl.ThinMeshFinBetweenNodesHoldsTheRod), not by triangle-triangle hits, and are not
+    // compared here.
     for (Fins fins : {Fins::FclBoxes}) {
         SCOPED_TRACE("boxes");
         const FinRest f = restOnFins(fins);
@@ -252,7 +252,7 @@ TEST(Fcl, FinsBetweenNodesHoldTheRodAsBulletsDo) {
 }
 
 // The true overlap of a rod and a box-shaped FCL mesh [lo, hi], from the geometry alone (the
-// contacts are not looked at): points of the box's surface (a grid of 2 mm, its edges on it) inside
+// contacts are not looked at): points of the box's surface inside
 // the rod's closed surface (generalized winding number), as deep as their distance to it, and the
 // rod's nodes inside the box, as deep as their distance to its nearest face.
 // (cgarods/bullet/penetration.h measures Bullet's objects only, not FCL's.)
@@ -281,12 +281,16 @@ double boxMeshPenetration(const RodBody& rod, const cga::Vec3& lo, const cga::Ve
         if (std::abs(w / (4 * M_PI)) > 0.5) deepest = std::max(deepest, distance);
     };
     const btVector3 l = toBtVector(lo), h = toBtVector(hi);
-    for (int n = 0; n < 3; ++n) {  // each face on a grid of at most 2 mm, its edges included
+    // Each face on a grid, its edges every 2 mm, its inside every 5 mm (a face through the rod is
+    // deeper than that).
+    for (int n = 0; n < 3; ++n) {
         const int u = (n + 1) % 3, v = (n + 2) % 3;
         const int su = static_cast<int>(std::ceil(double(h[u] - l[u]) / 2e-3)), sv = static_cast<int>(std::ceil(double(h[v] - l[v]) / 2e-3));
         for (const btScalar side : {l[n], h[n]})
             for (int i = 0; i <= su; ++i)
                 for (int j = 0; j <= sv; ++j) {
+                    const bool edge = i == 0 || i == su || j == 0 || j == sv;
+                    if (!edge && (i % 5 || j % 5)) continue;
                     btVector3 p;
                     p[n] = side;
                     p[u] = l[u] + (h[u] - l[u]) * btScalar(i) / btScalar(su);
@@ -322,7 +326,11 @@ TEST(Fcl, ThinMeshFinBetweenNodesHoldsTheRod) {
         const double d = boxMeshPenetration(*rod, lo, hi);
         if (d > deepest) deepest = d, at = time;
     });
-    std::printf("fcl mesh fin between nodes: true penetration %.3g mm at %.2f s (bound 2 mm)\n", 1e3 * deepest, at);
+    int onTriangles = 0;
+    for (const RodContact& c : rod->contacts()) onTriangles += c.triangle >= 0;
+    const cga::Vec3 mean = meanPosition(rod->rod());
+    std::printf("fcl mesh fin between nodes: true penetration %.3g mm at %.2f s (bound 2 mm); at the end the rod's mean "
+                "(%.3f %.3f %.3f), %d contacts on its triangles\n", 1e3 * deepest, at, mean.x, mean.y, mean.z, onTriangles);
     EXPECT_FALSE(rod->rod().failed()) << rod->rod().error();
     EXPECT_LE(deepest, 0.002);
 }

@@ -17,10 +17,11 @@
 // rod_body.h), so that an edge, corner or bulge of the object between the nodes presses on the
 // triangle: FCL's own GJK (nearest points) and EPA (depth and normal) for the shapes, with the
 // triangle as a TriangleP (FCL 0.7's distance and collide queries take no TriangleP), a closed
-// form for the sphere, and for a mesh each of its triangles near the rod's by FCL's
-// triangle-triangle distance (EPA where they cross). A triangle's hit is kept only where the
-// triangle is nearer than its corners' nodes by more than a quarter of the skin. A box's or
-// convex shape's corners that poke into the rod's surface press the triangles they are under.
+// form for the sphere. A triangle's hit is kept only where the triangle is nearer than its
+// corners' nodes by more than a quarter of the skin. A box's or convex shape's corners that poke
+// into the rod's surface press the triangles they are under. A mesh's vertices over a rod
+// triangle and its edges where they cross a rod triangle's footprint press that triangle, where
+// they come nearer than its nodes by a quarter of the skin (its faces are the nodes').
 // Planes and half-spaces have nodes' contacts only, as on the Bullet side; so do octrees. The
 // contacts go through the same response as the rods' Bullet contacts, with the same look-ahead.
 // An environment with no objects runs no FCL code at all; a sleeping rod is tested against the
@@ -96,10 +97,12 @@ private:
         Eigen::Vector3d linear = Eigen::Vector3d::Zero(), angular = Eigen::Vector3d::Zero();
     };
     struct Pass;
+    struct FeatureProbe;
     Obstacle& checked(int index, const char* fn);
     static void nodeContacts(Pass& pass);
     static void triangleContacts(Pass& pass);
     static void cornerContacts(Pass& pass);
+    static void meshFeatureContacts(Pass& pass);
 
     ObstacleHost& m_host;
     std::vector<std::unique_ptr<Obstacle>> m_obstacles;
