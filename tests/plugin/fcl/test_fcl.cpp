@@ -311,7 +311,7 @@ double boxMeshPenetration(const RodBody& rod, const cga::Vec3& lo, const cga::Ve
 // triangles), whose top edge falls midway between two cross-sections: no node's sphere reaches
 // it, the mesh's vertices and edges against the rod's surface triangles do. Measured from the
 // geometry over 1.5 s. With the nodes' spheres alone (before the mesh's features) the fin passed
-// between the nodes: 40.9 mm, the rod's whole thickness.
+// between the nodes: 20 mm (the fin through the rod's middle; the rod ended on the ground).
 TEST(Fcl, ThinMeshFinBetweenNodesHoldsTheRod) {
     Scene scene;
     scene.body(scene.shape<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0)), 0, btVector3(0, 0, 0));
