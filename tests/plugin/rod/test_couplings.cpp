@@ -126,3 +126,47 @@ TEST(CouplingBatch, VerletRodEvaluatesOnceAStepAndOnceAtTheBatchStart) {
 
 }  // namespace
 }  // namespace cgarods::test
+
+namespace cgarods::test {
+namespace {
+
+// A coupling on a surface triangle's point (nodes and barycentric weights) is checked as a node's
+// is: a corner out of range, a negative weight, weights that do not sum to one, or a first corner
+// that is not the coupling's node are refused, naming the coupling.
+TEST(CouplingBatch, RefusesABadTriangleCoupling) {
+    auto rod = clampedRod(Integrator::VerletIC);
+    std::vector<CouplingBody> bodies(1);
+    bodies[0].inverseMass = 1;
+    const int n = rod->nodeCount();
+    auto refused = [&](std::vector<NodeCoupling> couplings, const std::string& why) {
+        try {
+            rod->beginCouplings({bodies, couplings});
+            ADD_FAILURE() << "accepted: " << why;
+            rod->endCouplings();
+        } catch (const std::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find("coupling 0 (node"), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+        }
+        EXPECT_FALSE(rod->hasCouplings());
+    };
+    std::vector<NodeCoupling> good = tipCouplings(*rod);
+    good[0].nodes = {good[0].node, n - 2, n - 3};
+    good[0].weights = {0.5, 0.25, 0.25};
+    rod->beginCouplings({bodies, good});  // a valid triangle point is taken
+    rod->endCouplings();
+    auto bad = good;
+    bad[0].nodes[2] = n;
+    refused(bad, "a triangle node out of range");
+    bad = good;
+    bad[0].weights = {1.25, -0.25, 0.0};
+    refused(bad, "a triangle weight is negative or not finite");
+    bad = good;
+    bad[0].weights = {0.5, 0.25, 0.2};
+    refused(bad, "triangle weights must sum to 1");
+    bad = good;
+    bad[0].nodes = {n - 2, good[0].node, n - 3};
+    refused(bad, "nodes[0] be the node");
+}
+
+}  // namespace
+}  // namespace cgarods::test
