@@ -7,6 +7,7 @@
 
 #include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
 
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
@@ -58,15 +59,21 @@ std::unique_ptr<btTriangleMesh> boxMesh(const btVector3& c, const btVector3& h) 
 }
 
 TEST(MeshFeatures, RodOverAThinTriangleMeshFin) {
-    // A 1 cm fin, 0.3 m tall, as a static btBvhTriangleMeshShape: its top edge falls between the
-    // rod's nodes.
+    // A 1 cm fin, 10 cm tall, standing on the ground, as a static btBvhTriangleMeshShape: the rod
+    // drapes over it, its ends on the ground, the fin's top edge between the rod's nodes.
     Scene scene;
-    auto mesh = boxMesh(btVector3(0, 0, 0.15), btVector3(0.005, 0.2, 0.15));
+    scene.body(scene.shape<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0)), 0, btVector3(0, 0, 0));
+    auto mesh = boxMesh(btVector3(0, 0, 0.05), btVector3(0.005, 0.2, 0.05));
     auto* shape = scene.shape<btBvhTriangleMeshShape>(mesh.get(), true);
     scene.meshes.push_back(std::move(mesh));
     scene.body(shape, 0, btVector3(0, 0, 0));
-    coarseRod(scene, 0.3);
+    RodBody* rod = coarseRod(scene, 0.1);
     EXPECT_LE(deepest(scene, 1.5, "rod over a 1 cm triangle-mesh fin"), 0.002);
+    // Held up by the fin's edge, not fallen through it: the rod's middle stays above the fin.
+    double over = INFINITY;
+    for (const cga::Vec3& x : rod->rod().positions())
+        if (std::abs(x.x) < 0.05) over = std::min(over, x.z);
+    EXPECT_GT(over, 0.1 - 0.002);
 }
 
 TEST(MeshFeatures, RodAcrossAHeightfieldRidge) {

@@ -158,22 +158,33 @@ public:
             for (btVector3& v : t) v = T * v;
         btVoronoiSimplexSolver solver;
         btSubSimplexClosestResult r;
+        // A node is inside when it is behind every triangle nearest to it: where the nearest point
+        // is an edge or a corner, each triangle that shares it (a node beside a fin's top edge is
+        // behind the top face's plane but in front of the side face).
+        std::vector<double> dists(collect.triangles.size());
         for (const btVector3& x : s.nodes) {
-            double best = INFINITY, side = 0;
-            for (const auto& t : collect.triangles) {
+            double best = INFINITY;
+            for (size_t k = 0; k < collect.triangles.size(); ++k) {
+                const auto& t = collect.triangles[k];
                 solver.closestPtPointTriangle(x, t[0], t[1], t[2], r);
-                const btVector3 d = x - r.m_closestPointOnSimplex;
-                const double dist = double(d.length());
-                if (dist >= best) continue;
+                dists[k] = double((x - r.m_closestPointOnSimplex).length());
+                best = std::min(best, dists[k]);
+            }
+            if (!(best < double(reach))) continue;
+            const double tie = best + std::max(1e-6, 1e-4 * best);
+            bool inside = true;
+            for (size_t k = 0; k < collect.triangles.size() && inside; ++k) {
+                if (dists[k] > tie) continue;
+                const auto& t = collect.triangles[k];
                 btVector3 n = (t[1] - t[0]).cross(t[2] - t[0]);
                 if (up >= 0) {
                     const btVector3 upWorld = T.getBasis().getColumn(up);
                     if (n.dot(upWorld) < 0) n = -n;
                 }
-                best = dist;
-                side = double(d.dot(n));
+                solver.closestPtPointTriangle(x, t[0], t[1], t[2], r);
+                inside = double((x - r.m_closestPointOnSimplex).dot(n)) < 0;
             }
-            if (side < 0 && best < double(reach)) record(best, *s.rod, object, x, "rod node inside body");
+            if (inside) record(best, *s.rod, object, x, "rod node inside body");
         }
         const double spacing = std::max(1e-3, 0.25 * sectionOf(s));
         for (const auto& t : collect.triangles)
