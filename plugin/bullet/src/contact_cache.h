@@ -5,6 +5,7 @@
 
 #include <btBulletDynamicsCommon.h>
 
+#include <algorithm>
 #include <array>
 #include <map>
 #include <unordered_map>
@@ -91,8 +92,20 @@ struct RodContactState {
     void keepContactPlane(const void* object, int node, double contactRadius, btVector3& point, btVector3& normal) const;
     /// Forgets what refers to an object (or an obstacle's key) leaving the world.
     void forget(const void* object);
-    /// Forgets the pending contacts (a query's, or a step's once consumed).
-    void clearPending() { pending.clear(); }
+    /// Whether this is the first detection of the pair with `object` (a Bullet object or another
+    /// rod) since the pending contacts were last cleared; a second one (an app's own
+    /// performDiscreteCollisionDetection) must replace the first's contacts, not add to them.
+    bool firstDetection(const void* object) {
+        if (std::find(detected.begin(), detected.end(), object) != detected.end()) return false;
+        detected.push_back(object);
+        return true;
+    }
+    /// Forgets the pending contacts (a step's once consumed).
+    void clearPending() {
+        pending.clear();
+        detected.clear();
+    }
+    std::vector<const void*> detected;  // the pairs detected since the last clearPending
 };
 
 /// The contact state of every rod of a RodSystem.

@@ -74,6 +74,7 @@ void RodContactState::forget(const void* object) {
     drop(anchors);
     drop(planes);
     drop(memory);
+    detected.erase(std::remove(detected.begin(), detected.end(), object), detected.end());
 }
 
 bool isFixed(const btCollisionObject* object) { return object->isStaticObject() && !object->isKinematicObject(); }

@@ -111,8 +111,9 @@ void RodSystem::collide(RodBody& rod, const btCollisionObjectWrapper* other, con
     RodContactState& state = m_cache->of(rod);
     const btCollisionObject* object = other->getCollisionObject();
     auto& pending = state.pending;
-    pending.erase(std::remove_if(pending.begin(), pending.end(), [&](const PendingContact& p) { return p.object == object; }),
-                  pending.end());
+    if (!state.firstDetection(object))  // the scan only then: it is O(pending) per pair
+        pending.erase(std::remove_if(pending.begin(), pending.end(), [&](const PendingContact& p) { return p.object == object; }),
+                      pending.end());
     const size_t first = pending.size();
     collideInto(rod, other, info, pending);
     if (gContactAddedCallback) contactsAdded(rod, other, pending, first);
@@ -341,8 +342,10 @@ void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info
     auto& pa = m_cache->of(a).pending;
     auto& pb = m_cache->of(b).pending;
     if (&a != &b) {
-        pa.erase(std::remove_if(pa.begin(), pa.end(), [&](const PendingContact& p) { return p.otherRod == &b; }), pa.end());
-        pb.erase(std::remove_if(pb.begin(), pb.end(), [&](const PendingContact& p) { return p.otherRod == &a; }), pb.end());
+        if (!m_cache->of(a).firstDetection(&b))
+            pa.erase(std::remove_if(pa.begin(), pa.end(), [&](const PendingContact& p) { return p.otherRod == &b; }), pa.end());
+        if (!m_cache->of(b).firstDetection(&a))
+            pb.erase(std::remove_if(pb.begin(), pb.end(), [&](const PendingContact& p) { return p.otherRod == &a; }), pb.end());
     }
     collideRodsInto(a, b, info, pa, pb);
 }
