@@ -11,6 +11,7 @@ cgarods_add_library(bullet
     src/rod_collision.cpp
     src/rod_collision_algorithm.cpp
     src/rod_collision_features.cpp
+    src/rod_rod_collision.cpp
     src/rod_contact_queries.cpp
     src/rod_couplings.cpp
     src/rod_dynamics_world.cpp

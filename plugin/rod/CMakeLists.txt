@@ -7,6 +7,7 @@ cgarods_add_library(rod
     src/material.cpp
     src/mesh.cpp
     src/sphere_tree.cpp
+    src/surface_geometry.cpp
     # The rod, one job a file (private headers beside them: rod_internal.h, elastic_model.h,
     # implicit_system.h).
     src/rod_settings.cpp

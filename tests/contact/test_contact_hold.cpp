@@ -166,6 +166,26 @@ TEST(ContactHold, RoundShapesPressingARod) {
     }
 }
 
+// Face against face: a coarse rod dropped across another on the ground, where neither rod has a
+// node over the other's face (quadratic cells, nodes 1/6 m apart: the upper's stations at y =
+// -0.097 and 0.07 m beside the lower's 4 cm width, the lower's at x = 0 and 0.167 m beside the
+// upper's). Only the edges crossing the faces hold it; on node spheres it fell through to the
+// ground. It then rests on the lower rod at its surface (item 3: within 0.5 mm or 2% of the
+// section, here 0.8 mm).
+TEST(ContactHold, RodAcrossARodBetweenTheirNodes) {
+    const std::string scene = std::string(R"({"bodies": [)") + kGround + R"(], "rods": [)" +
+                              rod("lower", 1.0, 0.04, 3, R"("position": [-0.5, 0, 0.02])") + ", " +
+                              rod("upper", 1.0, 0.04, 3, R"("position": [0.08, -0.43, 0.062], "rotation": {"axis": [0, 0, 1], "degrees": 90})") +
+                              "]}";
+    auto s = Scene::parse(scene, ".", "contact.json");
+    expectHolds("rod across a rod, between nodes", run(*s, 1.5));
+    const auto& rods = s->rods();
+    const double gap = surfaceGap(*rods[1], *rods[0]);
+    std::printf("  rest gap upper on lower %.3f mm\n", 1e3 * gap);
+    EXPECT_LT(gap, std::max(0.0005, 0.02 * 0.04));
+    EXPECT_GT(gap, -0.002);
+}
+
 // Every bundled demo, its first simulated second (the sanitizer pass runs it too): its true
 // penetration within the bound (2 mm, or 5% of the section for sections over 4 cm), measured
 // every frame.

@@ -30,7 +30,7 @@ std::uint64_t runDemo(const char* name, int frames) {
 TEST(Golden, RodField) { EXPECT_EQ(runDemo("rod_field", 15), 0xbd5044c0b3955933ull); }
 
 // 90 frames (1.5 s): the rod has draped over the box stack and rests on the dynamic boxes.
-TEST(Golden, RodOnBoxes) { EXPECT_EQ(runDemo("rod_on_boxes", 90), 0x61f3d99c5fc86c2dull); }
+TEST(Golden, RodOnBoxes) { EXPECT_EQ(runDemo("rod_on_boxes", 90), 0x73893e4a709fb4ceull); }
 
 }  // namespace
 }  // namespace cgarods::scene

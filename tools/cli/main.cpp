@@ -394,9 +394,6 @@ int run(const std::string& file, const RunOptions& o) {
     else
         std::printf("deepest penetration 0 mm: nothing overlapped in any frame (measured from the geometry, %.2f s)\n",
                     measureSeconds);
-    // Stated, not hidden: the measure reads Bullet's objects and the rods, not the FCL obstacles.
-    if (scene->obstacleCount() > 0)
-        std::printf("  (of Bullet bodies and rods only: the scene's %d FCL obstacles are not measured)\n", scene->obstacleCount());
     for (const auto& capture : captures) std::printf("%s\n", capture->summary().c_str());
     if (exporter && exportError.empty())
         std::printf("exported %d frames of %zu rods and %zu bodies to %s\n", exporter->frames(), scene->rods().size(),

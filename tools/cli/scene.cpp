@@ -612,11 +612,20 @@ std::string Scene::describe(const Penetration& p) const {
             if (m_rods[k].get() == o) return "rod '" + m_rodNames[k] + "'";
         for (size_t k = 0; k < m_bodies.size(); ++k)
             if (m_bodies[k].get() == o) return "body '" + m_bodyNames[k] + "'";
+        return "an object";
+    };
+    auto obstacleName = [&](const void* key) -> std::string {
+#ifdef CGAROD_SCENE_WITH_FCL
+        if (const auto* env = static_cast<const FclEnvironment*>(m_fcl.get()))
+            for (int i = 0; i < env->size(); ++i)
+                if (env->key(i) == key) return "FCL obstacle " + std::to_string(i);
+#endif
+        (void)key;
         return "an obstacle";
     };
     char at[96];
     std::snprintf(at, sizeof at, " at (%.3f %.3f %.3f)", double(p.point.x()), double(p.point.y()), double(p.point.z()));
-    return nameOf(p.rod) + ": " + p.kind + ", " + nameOf(p.object) + at;
+    return nameOf(p.rod) + ": " + p.kind + ", " + (p.obstacle ? obstacleName(p.obstacle) : nameOf(p.object)) + at;
 }
 
 std::string Scene::rodError() const {

@@ -35,7 +35,7 @@ struct PendingContact {
     btVector3 localPoint, localNormal;  // normal towards the node; world for an obstacle
     // Rod-rod: `node` against surface triangle `otherTriangle` of `otherRod`; or, with
     // otherNode >= 0, the reaction of otherRod's node `otherNode` on this rod's triangle
-    // `otherTriangle`, whose corner `node` is.
+    // `otherTriangle` (`triangle` too, `node` its first corner), at the node's nearest point.
     const RodBody* otherRod;
     int otherTriangle;
     int otherNode;
@@ -54,6 +54,16 @@ struct PendingContact {
     // than the node alone.
     int triangle = -1;
     std::array<double, 3> weights{1, 0, 0};
+    // The body's point is a polyhedron's corner or a point of its edge pressing into the
+    // triangle's face: its normal follows the face as it turns (NodeCoupling::followsFace).
+    bool sharp = false;
+    // Rod-rod, face against face: a point of a surface edge of one rod where it crosses a
+    // triangle of the other between their nodes (rod_rod_collision.cpp).
+    // This rod's point is `triangle` by `weights`, the other's `otherTriangle` by `otherWeights`.
+    // The edge is this rod's (the normal the other's face's) unless `edgeOnOther`: then this
+    // rod's triangle is the face and the contact is the reaction on it.
+    bool edgeCrossing = false, edgeOnOther = false;
+    std::array<double, 3> otherWeights{0, 0, 0};
 };
 
 /// What each contact (an object and a node, or nodeCount() + a node for the triangle contacts

@@ -3,6 +3,7 @@
 #include "contact_rules.h"
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <unordered_map>
 
@@ -161,30 +162,43 @@ void rememberContact(const RodBody& rod, RodContactState& state, const PendingCo
 // shortens the explicit stable step up to threefold for nothing (eq. 20's damping is not physics
 // to keep but a way to stop the contact's bounce). Once critical left a rod rocking on a
 // heightfield in float Bullet (its GJK noise undamped); twice holds it.
-void limitNodeDamping(const RodBody& rod, std::vector<NodeCoupling>& couplings, std::vector<double>& sums) {
+// Calls f(node, weight) for each node a coupling's side acts on (with a positive weight).
+template <class F>
+void forCouplingNodes(bool onTriangle, int node, const std::array<int, 3>& nodes, const std::array<double, 3>& weights, F&& f) {
+    if (!onTriangle) return f(node, 1.0);
+    for (size_t k = 0; k < 3; ++k)
+        if (weights[k] > 0) f(nodes[k], weights[k]);
+}
+
+void nodeDampingScales(const RodBody& rod, const std::vector<NodeCoupling>& couplings, std::vector<double>& scales) {
     const auto& masses = rod.rod().settings().masses();
-    sums.assign(2 * masses.size(), 0.0);  // per node: sum k, sum c
-    auto forNodes = [](const NodeCoupling& c, auto&& f) {
-        if (!c.onTriangle()) return f(c.node, 1.0);
-        for (size_t k = 0; k < 3; ++k)
-            if (c.weights[k] > 0) f(c.nodes[k], c.weights[k]);
-    };
+    scales.assign(2 * masses.size(), 0.0);  // per node: sum k, sum c; then the scale
     for (const NodeCoupling& c : couplings) {
         if (c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
-        forNodes(c, [&](int i, double w) {
-            sums[2 * static_cast<size_t>(i)] += w * c.hardness;
-            sums[2 * static_cast<size_t>(i) + 1] += w * c.damping;
+        forCouplingNodes(c.onTriangle(), c.node, c.nodes, c.weights, [&](int i, double w) {
+            scales[2 * static_cast<size_t>(i)] += w * c.hardness;
+            scales[2 * static_cast<size_t>(i) + 1] += w * c.damping;
         });
     }
     const double ratio = rod.contactDampingRatio();
+    for (size_t n = 0; n < masses.size(); ++n) {
+        const double critical = 2.0 * 2.0 * ratio * std::sqrt(scales[2 * n] * masses[n]);  // twice critical
+        const double sum = scales[2 * n + 1];
+        scales[n] = sum > critical ? critical / sum : 1.0;
+    }
+    scales.resize(masses.size());
+}
+
+void limitNodeDamping(std::vector<NodeCoupling>& couplings, const std::vector<double>& scales,
+                      const std::function<const std::vector<double>*(const Rod*)>& otherScales) {
     for (NodeCoupling& c : couplings) {
         if (c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
         double scale = 1.0;
-        forNodes(c, [&](int i, double) {
-            const size_t n = static_cast<size_t>(i);
-            const double critical = 2.0 * 2.0 * ratio * std::sqrt(sums[2 * n] * masses[n]);  // twice critical
-            if (sums[2 * n + 1] > critical) scale = std::min(scale, critical / sums[2 * n + 1]);
-        });
+        forCouplingNodes(c.onTriangle(), c.node, c.nodes, c.weights,
+                         [&](int i, double) { scale = std::min(scale, scales[static_cast<size_t>(i)]); });
+        if (const std::vector<double>* other = c.other ? otherScales(c.other) : nullptr)
+            forCouplingNodes(true, c.otherNodes[0], c.otherNodes, c.otherWeights,
+                             [&](int i, double) { scale = std::min(scale, (*other)[static_cast<size_t>(i)]); });
         c.damping *= scale;
     }
 }

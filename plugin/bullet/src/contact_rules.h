@@ -8,6 +8,7 @@
 #include <btBulletDynamicsCommon.h>
 
 #include <array>
+#include <functional>
 #include <vector>
 
 #include "cgarods/bullet/rod_body.h"
@@ -31,6 +32,15 @@ struct SurfacePoint {
 };
 SurfacePoint closestOnTriangle(const Rod& rod, const SurfaceTriangle& tri, const cga::Vec3& x);
 
+/// A rod-rod contact of an edge against a face (PendingContact::edgeCrossing), where it is now:
+/// the edge's point and the face's (each rod's triangle by its weights), the face's unit outward
+/// normal, and the edge point's height above the face (negative inside), m.
+struct EdgeCrossing {
+    cga::Vec3 onEdge, onFace, normal;
+    double height;
+};
+EdgeCrossing edgeCrossing(const RodBody& rod, const PendingContact& p);
+
 /// The key of a contact's memory and friction anchor (see ContactMemory).
 int memoryKey(const RodBody& rod, const PendingContact& p);
 /// Depth continuity: the forgiven depth and the held force of a new coupling from its memory.
@@ -38,8 +48,14 @@ void forgiveNewGeometry(const RodBody& rod, const RodContactState& state, const 
 /// Remembers a contact's true plane, what it still forgives and the force it holds.
 void rememberContact(const RodBody& rod, RodContactState& state, const PendingContact& p, const NodeCoupling& c,
                      double dt);
-/// A node's contacts together damped no more than twice critical (`sums`: scratch).
-void limitNodeDamping(const RodBody& rod, std::vector<NodeCoupling>& couplings, std::vector<double>& sums);
+/// A node's contacts together damped no more than twice critical: each node's factor on its
+/// contacts' damping (1 where they are within it).
+void nodeDampingScales(const RodBody& rod, const std::vector<NodeCoupling>& couplings, std::vector<double>& scales);
+/// Scales each contact's damping by the least factor of the nodes it acts on; a rod-rod
+/// contact's by the other rod's nodes' too (`otherScales`: that rod's factors, or null), so that
+/// its action and its reaction stay equal.
+void limitNodeDamping(std::vector<NodeCoupling>& couplings, const std::vector<double>& scales,
+                      const std::function<const std::vector<double>*(const Rod*)>& otherScales);
 /// The effective lever of a coupling on its body, 1/kg.
 double bodyWeight(const CouplingBody& b, const cga::Vec3& point);
 

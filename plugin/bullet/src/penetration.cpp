@@ -13,13 +13,13 @@
 #include <vector>
 
 #include "cgarods/bullet/rod_body.h"
+#include "cgarods/bullet/rod_world.h"
+#include "cgarods/rod/surface_geometry.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Whether p lies in the box [lo, hi].
 bool inside(const btVector3& p, const btVector3& lo, const btVector3& hi) {
@@ -27,55 +27,26 @@ bool inside(const btVector3& p, const btVector3& lo, const btVector3& hi) {
            p.z() <= hi.z();
 }
 
-btVector3 nodeAt(const RodBody& rod, int i) {
-    const cga::Vec3& x = rod.rod().position(i);
-    return btVector3(btScalar(x.x), btScalar(x.y), btScalar(x.z));
-}
+btVector3 toBt(const cga::Vec3& x) { return btVector3(btScalar(x.x), btScalar(x.y), btScalar(x.z)); }
+cga::Vec3 toVec(const btVector3& x) { return {double(x.x()), double(x.y()), double(x.z())}; }
 
-// The rod's surface in the world: its triangles' corners.
+// The rod's surface in the world: the shared geometry (cgarods/rod/surface_geometry.h) and its
+// triangles in Bullet's vectors for GJK.
 struct RodSurface {
     const RodBody* rod;
+    RodSurfaceGeometry geometry;
     std::vector<std::array<btVector3, 3>> triangles;
     std::vector<btVector3> nodes;  // surface nodes
     btVector3 lo, hi;              // bounds of the surface nodes
 
-    explicit RodSurface(const RodBody& r) : rod(&r) {
-        lo = btVector3(BT_LARGE_FLOAT, BT_LARGE_FLOAT, BT_LARGE_FLOAT);
-        hi = -lo;
-        for (const SurfaceTriangle& t : r.sphereTree().triangles())
-            triangles.push_back({nodeAt(r, t[0]), nodeAt(r, t[1]), nodeAt(r, t[2])});
-        for (int i : r.sphereTree().surfaceNodes()) {
-            nodes.push_back(nodeAt(r, i));
-            lo.setMin(nodes.back());
-            hi.setMax(nodes.back());
-        }
+    explicit RodSurface(const RodBody& r) : rod(&r), geometry(r.rod(), r.sphereTree()) {
+        for (const WorldTriangle& t : geometry.triangles()) triangles.push_back({toBt(t[0]), toBt(t[1]), toBt(t[2])});
+        for (const cga::Vec3& x : geometry.nodes()) nodes.push_back(toBt(x));
+        lo = toBt(geometry.lo());
+        hi = toBt(geometry.hi());
     }
-    bool inBounds(const btVector3& p) const { return inside(p, lo, hi); }
-    // Generalized winding number (Jacobson et al. 2013; solid angles by Van Oosterom and
-    // Strackee): +-1 inside a closed surface, 0 outside, whichever way its triangles turn.
-    bool contains(const btVector3& p) const {
-        if (!inBounds(p)) return false;
-        double w = 0;
-        for (const auto& t : triangles) {
-            const btVector3 a = t[0] - p, b = t[1] - p, c = t[2] - p;
-            const double la = a.length(), lb = b.length(), lc = c.length();
-            const double num = double(a.dot(b.cross(c)));
-            const double den = la * lb * lc + double(a.dot(b)) * lc + double(b.dot(c)) * la + double(c.dot(a)) * lb;
-            w += 2.0 * std::atan2(num, den);
-        }
-        return std::abs(w / (4 * kPi)) > 0.5;
-    }
-    // Distance from p to the surface.
-    double distance(const btVector3& p) const {
-        btVoronoiSimplexSolver solver;
-        btSubSimplexClosestResult r;
-        double best = INFINITY;
-        for (const auto& t : triangles) {
-            solver.closestPtPointTriangle(p, t[0], t[1], t[2], r);
-            best = std::min(best, double((r.m_closestPointOnSimplex - p).length()));
-        }
-        return best;
-    }
+    bool contains(const btVector3& p) const { return geometry.contains(toVec(p)); }
+    double distance(const btVector3& p) const { return geometry.distance(toVec(p)); }
 };
 
 class Measure {
@@ -154,45 +125,21 @@ public:
         } collect;
         shape->processAllTriangles(&collect, llo - pad, lhi + pad);
         if (collect.triangles.empty()) return;
-        for (auto& t : collect.triangles)
+        // In the world, outward by their winding (a heightfield's: up).
+        std::vector<WorldTriangle> soup;
+        for (auto& t : collect.triangles) {
             for (btVector3& v : t) v = T * v;
-        btVoronoiSimplexSolver solver;
-        btSubSimplexClosestResult r;
-        // A node is inside when it is behind every triangle nearest to it: where the nearest point
-        // is an edge or a corner, each triangle that shares it (a node beside a fin's top edge is
-        // behind the top face's plane but in front of the side face).
-        std::vector<double> dists(collect.triangles.size());
-        for (const btVector3& x : s.nodes) {
-            double best = INFINITY;
-            for (size_t k = 0; k < collect.triangles.size(); ++k) {
-                const auto& t = collect.triangles[k];
-                solver.closestPtPointTriangle(x, t[0], t[1], t[2], r);
-                dists[k] = double((x - r.m_closestPointOnSimplex).length());
-                best = std::min(best, dists[k]);
-            }
-            if (!(best < double(reach))) continue;
-            const double tie = best + std::max(1e-6, 1e-4 * best);
-            bool inside = true;
-            for (size_t k = 0; k < collect.triangles.size() && inside; ++k) {
-                if (dists[k] > tie) continue;
-                const auto& t = collect.triangles[k];
-                btVector3 n = (t[1] - t[0]).cross(t[2] - t[0]);
-                if (up >= 0) {
-                    const btVector3 upWorld = T.getBasis().getColumn(up);
-                    if (n.dot(upWorld) < 0) n = -n;
-                }
-                solver.closestPtPointTriangle(x, t[0], t[1], t[2], r);
-                inside = double((x - r.m_closestPointOnSimplex).dot(n)) < 0;
-            }
-            if (inside) record(best, *s.rod, object, x, "rod node inside body");
+            if (up >= 0 && (t[1] - t[0]).cross(t[2] - t[0]).dot(T.getBasis().getColumn(up)) < 0) std::swap(t[1], t[2]);
+            soup.push_back({toVec(t[0]), toVec(t[1]), toVec(t[2])});
         }
-        const double spacing = std::max(1e-3, 0.25 * sectionOf(s));
-        for (const auto& t : collect.triangles)
-            for (int e = 0; e < 3; ++e) {
-                const btVector3 &a = t[static_cast<size_t>(e)], &b = t[static_cast<size_t>((e + 1) % 3)];
-                const int samples = std::min(1000, 1 + static_cast<int>(double((b - a).length()) / spacing));
-                for (int k = 0; k < samples; ++k) bodyPoint(s, object, a + (b - a) * btScalar(double(k) / samples));
-            }
+        for (const btVector3& x : s.nodes) {
+            const double depth = depthBehind(toVec(x), soup, double(reach));
+            if (depth > 0) record(depth, *s.rod, object, x, "rod node inside body");
+        }
+        const double spacing = std::max(1e-3, 0.25 * s.geometry.section());
+        for (const WorldTriangle& t : soup)
+            for (size_t e = 0; e < 3; ++e)
+                forPointsAlong(t[e], t[(e + 1) % 3], spacing, true, [&](const cga::Vec3& p) { bodyPoint(s, object, toBt(p)); });
     }
 
     void shape(const RodSurface& s, const btCollisionObject* object, const btCollisionShape* shape, const btTransform& T) {
@@ -208,10 +155,21 @@ public:
         }
     }
 
-    // Surface nodes of rod a inside rod b.
+    // Surface nodes of rod a, and points along its surface edges (an edge crossing b's face
+    // between nodes), inside rod b.
     void rods(const RodSurface& a, const RodSurface& b) {
         for (const btVector3& x : a.nodes)
             if (b.contains(x)) record(b.distance(x), *a.rod, b.rod, x, "rod inside rod");
+        const double spacing = std::max(1e-3, 0.25 * std::min(a.geometry.section(), b.geometry.section()));
+        for (const auto& [p, q] : a.geometry.edges()) {
+            const btVector3 bp = toBt(p), bq = toBt(q);
+            btVector3 elo = bp, ehi = bp;
+            elo.setMin(bq), ehi.setMax(bq);
+            if (!boxesOverlap(elo, ehi, b.lo, b.hi)) continue;
+            forPointsAlong(p, q, spacing, false, [&](const cga::Vec3& x) {
+                if (b.geometry.contains(x)) record(b.geometry.distance(x), *a.rod, b.rod, toBt(x), "rod inside rod");
+            });
+        }
     }
 
 private:
@@ -221,10 +179,6 @@ private:
     }
     static bool overlaps(const RodSurface& s, const btVector3& lo, const btVector3& hi) {
         return boxesOverlap(s.lo, s.hi, lo, hi);
-    }
-    static double sectionOf(const RodSurface& s) {
-        const btVector3 e = s.hi - s.lo;
-        return double(std::min({e.x(), e.y(), e.z()}));
     }
 
     Penetration& m_out;
@@ -255,6 +209,33 @@ void measureRod(const btCollisionWorld& world, const RodBody& rod, const RodSurf
         }
         m.shape(s, o, o->getCollisionShape(), o->getWorldTransform());
     }
+}
+
+// The least distance between two rods' surfaces (GJK between their triangles), m; 0 where they
+// overlap. Triangle pairs farther apart than their bounds allow are skipped.
+double gapBetween(const RodSurface& a, const RodSurface& b) {
+    double best = INFINITY;
+    btGjkEpaSolver2::sResults r;
+    for (const auto& ta : a.triangles) {
+        btVector3 alo = ta[0], ahi = ta[0];
+        for (const btVector3& v : ta) alo.setMin(v), ahi.setMax(v);
+        for (const auto& tb : b.triangles) {
+            btVector3 blo = tb[0], bhi = tb[0];
+            for (const btVector3& v : tb) blo.setMin(v), bhi.setMax(v);
+            double apart = 0;  // the bounds' separation, a lower bound of the distance
+            for (int k = 0; k < 3; ++k) apart = std::max({apart, double(blo[k] - ahi[k]), double(alo[k] - bhi[k])});
+            if (apart >= best) continue;
+            btTriangleShape sa(ta[0], ta[1], ta[2]), sb(tb[0], tb[1], tb[2]);
+            sa.setMargin(0);
+            sb.setMargin(0);
+            const btTransform identity = btTransform::getIdentity();
+            if (btGjkEpaSolver2::Distance(&sa, identity, &sb, identity, tb[0] - ta[0], r))
+                best = std::min(best, double(r.distance));
+            else
+                best = 0;
+        }
+    }
+    return best;
 }
 
 // The least surface distance of the rod to a shape (see surfaceGap).
@@ -307,25 +288,58 @@ double gapTo(const RodSurface& s, const btCollisionShape* shape, const btTransfo
 }  // namespace
 
 double surfaceGap(const RodBody& rod, const btCollisionObject& object) {
+    if (const RodBody* other = RodBody::upcast(&object)) return gapBetween(RodSurface(rod), RodSurface(*other));
     return gapTo(RodSurface(rod), object.getCollisionShape(), object.getWorldTransform());
 }
 
-Penetration measurePenetration(const btCollisionWorld& world, const RodBody& rod) {
+namespace {
+
+const RodSystem* systemOf(const btCollisionWorld& world) {
+    const auto* rw = dynamic_cast<const RodDynamicsWorld*>(&world);
+    return rw ? &rw->rodSystem() : nullptr;
+}
+
+Penetration measureOne(const btCollisionWorld& world, const RodSystem* rods, const RodBody& rod) {
     Penetration out;
     if (rod.rod().failed()) return out;
     measureRod(world, rod, RodSurface(rod), out);
+    if (rods)
+        for (const RodObstacles* obstacles : rods->obstacles()) {
+            const ObstacleOverlap o = obstacles->deepestOverlap(rod.rod(), rod.sphereTree());
+            if (!(o.depth > out.depth)) continue;
+            out.depth = o.depth;
+            out.rod = &rod;
+            out.object = nullptr;
+            out.obstacle = o.obstacle;
+            out.point = btVector3(btScalar(o.point.x), btScalar(o.point.y), btScalar(o.point.z));
+            out.kind = o.kind;
+        }
     return out;
 }
 
-Penetration measurePenetration(const btCollisionWorld& world) {
+Penetration measureAll(const btCollisionWorld& world, const RodSystem* rods) {
     Penetration out;
     const btCollisionObjectArray& objects = world.getCollisionObjectArray();
     for (int k = 0; k < objects.size(); ++k)
         if (const RodBody* rod = RodBody::upcast(objects[k])) {
-            const Penetration p = measurePenetration(world, *rod);
+            const Penetration p = measureOne(world, rods, *rod);
             if (p.depth > out.depth) out = p;
         }
     return out;
+}
+
+}  // namespace
+
+Penetration measurePenetration(const btCollisionWorld& world, const RodBody& rod) {
+    return measureOne(world, systemOf(world), rod);
+}
+
+Penetration measurePenetration(const btCollisionWorld& world) { return measureAll(world, systemOf(world)); }
+
+Penetration measurePenetration(const btCollisionWorld& world, const RodSystem& rods) { return measureAll(world, &rods); }
+
+Penetration measurePenetration(const btCollisionWorld& world, const RodSystem& rods, const RodBody& rod) {
+    return measureOne(world, &rods, rod);
 }
 
 }  // namespace CGAROD_ABI_NAMESPACE

@@ -1,6 +1,7 @@
 // The rods' collision detection (see rod_world.h): a rod against a Bullet object (its nodes'
-// spheres, its surface triangles, a box's corners and edges) and a rod against a rod; what it
-// finds waits as the rods' pending contacts for the substep's couplings (rod_world.cpp).
+// spheres, its surface triangles, a box's corners and edges); a rod against a rod is
+// rod_rod_collision.cpp. What it finds waits as the rods' pending contacts for the substep's
+// couplings (rod_couplings.cpp).
 #include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
 #include <BulletCollision/CollisionDispatch/btManifoldResult.h>
 #include <BulletCollision/CollisionShapes/btTriangleShape.h>
@@ -328,103 +329,8 @@ void RodSystem::collideObstacles(RodBody& rod, RodObstacles& obstacles, double d
         pc.mainPlane = c.mainPlane;
         pc.triangle = c.triangle;
         pc.weights = c.weights;
+        pc.sharp = c.sharp;
         m_cache->of(rod).pending.push_back(pc);
-    }
-}
-
-// Contacts between two rods (or a rod and itself): the two sphere trees descended together
-// (leaf spheres compared by the CGA sphere-sphere distance), then each node of one leaf against
-// each triangle of the other, both ways. A node's contact is against the other rod's surface
-// there, moving with it; each rod takes the force on its own nodes (equal and opposite to the
-// other's to first order: rod-rod contact is not exactly momentum-conserving).
-void RodSystem::collideRods(RodBody& a, RodBody& b, const btDispatcherInfo& info) {
-    // As collide(): the pair's contacts of an earlier detection in the same substep are replaced.
-    auto& pa = m_cache->of(a).pending;
-    auto& pb = m_cache->of(b).pending;
-    if (&a != &b) {
-        if (!m_cache->of(a).firstDetection(&b))
-            pa.erase(std::remove_if(pa.begin(), pa.end(), [&](const PendingContact& p) { return p.otherRod == &b; }), pa.end());
-        if (!m_cache->of(b).firstDetection(&a))
-            pb.erase(std::remove_if(pb.begin(), pb.end(), [&](const PendingContact& p) { return p.otherRod == &a; }), pb.end());
-    }
-    collideRodsInto(a, b, info, pa, pb);
-}
-
-void RodSystem::collideRodsInto(RodBody& a, RodBody& b, const btDispatcherInfo& info, std::vector<PendingContact>& outA,
-                                std::vector<PendingContact>& outB) {
-    BT_PROFILE("cgarods: rod-rod collision");
-    const double ahead = lookahead(a, &b, info.m_timeStep);
-    const bool self = &a == &b;
-    const double exclusion2 = a.selfContactExclusion() * a.selfContactExclusion();
-    struct Hit {
-        int node, triangle;
-        double gap;
-        cga::Vec3 normal;
-    };
-    std::vector<Hit> hits[2];  // nodes of a against b's triangles, nodes of b against a's
-    const double behindLimit[2] = {0.25 * a.section(), 0.25 * b.section()};
-    auto nodesAgainstTriangles = [&](const RodBody& nodesRod, const SphereTree::Node& nodesLeaf, const RodBody& trisRod,
-                                     const SphereTree::Node& trisLeaf, std::vector<Hit>& out) {
-        const SphereTree& nt = nodesRod.sphereTree();
-        const SphereTree& tt = trisRod.sphereTree();
-        const Rod& nr = nodesRod.rod();
-        for (int s = nodesLeaf.first; s < nodesLeaf.first + nodesLeaf.count; ++s)
-            for (int i : nt.triangles()[static_cast<size_t>(s)])
-                for (int t = trisLeaf.first; t < trisLeaf.first + trisLeaf.count; ++t) {
-                    const SurfaceTriangle& tri = tt.triangles()[static_cast<size_t>(t)];
-                    if (self) {
-                        bool near = false;
-                        for (int j : tri) {
-                            const cga::Vec3 d = nr.restPosition(i) - nr.restPosition(j);
-                            near = near || cga::dot(d, d) < exclusion2;
-                        }
-                        if (near) continue;
-                    }
-                    const SurfacePoint sp = closestOnTriangle(trisRod.rod(), tri, nr.position(i));
-                    // Behind a triangle a node is inside the other rod or beside it (at an edge
-                    // of a section, which the other faces tell apart): only a node that projects
-                    // into the triangle's interior and is less than a quarter of the other rod's
-                    // section deep counts as inside.
-                    if (sp.distance < 0 && (sp.distance < -behindLimit[&trisRod == &a ? 0 : 1] ||
-                                            !(std::min({sp.weights[0], sp.weights[1], sp.weights[2]}) > 1e-9)))
-                        continue;
-                    const double gap = sp.distance - nodesRod.contactRadius();
-                    if (gap < ahead) out.push_back({i, t, gap, sp.normal});
-                }
-    };
-    SphereTree::queryPair(a.sphereTree(), b.sphereTree(), ahead, [&](const SphereTree::Node& la, const SphereTree::Node& lb) {
-        nodesAgainstTriangles(a, la, b, lb, hits[0]);
-        nodesAgainstTriangles(b, lb, a, la, hits[1]);
-    });
-    RodBody* rods[2] = {&a, &b};
-    std::vector<PendingContact>* outs[2] = {&outA, &outB};
-    for (int side = 0; side < 2; ++side) {
-        // Per node: the nearest triangle of each distinct normal (neighbouring triangles report
-        // the same face or edge).
-        std::vector<Hit>& h = hits[side];
-        std::sort(h.begin(), h.end(), [](const Hit& x, const Hit& y) {
-            return x.node < y.node || (x.node == y.node && (x.gap < y.gap || (x.gap == y.gap && x.triangle < y.triangle)));
-        });
-        RodBody* other = rods[1 - side];
-        size_t begin = 0;
-        while (begin < h.size()) {
-            size_t end = begin;
-            while (end < h.size() && h[end].node == h[begin].node) ++end;
-            std::vector<cga::Vec3> kept;
-            for (size_t k = begin; k < end && kept.size() < 4; ++k) {
-                bool same = false;
-                for (const cga::Vec3& n : kept) same = same || cga::dot(n, h[k].normal) > 0.95;
-                if (same) continue;
-                kept.push_back(h[k].normal);
-                const btVector3 zero(0, 0, 0);
-                outs[side]->push_back({other, h[k].node, zero, zero, other, h[k].triangle, -1});
-                // Its reaction on the triangle's corners, so that both rods feel the contact.
-                for (int corner : other->sphereTree().triangles()[static_cast<size_t>(h[k].triangle)])
-                    outs[1 - side]->push_back({rods[side], corner, zero, zero, rods[side], h[k].triangle, h[k].node});
-            }
-            begin = end;
-        }
-        if (self) break;  // one pass covers both ways
     }
 }
 

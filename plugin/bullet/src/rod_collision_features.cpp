@@ -57,7 +57,9 @@ struct FeatureProbe {
     // A contact of the body's point over triangle t, pushing into its face, where the point comes
     // nearer than the triangle's nodes do (their gaps interpolated there: a box lying flat on
     // nodes is theirs), behind the face (inside the rod) or within the look-ahead in front.
-    void addContact(int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face, const btVector3& point) {
+    // `sharp`: a polyhedron's corner or edge (a mesh's surface near a vertex is its own plane).
+    void addContact(int t, const SurfaceTriangle& tri, const btVector3* x, const btVector3& face, const btVector3& point,
+                    bool sharp) {
         const double r = pass.r, ahead = pass.ahead;
         btSubSimplexClosestResult bc;
         closest.closestPtPointTriangle(point, x[0], x[1], x[2], bc);
@@ -69,6 +71,7 @@ struct FeatureProbe {
         if (!(height - r < nodesGap - 0.25 * r)) return;
         PendingContact pc{pass.object, tri[0], pass.toLocal * point, pass.toLocal.getBasis() * -face, nullptr, -1, -1};
         pc.triangle = t;
+        pc.sharp = sharp;
         for (size_t w = 0; w < 3; ++w) pc.weights[w] = std::clamp(double(bc.m_barycentricCoords[w]), 0.0, 1.0);
         const double sum = pc.weights[0] + pc.weights[1] + pc.weights[2];
         if (!(sum > 0)) return;
@@ -97,7 +100,7 @@ void cornerContact(FeatureProbe& probe, const btVector3& corner, const std::vect
                                probe.closest.closestPtPointTriangle(corner - face * face.dot(corner - x[0]), x[0], x[1], x[2], bc);
                                for (int k = 0; k < 3; ++k)
                                    if (!(bc.m_barycentricCoords[k] > btScalar(1e-6))) return;
-                               probe.addContact(t, tri, x, face, corner);
+                               probe.addContact(t, tri, x, face, corner, !normals);
                            });
 }
 
@@ -123,7 +126,7 @@ void edgeContact(FeatureProbe& probe, const btVector3& a, const btVector3& b, co
         }
         if (!(t0 <= t1)) return;
         for (double tc : {t0, t1})
-            if (tc > 1e-9 && tc < 1 - 1e-9) probe.addContact(t, tri, x, face, a + (b - a) * btScalar(tc));  // not an end
+            if (tc > 1e-9 && tc < 1 - 1e-9) probe.addContact(t, tri, x, face, a + (b - a) * btScalar(tc), !normals);  // not an end
     });
 }
 

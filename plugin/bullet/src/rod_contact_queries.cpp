@@ -77,16 +77,25 @@ void RodSystem::reportQuery(const btCollisionObjectWrapper* body0, const btColli
     std::vector<PendingContact> found[2];
     if (a && b) {
         collideRodsInto(*a, *b, info, found[0], found[1]);
-        // Each rod's nodes against the other's triangles (the reactions are the same contacts).
+        // Each rod's nodes and edges against the other's triangles (the reactions are the same contacts).
         for (int side = 0; side < 2; ++side) {
             const RodBody& nodes = side == 0 ? *a : *b;
             for (const PendingContact& p : found[side]) {
-                if (p.otherNode >= 0) continue;
-                const SurfaceTriangle& tri = p.otherRod->sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
-                const SurfacePoint sp = closestOnTriangle(p.otherRod->rod(), tri, nodes.rod().position(p.node));
-                const btScalar d = btScalar(sp.distance - nodes.contactRadius());
+                if (p.otherNode >= 0 || p.edgeOnOther) continue;
+                // From the other rod's triangle to this rod's node or edge point.
+                cga::Vec3 onOther, normal;
+                double gap;
+                if (p.edgeCrossing) {
+                    const EdgeCrossing x = edgeCrossing(nodes, p);
+                    onOther = x.onFace, normal = x.normal, gap = x.height - nodes.contactRadius();
+                } else {
+                    const SurfaceTriangle& tri = p.otherRod->sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
+                    const SurfacePoint sp = closestOnTriangle(p.otherRod->rod(), tri, nodes.rod().position(p.node));
+                    onOther = sp.point, normal = sp.normal, gap = sp.distance - nodes.contactRadius();
+                }
+                const btScalar d = btScalar(gap);
                 if (d > within) continue;
-                const btVector3 onTriangle = toBt(sp.point), n = toBt(sp.normal);  // from the triangle to the node
+                const btVector3 onTriangle = toBt(onOther), n = toBt(normal);
                 if (side == 0)
                     result.addContactPoint(n, onTriangle, d);  // A's node against B's triangle
                 else

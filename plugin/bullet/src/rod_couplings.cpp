@@ -34,17 +34,17 @@ void onOtherRodsTriangle(const RodBody& rod, const PendingContact& p, NodeCoupli
     c.otherWeights = sp.weights;
 }
 
-// The reaction of the other rod's node on this rod's triangle, shared by its corners by their
-// barycentric weights: the plane through the other node's contact sphere, moving with that node.
-// False when this corner's share is negligible.
-bool reactionOnTriangle(const RodBody& rod, const PendingContact& p, NodeCoupling& c) {
+// The reaction of the other rod's node on this rod's triangle, at the node's nearest point, shared
+// by the triangle's corners by its barycentric weights: the plane through the other node's
+// contact sphere, moving with that node, with the node's hardness and damping, so that it is
+// equal and opposite to what that node feels.
+void reactionOnTriangle(const RodBody& rod, const PendingContact& p, NodeCoupling& c) {
     const Rod& other = p.otherRod->rod();
     const SurfaceTriangle& tri = rod.sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
     const cga::Vec3 xo = other.position(p.otherNode);
     const SurfacePoint sp = closestOnTriangle(rod.rod(), tri, xo);
-    const int corner = tri[0] == p.node ? 0 : tri[1] == p.node ? 1 : 2;
-    const double w = sp.weights[static_cast<size_t>(corner)];
-    if (!(w > 1e-3)) return false;
+    c.nodes = tri;
+    c.weights = sp.weights;
     c.normal = -1.0 * sp.normal;
     c.point = xo - p.otherRod->contactRadius() * sp.normal;
     c.other = &other;
@@ -52,11 +52,38 @@ bool reactionOnTriangle(const RodBody& rod, const PendingContact& p, NodeCouplin
     c.otherWeights = {1, 0, 0};
     c.otherOffset = p.otherRod->contactRadius();
     c.radius = 0;
-    c.hardness = other.contact().hardness * w;
-    // The action's hardness and damping (the other rod's, on its node), shared by the weights:
-    // equal and opposite to what that node feels.
-    c.damping = criticalDamping(*p.otherRod, p.otherNode, other.contact().hardness, p.otherRod->contactDampingRatio()) * w;
-    return true;
+    c.hardness = other.contact().hardness;
+    c.damping = criticalDamping(*p.otherRod, p.otherNode, other.contact().hardness, p.otherRod->contactDampingRatio());
+}
+
+// Face against face (rod_rod_collision.cpp): the edge's point against the face's, both carried
+// by their rods' nodes. The edge's rod sets the spring (its contact sphere, hardness and damping,
+// of the edge point's mass) on both sides, so that the action on the edge and the reaction on
+// the face are equal and opposite.
+void edgeAgainstFace(const RodBody& rod, const PendingContact& p, NodeCoupling& c) {
+    const RodBody& edgeRod = p.edgeOnOther ? *p.otherRod : rod;
+    const SurfaceTriangle& edgeTri =
+        edgeRod.sphereTree().triangles()[static_cast<size_t>(p.edgeOnOther ? p.otherTriangle : p.triangle)];
+    const std::array<double, 3>& edgeWeights = p.edgeOnOther ? p.otherWeights : p.weights;
+    const EdgeCrossing x = edgeCrossing(rod, p);
+    const Rod& other = p.otherRod->rod();
+    c.other = &other;
+    c.otherNodes = p.otherRod->sphereTree().triangles()[static_cast<size_t>(p.otherTriangle)];
+    c.otherWeights = p.otherWeights;
+    c.hardness = edgeRod.rod().contact().hardness;
+    double mass = 0;
+    for (size_t k = 0; k < 3; ++k) mass += edgeWeights[k] * edgeRod.rod().settings().masses()[static_cast<size_t>(edgeTri[k])];
+    c.damping = 2.0 * edgeRod.contactDampingRatio() * std::sqrt(c.hardness * mass);
+    if (!p.edgeOnOther) {
+        c.normal = x.normal;
+        c.point = x.onFace;
+        c.radius = edgeRod.contactRadius();
+    } else {  // the plane through the edge point's contact sphere, moving with it
+        c.normal = -1.0 * x.normal;
+        c.otherOffset = edgeRod.contactRadius();
+        c.point = x.onEdge + c.otherOffset * c.normal;
+        c.radius = 0;
+    }
 }
 
 // Outside Bullet: world point and normal, moving with the obstacle.
@@ -113,10 +140,12 @@ bool RodSystem::contactCoupling(RodBody& rod, const RodContactState& state, cons
         for (size_t k = 0; k < 3; ++k) mass += c.weights[k] * r.settings().masses()[static_cast<size_t>(c.nodes[k])];
         c.damping = 2.0 * rod.contactDampingRatio() * std::sqrt(c.hardness * mass);
     }
-    if (p.otherRod && p.otherNode < 0) {
+    if (p.edgeCrossing) {
+        edgeAgainstFace(rod, p, c);
+    } else if (p.otherRod && p.otherNode < 0) {
         onOtherRodsTriangle(rod, p, c);
     } else if (p.otherRod) {
-        if (!reactionOnTriangle(rod, p, c)) return false;
+        reactionOnTriangle(rod, p, c);
     } else if (p.obstacle) {
         onObstacle(rod, state, p, c);
     } else {
@@ -129,6 +158,13 @@ bool RodSystem::contactCoupling(RodBody& rod, const RodContactState& state, cons
             c.anchor = toVec3(T * anchor->second);
             c.anchored = true;
         }
+    }
+    if (p.sharp && c.onTriangle()) {
+        // A corner or edge pressing straight into the face follows the face's turn (NodeCoupling);
+        // a round or flat body's plane is its own.
+        const cga::Vec3& a = r.position(c.nodes[0]);
+        const cga::Vec3 face = cga::cross(r.position(c.nodes[1]) - a, r.position(c.nodes[2]) - a);
+        c.followsFace = cga::norm(face) > 0 && cga::dot(c.normal, face) < -0.99 * cga::norm(face);
     }
     if (!p.otherRod) {
         forgiveNewGeometry(rod, state, p, c);

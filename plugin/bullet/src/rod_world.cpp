@@ -176,11 +176,23 @@ void RodSystem::step(btScalar dt, const btVector3& gravity) {
     buildCouplings();
     if (std::find(m_awake.begin(), m_awake.end(), 1) == m_awake.end()) return;
     softenLightBodies();
-    for (size_t k = 0; k < m_rods.size(); ++k)
-        if (m_awake[k]) limitNodeDamping(*m_rods[k], m_couplings[k], m_scratchGaps);
+    limitContactDamping();
     stepGroups(gravity);
     applyImpulses();
     reportContacts();
+}
+
+void RodSystem::limitContactDamping() {
+    m_dampingScales.resize(m_rods.size());
+    for (size_t k = 0; k < m_rods.size(); ++k)
+        if (m_awake[k]) nodeDampingScales(*m_rods[k], m_couplings[k], m_dampingScales[k]);
+    auto scalesOf = [&](const Rod* rod) -> const std::vector<double>* {
+        for (size_t k = 0; k < m_rods.size(); ++k)
+            if (&m_rods[k]->rod() == rod) return m_awake[k] ? &m_dampingScales[k] : nullptr;
+        return nullptr;
+    };
+    for (size_t k = 0; k < m_rods.size(); ++k)
+        if (m_awake[k]) limitNodeDamping(m_couplings[k], m_dampingScales[k], scalesOf);
 }
 
 void RodSystem::beginSubstep(double dt) {

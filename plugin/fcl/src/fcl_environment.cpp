@@ -47,14 +47,6 @@ double boundingRadius(const fcl::CollisionObjectd& o) {
 // depth and normal are asked instead.
 constexpr double kTouching = 1e-9;
 
-// A rod triangle's nearest points with an object, in the object's frame: the point on the
-// object, the point on the triangle, the unit normal from the object towards the triangle and
-// the distance (negative: the depth).
-struct TriangleHit {
-    Eigen::Vector3d onObject, onTriangle, normal;
-    double distance;
-};
-
 // One hit per distinct normal, the nearest, up to four (as the Bullet side keeps them: an edge
 // between two faces gives both, neighbouring mesh triangles the same face twice).
 void addTriangleHit(std::vector<TriangleHit>& hits, const TriangleHit& h) {
@@ -112,6 +104,10 @@ void sphereAgainstTriangle(double R, const Triangle& q, double ahead, std::vecto
     addTriangleHit(hits, {R * u, on.point, u, len - R});
 }
 
+}  // namespace
+
+namespace fcl_detail {
+
 // The rod triangle q (in the object's frame) against the object: its hits, nearest per normal.
 // Planes and half-spaces have no edges
 // between the nodes and get none; meshes and octrees neither (a mesh's triangle lying flat on the
@@ -146,7 +142,7 @@ std::vector<Eigen::Vector3d> cornersOf(const fcl::CollisionObjectd& object) {
     return corners;
 }
 
-}  // namespace
+}  // namespace fcl_detail
 
 FclEnvironment::FclEnvironment(ObstacleHost& host)
     : m_host(host), m_manager(std::make_unique<fcl::DynamicAABBTreeCollisionManagerd>()) {
@@ -456,6 +452,7 @@ void FclEnvironment::cornerContacts(Pass& pass) {
                            // The contact normal from the body towards the rod: into the rod's face.
                            ObstacleContact contact = pass.contact(tri[0], corner, -face);
                            contact.triangle = t;
+                           contact.sharp = true;
                            contact.weights = on.weights;
                            pass.out.contacts.push_back(contact);
                        }

@@ -30,6 +30,23 @@ inline OnTriangle closestOnTriangle(const Eigen::Vector3d& p, const Triangle& q)
     return {w[0] * q[0] + w[1] * q[1] + w[2] * q[2], w};
 }
 
+// A rod triangle's nearest points with an object, in the object's frame: the point on the
+// object, the point on the triangle, the unit normal from the object towards the triangle and
+// the distance (negative: the depth).
+struct TriangleHit {
+    Eigen::Vector3d onObject, onTriangle, normal;
+    double distance;
+};
+
+// The rod triangle q (in the object's frame) against a convex object: its hits, nearest per
+// normal, within `ahead` (touching: distance < 0, the depth). None against planes, meshes and
+// octrees (their features are probed instead).
+void triangleHits(const fcl::detail::GJKSolver_indep<double>& solver, const fcl::CollisionObjectd& object,
+                  const Triangle& q, double ahead, std::vector<TriangleHit>& hits);
+
+// A polyhedron's corners in its own frame (a box's eight, a convex shape's vertices), or none.
+std::vector<Eigen::Vector3d> cornersOf(const fcl::CollisionObjectd& object);
+
 }  // namespace fcl_detail
 
 // One candidate object against one rod: what the node, triangle, corner and mesh passes share.

@@ -97,8 +97,8 @@ void Rod::addPlaneContact(size_t i, const cga::Vec3& x, const cga::Vec3& v, cga:
 }
 
 // Where a coupling's point is and how fast it moves, `since` seconds into the batch: carried by
-// another rod's nodes (read live), by its body (advanced to m_evalAhead past the body's
-// state), or moving with its own velocity.
+// another rod's nodes (read live, advanced to this evaluation's time), by its body (advanced to
+// m_evalAhead past the body's state), or moving with its own velocity.
 void Rod::couplingTarget(const NodeCoupling& c, double since, cga::Vec3& p, cga::Vec3& vp) const {
     p = c.point;
     vp = c.velocity;
@@ -106,8 +106,10 @@ void Rod::couplingTarget(const NodeCoupling& c, double since, cga::Vec3& p, cga:
         p = c.otherOffset * c.normal;
         vp = cga::Vec3{0, 0, 0};
         for (size_t k = 0; k < 3; ++k) {
-            p = p + c.otherWeights[k] * c.other->position(c.otherNodes[k]);
-            vp = vp + c.otherWeights[k] * c.other->velocity(c.otherNodes[k]);
+            cga::Vec3 xo, vo;
+            c.other->stateAtEvaluation(c.otherNodes[k], m_time + m_evalAhead, m_evalAhead, xo, vo);
+            p = p + c.otherWeights[k] * xo;
+            vp = vp + c.otherWeights[k] * vo;
         }
     } else if (c.body >= 0) {
         const CouplingBody& b = (*m_couplingBodies)[static_cast<size_t>(c.body)];
@@ -117,6 +119,38 @@ void Rod::couplingTarget(const NodeCoupling& c, double since, cga::Vec3& p, cga:
         vp = b.linearVelocity + cga::cross(b.angularVelocity, p - (b.centre + b.displacement));
     } else {
         p = p + since * vp;
+    }
+}
+
+// The rods of a group take each step one after the other (RodSystem), and a rod-rod contact's
+// action and reaction are equal only if both rods see each other as they see themselves at their
+// own force evaluation of the step: an explicit rod evaluates at x(n+1) with the velocity of its
+// first kick, v(n+1/2) for Verlet (eqs. 16, 17), v(n+1) for IC (eq. 10). A rod asked at `when`
+// (the asking rod's evaluation, `dt` into its step) that has not yet taken the step is one step
+// behind and is advanced by the same kick and drift (its acceleration F/m, the world form of
+// eq. 13's body acceleration); one that has taken it has the position already and, for Verlet,
+// the second half kick taken back. (Read at their own times, a rod falling on another saw a depth
+// lagging by its speed times the step: 5-10% of the impulse.) The implicit step is advanced by
+// its velocity only.
+void Rod::stateAtEvaluation(int i, double when, double dt, cga::Vec3& x, cga::Vec3& v) const {
+    const size_t n = static_cast<size_t>(i);
+    x = m_positions[n];
+    v = m_velocities[n];
+    const double lag = when - m_time;
+    const Integrator integrator = m_settings->integrator();
+    if (!(dt > 0) || m_fixed[n]) {
+        x = x + lag * v;
+        return;
+    }
+    const cga::Vec3 a = (1.0 / m_settings->masses()[n]) * m_forces[n];
+    const double kick = integrator == Integrator::VerletIC ? 0.5 * dt : dt;
+    if (integrator == Integrator::Implicit) {
+        x = x + lag * v;
+    } else if (lag > 0.5 * dt) {  // a step behind
+        v = v + kick * a;
+        x = x + dt * v;
+    } else if (integrator == Integrator::VerletIC) {
+        v = v - kick * a;
     }
 }
 
@@ -135,6 +169,12 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
             for (size_t k = 0; k < 3; ++k) {
                 xr = xr + c.weights[k] * x[static_cast<size_t>(c.nodes[k])];
                 vr = vr + c.weights[k] * v[static_cast<size_t>(c.nodes[k])];
+            }
+            if (c.followsFace) {  // the face's inward normal now (its nodes are outward, right hand)
+                const cga::Vec3& a = x[static_cast<size_t>(c.nodes[0])];
+                const cga::Vec3 n = cga::cross(x[static_cast<size_t>(c.nodes[1])] - a, x[static_cast<size_t>(c.nodes[2])] - a);
+                const double length = cga::norm(n);
+                if (length > 0) c.normal = (-1.0 / length) * n;
             }
         }
         cga::Vec3 p, vp;

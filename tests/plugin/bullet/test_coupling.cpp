@@ -192,49 +192,54 @@ TEST(BulletCoupling, RodRestsOnAnotherRod) {
     EXPECT_NEAR(sag, expected, 0.02 * std::abs(expected));
 }
 
-// Zero gravity, no mass-proportional damping: a thinner, stiffer, lighter rod falls flat onto a
-// thick soft free one (different sections, stiffnesses, node masses, contact hardnesses), its
-// bottom face within the other's top face. The contact is equal and opposite to what the rods'
-// sequential steps allow: what the two rods report in every substep adds up to under 3% of the
-// largest, and their total linear momentum stays what the falling rod brought within 1% (before
-// the reaction took its damping from the right rod: 28% and 17%). Limitation: where an edge or a
-// corner of one rod meets the other (rods crossing), rod-rod contact is equal and opposite only to
-// first order (rod_collision.cpp: the reaction is spread over a triangle's corners), about 10%.
+// Zero gravity, no mass-proportional damping: a thinner, stiffer, lighter rod falls onto a thick
+// soft free one (different sections, stiffnesses, node masses, contact hardnesses): flat, its
+// bottom face within the other's top face (nodes against faces), and across it at right angles
+// between their nodes (edges against faces). The contact is equal and opposite: each rod sees the
+// other at the time and velocity of its own force evaluation (Rod::stateAtEvaluation), and both
+// sides of a contact take the same spring, damping and damping limit. What the two rods report in
+// every substep adds up to round-off, and their total linear momentum stays what the falling rod
+// brought. (Before: 3% and 1% with nodes against faces, read at each rod's own time; 11% and 8%
+// once the edges' contacts made the contact stiffer.)
 TEST(BulletCoupling, RodRodContactIsEqualAndOpposite) {
-    Scene scene(0.0);
-    RodBody* lower = scene.rod(softRod(0.6, 0.04, 6, Integrator::VerletIC, Warping::None, 1e6, 1e-4, 0.0), at(0, 0, 0));
-    RodBody* upper = scene.rod(softRod(0.4, 0.025, 4, Integrator::VerletIC, Warping::None, 3e6, 1e-4, 0.0),
-                               at(0, 0.0075, 0.035));
-    ASSERT_NE(lower->rod().contact().hardness, upper->rod().contact().hardness);
-    ASSERT_NE(lower->rod().settings().masses()[0], upper->rod().settings().masses()[0]);
-    upper->rod().setVelocity(cga::Vec3{0, 0, -0.5});
-    Momentum before;
-    before.add(lower->rod());
-    before.add(upper->rod());
-    double worstMismatch = 0, largest = 0;  // of the two rods' reported impulses in one substep, N s
-    cga::Vec3 onUpper{0, 0, 0};
-    scene.run(0.1, 1.0 / 1000, [&] {
-        cga::Vec3 up{0, 0, 0}, down{0, 0, 0};
-        for (const RodContact& c : upper->contacts())
-            if (c.object == lower) up = up + v3(c.impulse);
-        for (const RodContact& c : lower->contacts())
-            if (c.object == upper) down = down + v3(c.impulse);
-        worstMismatch = std::max(worstMismatch, cga::norm(up + down));
-        largest = std::max(largest, cga::norm(up));
-        onUpper = onUpper + up;
-    });
-    ASSERT_FALSE(lower->rod().failed()) << lower->rod().error();
-    ASSERT_FALSE(upper->rod().failed()) << upper->rod().error();
-    Momentum after;
-    after.add(lower->rod());
-    after.add(upper->rod());
-    const double p0 = cga::norm(before.linear);
-    std::printf("rod on free rod: impulse on the upper %.4g N s (z), largest in a substep %.3g N s, worst mismatch of the "
-                "two rods' %.3g N s; momentum %.6g -> (%.3g %.3g %.6g) N s\n",
-                onUpper.z, largest, worstMismatch, before.linear.z, after.linear.x, after.linear.y, after.linear.z);
-    EXPECT_GT(onUpper.z, 0.5 * p0);  // it was stopped or thrown back
-    EXPECT_LT(worstMismatch, 0.03 * largest);
-    EXPECT_LT(cga::norm(after.linear - before.linear), 0.01 * p0);
+    for (const bool across : {false, true}) {
+        Scene scene(0.0);
+        RodBody* lower = scene.rod(softRod(0.6, 0.04, 6, Integrator::VerletIC, Warping::None, 1e6, 1e-4, 0.0), at(0, 0, 0));
+        const btTransform place = across ? at(0.075, 0.025, 0.035, btQuaternion(btVector3(0, 0, 1), btScalar(M_PI / 2)))
+                                         : at(0, 0.0075, 0.035);
+        RodBody* upper = scene.rod(softRod(0.4, 0.025, 4, Integrator::VerletIC, Warping::None, 3e6, 1e-4, 0.0), place);
+        ASSERT_NE(lower->rod().contact().hardness, upper->rod().contact().hardness);
+        ASSERT_NE(lower->rod().settings().masses()[0], upper->rod().settings().masses()[0]);
+        upper->rod().setVelocity(cga::Vec3{0, 0, -0.5});
+        Momentum before;
+        before.add(lower->rod());
+        before.add(upper->rod());
+        double worstMismatch = 0, largest = 0;  // of the two rods' reported impulses in one substep, N s
+        cga::Vec3 onUpper{0, 0, 0};
+        scene.run(0.1, 1.0 / 1000, [&] {
+            cga::Vec3 up{0, 0, 0}, down{0, 0, 0};
+            for (const RodContact& c : upper->contacts())
+                if (c.object == lower) up = up + v3(c.impulse);
+            for (const RodContact& c : lower->contacts())
+                if (c.object == upper) down = down + v3(c.impulse);
+            worstMismatch = std::max(worstMismatch, cga::norm(up + down));
+            largest = std::max(largest, cga::norm(up));
+            onUpper = onUpper + up;
+        });
+        ASSERT_FALSE(lower->rod().failed()) << lower->rod().error();
+        ASSERT_FALSE(upper->rod().failed()) << upper->rod().error();
+        Momentum after;
+        after.add(lower->rod());
+        after.add(upper->rod());
+        const double p0 = cga::norm(before.linear);
+        std::printf("rod %s free rod: impulse on the upper %.4g N s (z), largest in a substep %.3g N s, worst mismatch of "
+                    "the two rods' %.3g N s; momentum %.6g -> (%.3g %.3g %.6g) N s\n",
+                    across ? "across a" : "on a", onUpper.z, largest, worstMismatch, before.linear.z, after.linear.x,
+                    after.linear.y, after.linear.z);
+        EXPECT_GT(onUpper.z, 0.5 * p0);  // it was stopped or thrown back
+        EXPECT_LT(worstMismatch, 1e-9 * largest);
+        EXPECT_LT(cga::norm(after.linear - before.linear), 1e-9 * p0);
+    }
 }
 
 }  // namespace

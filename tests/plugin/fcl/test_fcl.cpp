@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "../bullet/bullet_test_util.h"
+#include "cgarods/bullet/penetration.h"
 #include "cgarods/fcl/environment.h"
 
 namespace cgarods::test {
@@ -254,8 +255,8 @@ TEST(Fcl, FinsBetweenNodesHoldTheRodAsBulletsDo) {
 // The true overlap of a rod and a box-shaped FCL mesh [lo, hi], from the geometry alone (the
 // contacts are not looked at): points of the box's surface inside
 // the rod's closed surface (generalized winding number), as deep as their distance to it, and the
-// rod's nodes inside the box, as deep as their distance to its nearest face.
-// (cgarods/bullet/penetration.h measures Bullet's objects only, not FCL's.)
+// rod's nodes inside the box, as deep as their distance to its nearest face. It shares no code
+// with measurePenetration (cgarods/bullet/penetration.h), which it checks.
 double boxMeshPenetration(const RodBody& rod, const cga::Vec3& lo, const cga::Vec3& hi) {
     std::vector<std::array<btVector3, 3>> surface;
     btVector3 rodLo(BT_LARGE_FLOAT, BT_LARGE_FLOAT, BT_LARGE_FLOAT), rodHi = -rodLo;
@@ -320,19 +321,63 @@ TEST(Fcl, ThinMeshFinBetweenNodesHoldsTheRod) {
     env.add(object(fclMesh(boxMesh(lo, hi)), pose(0, 0, 0)));
     RodBody* rod = scene.rod(softRod(0.8, 0.04, 4), at(0, 0, 0.3 + 0.02 + 0.01));
     rod->setFriction(1);
-    double deepest = 0, at = 0, time = 0;
+    double deepest = 0, at = 0, time = 0, measured = 0;
     scene.run(1.5, 1.0 / 240, [&] {
         time += 1.0 / 240;
         const double d = boxMeshPenetration(*rod, lo, hi);
         if (d > deepest) deepest = d, at = time;
+        measured = std::max(measured, measurePenetration(scene.world).depth);
     });
     int onTriangles = 0;
     for (const RodContact& c : rod->contacts()) onTriangles += c.triangle >= 0;
     const cga::Vec3 mean = meanPosition(rod->rod());
-    std::printf("fcl mesh fin between nodes: true penetration %.3g mm at %.2f s (bound 2 mm); at the end the rod's mean "
-                "(%.3f %.3f %.3f), %d contacts on its triangles\n", 1e3 * deepest, at, mean.x, mean.y, mean.z, onTriangles);
+    std::printf("fcl mesh fin between nodes: true penetration %.3g mm at %.2f s (bound 2 mm; measurePenetration: %.3g mm); "
+                "at the end the rod's mean (%.3f %.3f %.3f), %d contacts on its triangles\n",
+                1e3 * deepest, at, 1e3 * measured, mean.x, mean.y, mean.z, onTriangles);
     EXPECT_FALSE(rod->rod().failed()) << rod->rod().error();
     EXPECT_LE(deepest, 0.002);
+    EXPECT_LE(measured, 0.002);
+}
+
+// measurePenetration sees FCL objects as it sees Bullet's, from the geometry and both ways: a
+// rod 0.8 m x 4 cm (cross-sections of nodes 0.1 m apart) laid 10 mm into an FCL box and into
+// the same box as an FCL mesh (its nodes inside), and a cube's edge and a cube's corner poking
+// 5 mm up into the rod's bottom midway between two cross-sections (no node inside: the rod's
+// surface across the cube, the corner inside the rod). Nothing is stepped: no contact exists.
+TEST(Fcl, PenetrationIsMeasuredFromTheGeometryBothWays) {
+    const cga::Vec3 lo{-0.2, -0.2, -0.2}, hi{0.2, 0.2, 0};
+    for (const bool asMesh : {false, true}) {
+        SCOPED_TRACE(asMesh ? "mesh" : "box");
+        Scene scene;
+        FclEnvironment env(scene.world.rodSystem());
+        const int index = asMesh ? env.add(object(fclMesh(boxMesh(lo, hi)), pose(0, 0, 0)))
+                                 : env.add(object(std::make_shared<fcl::Boxd>(0.4, 0.4, 0.2), pose(0, 0, -0.1)));
+        RodBody* rod = scene.rod(softRod(0.8, 0.04, 4), at(0, 0, 0.01));
+        const Penetration p = measurePenetration(scene.world);
+        std::printf("fcl %s: rod 10 mm in: measured %.4g mm (%s); independent measure %.4g mm\n", asMesh ? "mesh" : "box ",
+                    1e3 * p.depth, p.kind.c_str(), 1e3 * boxMeshPenetration(*rod, lo, hi));
+        EXPECT_NEAR(p.depth, 0.01, 1e-6);
+        EXPECT_NEAR(p.depth, boxMeshPenetration(*rod, lo, hi), 1e-6);
+        EXPECT_EQ(p.kind, "rod node inside obstacle");
+        EXPECT_EQ(p.obstacle, env.key(index));
+        EXPECT_EQ(p.rod, rod);
+    }
+    const double h = 0.1;  // the cube's half side
+    const Eigen::AngleAxisd edgeUp(M_PI / 4, Eigen::Vector3d::UnitY());
+    const Eigen::AngleAxisd cornerUp(std::acos(1 / std::sqrt(3.0)), Eigen::Vector3d(1, -1, 0).normalized());
+    for (const bool corner : {false, true}) {
+        SCOPED_TRACE(corner ? "corner" : "edge");
+        Scene scene;
+        FclEnvironment env(scene.world.rodSystem());
+        const double reach = corner ? h * std::sqrt(3.0) : h * std::sqrt(2.0);  // the top above the centre
+        env.add(object(std::make_shared<fcl::Boxd>(2 * h, 2 * h, 2 * h), pose(0.05, 0, -0.02 + 0.005 - reach, corner ? cornerUp : edgeUp)));
+        scene.rod(softRod(0.8, 0.04, 4), at(0, 0, 0));
+        const Penetration p = measurePenetration(scene.world);
+        std::printf("fcl cube's %s 5 mm into the rod between its nodes: measured %.4g mm (%s)\n", corner ? "corner" : "edge",
+                    1e3 * p.depth, p.kind.c_str());
+        EXPECT_NEAR(p.depth, 0.005, 1e-4);
+        EXPECT_NE(p.kind, "rod node inside obstacle");
+    }
 }
 
 TEST(Fcl, KinematicBoxPushesARestingRod) {

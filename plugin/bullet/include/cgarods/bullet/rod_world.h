@@ -75,6 +75,7 @@ public:
     /// Geometry outside Bullet to collide the rods with (not owned; remove it before it goes).
     void addObstacles(RodObstacles* obstacles) override;
     void removeObstacles(RodObstacles* obstacles) override;
+    const std::vector<RodObstacles*>& obstacles() const { return m_obstacles; }
     const std::vector<RodBody*>& rods() const { return m_rods; }
 
     /// Steps every awake rod over dt with its contacts and attachments, and gives the touched
@@ -134,6 +135,7 @@ private:
     void collideObstacles(double dt);
     void buildCouplings();
     void softenLightBodies();
+    void limitContactDamping();
     void stepGroups(const btVector3& gravity);
     void groupRods();
     void applyImpulses();
@@ -184,6 +186,7 @@ private:
     std::unordered_map<const btCollisionObject*, double> m_bodyScales;  // softenLightBodies, last substep
     std::vector<int> m_scratchNodes;     // collide: candidate nodes
     std::vector<double> m_scratchGaps;   // collide: each node's least gap to the object
+    std::vector<std::vector<double>> m_dampingScales;  // limitContactDamping: each rod's nodes'
     double m_substep = 0;
     bool m_querying = false;       // collision detection for a query: it wakes nothing
     std::unique_ptr<Pool> m_pool;  // null: one thread

@@ -86,6 +86,12 @@ public:
 
     void beginSubstep(double dt) override;
     void collide(const ObstacleQuery& rod, double dt, ObstacleResult& out) override;
+    /// The rod's deepest overlap with the objects, from the geometry alone (fcl_penetration.cpp):
+    /// its surface nodes inside an object (FCL's collide query of a point-sized sphere; a mesh:
+    /// behind its nearest triangles), its surface triangles across a convex object (FCL's GJK
+    /// and EPA), a polyhedron's corners and a mesh's vertices and points along its edges inside
+    /// the rod's closed surface. measurePenetration (cgarods/bullet/penetration.h) asks it.
+    ObstacleOverlap deepestOverlap(const Rod& rod, const SphereTree& tree) const override;
 
 private:
     struct Obstacle {

@@ -41,6 +41,10 @@ struct ObstacleContact {
     /// rather than the node alone (-1).
     int triangle = -1;
     std::array<double, 3> weights{1, 0, 0};
+    /// On a triangle: the obstacle's point is a polyhedron's corner or a point of its edge
+    /// pressing into the triangle's face, whose normal it follows as the face turns (not a
+    /// mesh's vertex: the mesh's surface there is its own plane).
+    bool sharp = false;
     cga::Vec3 point{0, 0, 0};     ///< on the obstacle, m
     cga::Vec3 normal{0, 0, 0};    ///< unit, from the obstacle towards the rod
     cga::Vec3 velocity{0, 0, 0};  ///< the obstacle's at the point, m/s, held over the substep
@@ -58,6 +62,16 @@ struct ObstacleResult {
     bool wake = false;
 };
 
+/// The deepest overlap of a rod with an obstacle back-end's geometry, measured from the geometry
+/// alone (not from the contacts it found), as the Bullet adapter's measurePenetration does.
+struct ObstacleOverlap {
+    double depth = 0;                ///< m, >= 0 (0: nothing overlaps)
+    const void* obstacle = nullptr;  ///< the obstacle's key (RodContact::obstacle)
+    cga::Vec3 point{0, 0, 0};        ///< world, m
+    /// "rod node inside obstacle", "rod surface across obstacle", "obstacle inside rod".
+    const char* kind = "";
+};
+
 /// Geometry outside the physics engine that rods collide with. Every substep, before the rods
 /// step, it is told the substep began and asked for every rod's contacts (a sleeping rod's too,
 /// so that a moving obstacle can wake it).
@@ -68,6 +82,12 @@ public:
     virtual void beginSubstep(double dt) = 0;
     /// Appends the rod's contacts with the obstacles to `out`.
     virtual void collide(const ObstacleQuery& rod, double dt, ObstacleResult& out) = 0;
+    /// The rod's deepest overlap with the obstacles now, from the geometry: the user's check on
+    /// the contacts (none for a back-end that cannot measure it).
+    virtual ObstacleOverlap deepestOverlap(const Rod& rod, const SphereTree& tree) const {
+        (void)rod, (void)tree;
+        return {};
+    }
 };
 
 /// Where obstacles are registered (the Bullet adapter's RodSystem is one).

@@ -168,6 +168,12 @@ struct NodeCoupling {
     std::array<int, 3> nodes{-1, -1, -1};
     std::array<double, 3> weights{1, 0, 0};
     bool onTriangle() const { return nodes[1] >= 0; }
+    /// Contact on a triangle where a body's point presses straight into the triangle's face (a
+    /// corner, a round body's support point): the normal is taken at every evaluation as the
+    /// face's inward normal from the present nodes, so that a rod turning under the point within
+    /// the batch meets it at its true depth (a normal fixed at detection lagged a rod tumbling
+    /// over a box's corner by 4 mm).
+    bool followsFace = false;
     /// Index into the batch's CouplingBody list, or -1: the point moves with `velocity`.
     int body = -1;
     cga::Vec3 point{0, 0, 0};     ///< world, at the batch start, m
@@ -399,6 +405,7 @@ private:
     void couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                         std::vector<cga::Vec3>& force, bool updateAnchors);
     void couplingTarget(const NodeCoupling& c, double since, cga::Vec3& point, cga::Vec3& velocity) const;
+    void stateAtEvaluation(int node, double when, double dt, cga::Vec3& x, cga::Vec3& v) const;
     void kickCouplings(double weight);
     void computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                        std::vector<cga::Vec3>& force, bool updateAnchors, bool damping = true,
