@@ -1,6 +1,7 @@
 // Two-way coupling of rods and rigid bodies: momentum, a ball at rest on a rod against the static
 // solution, fast bodies, rod-rod contact, attachments.
 #include "bullet_test_util.h"
+#include "cgarods/bullet/penetration.h"
 
 namespace cgarods::test {
 namespace {
@@ -180,11 +181,15 @@ TEST(BulletCoupling, RodRestsOnAnotherRod) {
     const double weight = upper->rod().settings().totalMass() * 9.81;
     const int mid = at0(lower->rod(), -0.015);
     const double sag = lower->rod().position(mid).z, expected = reference.position(mid).z;
-    std::printf("rod on rod: gap %.3g mm (contact radius %.3g mm), centre (%.3g %.3g), %d nodes touching; contact force on "
-                "the upper %.4g N, on the lower %.4g N (weight %.4g N); lower sag %.5g m, static %.5g m\n",
-                1e3 * gap, 1e3 * upper->contactRadius(), c.x, c.y, touching, onUpper, onLower, weight, sag, expected);
+    // The least distance of the two surfaces (GJK between their triangles): where it rests.
+    const double rest = surfaceGap(*upper, *lower);
+    std::printf("rod on rod: surfaces %.3g mm apart (contact radius %.3g mm; %.3g mm at the middle nodes, the strip curved "
+                "under the straighter rod), centre (%.3g %.3g), %d nodes touching; contact force on the upper %.4g N, on "
+                "the lower %.4g N (weight %.4g N); lower sag %.5g m, static %.5g m\n",
+                1e3 * rest, 1e3 * upper->contactRadius(), 1e3 * gap, c.x, c.y, touching, onUpper, onLower, weight, sag, expected);
     EXPECT_GT(gap, 0.0);
-    EXPECT_LT(gap, upper->contactRadius() + 0.002);
+    EXPECT_GT(rest, 0.0);
+    EXPECT_LE(rest, std::max(5e-4, 0.02 * 0.04));  // it rests on the surface: the bound
     EXPECT_GT(touching, 5);
     EXPECT_LT(std::hypot(c.x, c.y), 0.06);
     EXPECT_NEAR(onUpper, weight, 0.01 * weight);
