@@ -181,6 +181,27 @@ void keepNodeHits(std::vector<NodeHit>& h, std::vector<NodeHit>& kept) {
     }
 }
 
+// Edge points that the edge's own nodes cover: an edge point is kept only where it comes nearer
+// the face than its nodes do (their gaps, at most the look-ahead, interpolated there) by more than
+// a quarter of the skin, as a body's corner or edge is against a rod (rod_collision_features.cpp):
+// a rod lying flat on another is its nodes', an edge across the other's face between nodes is
+// its own. (Without this every edge of a resting face pressed too: twice the rod steps.)
+void dropCoveredEdgeHits(std::vector<EdgeHit>& edges, const std::vector<NodeHit>& nodes, const RodBody& edgeRod, double ahead) {
+    if (edges.empty()) return;
+    std::vector<double> gaps(static_cast<size_t>(edgeRod.rod().nodeCount()), ahead);
+    for (const NodeHit& h : nodes) gaps[static_cast<size_t>(h.node)] = std::min(gaps[static_cast<size_t>(h.node)], h.gap);
+    const double tolerance = 0.25 * edgeRod.contactRadius();
+    const auto& triangles = edgeRod.sphereTree().triangles();
+    edges.erase(std::remove_if(edges.begin(), edges.end(),
+                               [&](const EdgeHit& h) {
+                                   const SurfaceTriangle& tri = triangles[static_cast<size_t>(h.triangle)];
+                                   const double g0 = gaps[static_cast<size_t>(tri[static_cast<size_t>(h.edge)])];
+                                   const double g1 = gaps[static_cast<size_t>(tri[static_cast<size_t>((h.edge + 1) % 3)])];
+                                   return !(h.gap < (1 - h.t) * g0 + h.t * g1 - tolerance);
+                               }),
+                edges.end());
+}
+
 // Per edge and distinct face normal (a face is several coplanar triangles, whose shared walls
 // the edge crosses too): where the edge enters the face and where it leaves it, unless that is
 // its node. At most four normals an edge.
@@ -287,6 +308,7 @@ void RodSystem::collideRodsInto(RodBody& a, RodBody& b, const btDispatcherInfo& 
             outs[1 - side]->push_back(reaction);
         }
         std::vector<EdgeHit> edges;
+        dropCoveredEdgeHits(edgeHits[side], nodeHits[side], mine, ahead);
         keepEdgeHits(edgeHits[side], edges);
         for (const EdgeHit& h : edges) {
             const SurfaceTriangle& edgeTri = mine.sphereTree().triangles()[static_cast<size_t>(h.triangle)];
