@@ -3,8 +3,8 @@
 #include "contact_rules.h"
 
 #include <algorithm>
-#include <functional>
 #include <cmath>
+#include <functional>
 #include <unordered_map>
 
 #include "cgarods/bullet/rod_world.h"
