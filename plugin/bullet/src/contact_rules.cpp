@@ -156,12 +156,8 @@ void rememberContact(const RodBody& rod, RodContactState& state, const PendingCo
     }
 }
 
-// A node's contacts together damped no more than twice critical (at the rod's damping ratio):
-// each contact is damped for its own spring on the node's mass, and a node under several (its own
-// contact, the triangles' around it) would be damped sqrt(n) times more than critical, which
-// shortens the explicit stable step up to threefold for nothing (eq. 20's damping is not physics
-// to keep but a way to stop the contact's bounce). Once critical left a rod rocking on a
-// heightfield in float Bullet (its GJK noise undamped); twice holds it.
+namespace {
+
 // Calls f(node, weight) for each node a coupling's side acts on (with a positive weight).
 template <class F>
 void forCouplingNodes(bool onTriangle, int node, const std::array<int, 3>& nodes, const std::array<double, 3>& weights, F&& f) {
@@ -170,11 +166,59 @@ void forCouplingNodes(bool onTriangle, int node, const std::array<int, 3>& nodes
         if (weights[k] > 0) f(nodes[k], weights[k]);
 }
 
+// The least factor of the nodes a contact acts on, on both rods of a rod-rod contact.
+double leastScale(const NodeCoupling& c, const std::vector<double>& scales,
+                  const std::function<const std::vector<double>*(const Rod*)>& otherScales) {
+    double scale = 1.0;
+    forCouplingNodes(c.onTriangle(), c.node, c.nodes, c.weights,
+                     [&](int i, double) { scale = std::min(scale, scales[static_cast<size_t>(i)]); });
+    if (const std::vector<double>* other = c.other ? otherScales(c.other) : nullptr)
+        forCouplingNodes(true, c.otherNodes[0], c.otherNodes, c.otherWeights,
+                         [&](int i, double) { scale = std::min(scale, (*other)[static_cast<size_t>(i)]); });
+    return scale;
+}
+
+bool counts(const NodeCoupling& c) { return c.kind == NodeCoupling::Kind::Contact && c.reachable; }
+
+}  // namespace
+
+// Rod-rod contacts on a node together no harder than four times the rod's contact hardness. One
+// crossing of two rods is found as several points (nodes on faces, edge points, the reactions of
+// both), and their springs in parallel would stiffen the contact, and shorten the explicit
+// stable step, by their number (many_rods: 226 rod steps a frame with the edge points, 132
+// without; 106 with this limit). Twice was too soft: rods falling on rods sank 2.1 mm.
+void nodeHardnessScales(const RodBody& rod, const std::vector<NodeCoupling>& couplings, std::vector<double>& scales) {
+    const size_t n = static_cast<size_t>(rod.rod().nodeCount());
+    scales.assign(n, 0.0);  // per node: sum k; then the scale
+    for (const NodeCoupling& c : couplings)
+        if (counts(c) && c.other)
+            forCouplingNodes(c.onTriangle(), c.node, c.nodes, c.weights,
+                             [&](int i, double w) { scales[static_cast<size_t>(i)] += w * c.hardness; });
+    const double limit = 4.0 * rod.rod().contact().hardness;
+    for (double& s : scales) s = s > limit ? limit / s : 1.0;
+}
+
+void limitRodRodHardness(std::vector<NodeCoupling>& couplings, const std::vector<double>& scales,
+                         const std::function<const std::vector<double>*(const Rod*)>& otherScales) {
+    for (NodeCoupling& c : couplings) {
+        if (!counts(c) || !c.other) continue;
+        const double scale = leastScale(c, scales, otherScales);
+        c.hardness *= scale;
+        c.damping *= std::sqrt(scale);  // the same damping ratio
+    }
+}
+
+// A node's contacts together damped no more than twice critical (at the rod's damping ratio):
+// each contact is damped for its own spring on the node's mass, and a node under several (its own
+// contact, the triangles' around it) would be damped sqrt(n) times more than critical, which
+// shortens the explicit stable step up to threefold for nothing (eq. 20's damping is not physics
+// to keep but a way to stop the contact's bounce). Once critical left a rod rocking on a
+// heightfield in float Bullet (its GJK noise undamped); twice holds it.
 void nodeDampingScales(const RodBody& rod, const std::vector<NodeCoupling>& couplings, std::vector<double>& scales) {
     const auto& masses = rod.rod().settings().masses();
     scales.assign(2 * masses.size(), 0.0);  // per node: sum k, sum c; then the scale
     for (const NodeCoupling& c : couplings) {
-        if (c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
+        if (!counts(c)) continue;
         forCouplingNodes(c.onTriangle(), c.node, c.nodes, c.weights, [&](int i, double w) {
             scales[2 * static_cast<size_t>(i)] += w * c.hardness;
             scales[2 * static_cast<size_t>(i) + 1] += w * c.damping;
@@ -191,16 +235,8 @@ void nodeDampingScales(const RodBody& rod, const std::vector<NodeCoupling>& coup
 
 void limitNodeDamping(std::vector<NodeCoupling>& couplings, const std::vector<double>& scales,
                       const std::function<const std::vector<double>*(const Rod*)>& otherScales) {
-    for (NodeCoupling& c : couplings) {
-        if (c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
-        double scale = 1.0;
-        forCouplingNodes(c.onTriangle(), c.node, c.nodes, c.weights,
-                         [&](int i, double) { scale = std::min(scale, scales[static_cast<size_t>(i)]); });
-        if (const std::vector<double>* other = c.other ? otherScales(c.other) : nullptr)
-            forCouplingNodes(true, c.otherNodes[0], c.otherNodes, c.otherWeights,
-                             [&](int i, double) { scale = std::min(scale, (*other)[static_cast<size_t>(i)]); });
-        c.damping *= scale;
-    }
+    for (NodeCoupling& c : couplings)
+        if (counts(c)) c.damping *= leastScale(c, scales, otherScales);
 }
 
 // The effective lever of a coupling on its body: the body's inverse mass plus its inverse

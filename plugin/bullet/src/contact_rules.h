@@ -48,6 +48,13 @@ void forgiveNewGeometry(const RodBody& rod, const RodContactState& state, const 
 /// Remembers a contact's true plane, what it still forgives and the force it holds.
 void rememberContact(const RodBody& rod, RodContactState& state, const PendingContact& p, const NodeCoupling& c,
                      double dt);
+/// Rod-rod contacts on a node together no harder than four times the rod's contact hardness: each
+/// node's factor on its rod-rod contacts' hardness (1 where they are within it).
+void nodeHardnessScales(const RodBody& rod, const std::vector<NodeCoupling>& couplings, std::vector<double>& scales);
+/// Scales each rod-rod contact's hardness by the least factor of the nodes of both rods it acts
+/// on (its damping by the root: the same ratio), so that its action and reaction stay equal.
+void limitRodRodHardness(std::vector<NodeCoupling>& couplings, const std::vector<double>& scales,
+                         const std::function<const std::vector<double>*(const Rod*)>& otherScales);
 /// A node's contacts together damped no more than twice critical: each node's factor on its
 /// contacts' damping (1 where they are within it).
 void nodeDampingScales(const RodBody& rod, const std::vector<NodeCoupling>& couplings, std::vector<double>& scales);

@@ -176,23 +176,32 @@ void RodSystem::step(btScalar dt, const btVector3& gravity) {
     buildCouplings();
     if (std::find(m_awake.begin(), m_awake.end(), 1) == m_awake.end()) return;
     softenLightBodies();
-    limitContactDamping();
+    limitContactSprings();
     stepGroups(gravity);
     applyImpulses();
     reportContacts();
 }
 
-void RodSystem::limitContactDamping() {
-    m_dampingScales.resize(m_rods.size());
+// The rod-rod contacts' hardness, then every contact's damping, limited per node
+// (contact_rules.cpp), each with the least factor of the nodes of both rods a rod-rod contact
+// acts on, so that its action and reaction stay equal and opposite.
+void RodSystem::limitContactSprings() {
+    m_nodeScales.resize(m_rods.size());
+    std::unordered_map<const Rod*, size_t> index;
     for (size_t k = 0; k < m_rods.size(); ++k)
-        if (m_awake[k]) nodeDampingScales(*m_rods[k], m_couplings[k], m_dampingScales[k]);
+        if (m_awake[k]) index[&m_rods[k]->rod()] = k;
     auto scalesOf = [&](const Rod* rod) -> const std::vector<double>* {
-        for (size_t k = 0; k < m_rods.size(); ++k)
-            if (&m_rods[k]->rod() == rod) return m_awake[k] ? &m_dampingScales[k] : nullptr;
-        return nullptr;
+        const auto it = index.find(rod);
+        return it == index.end() ? nullptr : &m_nodeScales[it->second];
     };
     for (size_t k = 0; k < m_rods.size(); ++k)
-        if (m_awake[k]) limitNodeDamping(m_couplings[k], m_dampingScales[k], scalesOf);
+        if (m_awake[k]) nodeHardnessScales(*m_rods[k], m_couplings[k], m_nodeScales[k]);
+    for (size_t k = 0; k < m_rods.size(); ++k)
+        if (m_awake[k]) limitRodRodHardness(m_couplings[k], m_nodeScales[k], scalesOf);
+    for (size_t k = 0; k < m_rods.size(); ++k)
+        if (m_awake[k]) nodeDampingScales(*m_rods[k], m_couplings[k], m_nodeScales[k]);
+    for (size_t k = 0; k < m_rods.size(); ++k)
+        if (m_awake[k]) limitNodeDamping(m_couplings[k], m_nodeScales[k], scalesOf);
 }
 
 void RodSystem::beginSubstep(double dt) {

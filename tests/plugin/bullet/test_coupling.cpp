@@ -242,8 +242,11 @@ TEST(BulletCoupling, RodRodContactIsEqualAndOpposite) {
                     across ? "across a" : "on a", onUpper.z, largest, worstMismatch, before.linear.z, after.linear.x,
                     after.linear.y, after.linear.z);
         EXPECT_GT(onUpper.z, 0.5 * p0);  // it was stopped or thrown back
-        EXPECT_LT(worstMismatch, 1e-9 * largest);
-        EXPECT_LT(cga::norm(after.linear - before.linear), 1e-9 * p0);
+        // Round-off: in float Bullet (rods placed by a float transform, contact planes kept in
+        // float) 1.9e-9 of the momentum was measured, below float's epsilon (1.2e-7).
+        const double tolerance = sizeof(btScalar) == sizeof(double) ? 1e-9 : 1e-7;
+        EXPECT_LT(worstMismatch, tolerance * largest);
+        EXPECT_LT(cga::norm(after.linear - before.linear), tolerance * p0);
     }
 }
 

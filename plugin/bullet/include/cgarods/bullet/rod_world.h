@@ -135,7 +135,7 @@ private:
     void collideObstacles(double dt);
     void buildCouplings();
     void softenLightBodies();
-    void limitContactDamping();
+    void limitContactSprings();
     void stepGroups(const btVector3& gravity);
     void groupRods();
     void applyImpulses();
@@ -186,7 +186,7 @@ private:
     std::unordered_map<const btCollisionObject*, double> m_bodyScales;  // softenLightBodies, last substep
     std::vector<int> m_scratchNodes;     // collide: candidate nodes
     std::vector<double> m_scratchGaps;   // collide: each node's least gap to the object
-    std::vector<std::vector<double>> m_dampingScales;  // limitContactDamping: each rod's nodes'
+    std::vector<std::vector<double>> m_nodeScales;  // limitContactSprings: each rod's nodes' factors
     double m_substep = 0;
     bool m_querying = false;       // collision detection for a query: it wakes nothing
     std::unique_ptr<Pool> m_pool;  // null: one thread
