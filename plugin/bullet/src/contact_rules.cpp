@@ -182,11 +182,13 @@ bool counts(const NodeCoupling& c) { return c.kind == NodeCoupling::Kind::Contac
 
 }  // namespace
 
-// Rod-rod contacts on a node together no harder than four times the rod's contact hardness. One
+// Rod-rod contacts on a node together no harder than eight times the rod's contact hardness. One
 // crossing of two rods is found as several points (nodes on faces, edge points, the reactions of
 // both), and their springs in parallel would stiffen the contact, and shorten the explicit
 // stable step, by their number (many_rods: 226 rod steps a frame with the edge points, 132
-// without; 106 with this limit). Twice was too soft: rods falling on rods sank 2.1 mm.
+// without, 147 with this limit). Softer let rods falling on rods sink into each other: at most
+// 1.16 mm with eight (double and float Bullet, many_rods and a pile), 2.95 mm with four (float),
+// 2.1 mm with two.
 void nodeHardnessScales(const RodBody& rod, const std::vector<NodeCoupling>& couplings, std::vector<double>& scales) {
     const size_t n = static_cast<size_t>(rod.rod().nodeCount());
     scales.assign(n, 0.0);  // per node: sum k; then the scale
@@ -194,7 +196,7 @@ void nodeHardnessScales(const RodBody& rod, const std::vector<NodeCoupling>& cou
         if (counts(c) && c.other)
             forCouplingNodes(c.onTriangle(), c.node, c.nodes, c.weights,
                              [&](int i, double w) { scales[static_cast<size_t>(i)] += w * c.hardness; });
-    const double limit = 4.0 * rod.rod().contact().hardness;
+    const double limit = 8.0 * rod.rod().contact().hardness;
     for (double& s : scales) s = s > limit ? limit / s : 1.0;
 }
 

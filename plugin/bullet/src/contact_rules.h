@@ -48,7 +48,7 @@ void forgiveNewGeometry(const RodBody& rod, const RodContactState& state, const 
 /// Remembers a contact's true plane, what it still forgives and the force it holds.
 void rememberContact(const RodBody& rod, RodContactState& state, const PendingContact& p, const NodeCoupling& c,
                      double dt);
-/// Rod-rod contacts on a node together no harder than four times the rod's contact hardness: each
+/// Rod-rod contacts on a node together no harder than eight times the rod's contact hardness: each
 /// node's factor on its rod-rod contacts' hardness (1 where they are within it).
 void nodeHardnessScales(const RodBody& rod, const std::vector<NodeCoupling>& couplings, std::vector<double>& scales);
 /// Scales each rod-rod contact's hardness by the least factor of the nodes of both rods it acts
