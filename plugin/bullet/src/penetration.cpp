@@ -302,10 +302,11 @@ const RodSystem* systemOf(const btCollisionWorld& world) {
 Penetration measureOne(const btCollisionWorld& world, const RodSystem* rods, const RodBody& rod) {
     Penetration out;
     if (rod.rod().failed()) return out;
-    measureRod(world, rod, RodSurface(rod), out);
+    const RodSurface surface(rod);
+    measureRod(world, rod, surface, out);
     if (rods)
         for (const RodObstacles* obstacles : rods->obstacles()) {
-            const ObstacleOverlap o = obstacles->deepestOverlap(rod.rod(), rod.sphereTree());
+            const ObstacleOverlap o = obstacles->deepestOverlap(surface.geometry);
             if (!(o.depth > out.depth)) continue;
             out.depth = o.depth;
             out.rod = &rod;

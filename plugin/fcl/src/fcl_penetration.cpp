@@ -113,11 +113,10 @@ private:
 
 }  // namespace
 
-ObstacleOverlap FclEnvironment::deepestOverlap(const Rod& rod, const SphereTree& tree) const {
+ObstacleOverlap FclEnvironment::deepestOverlap(const RodSurfaceGeometry& rod) const {
     ObstacleOverlap out;
-    if (m_live == 0 || rod.failed()) return out;
-    const RodSurfaceGeometry surface(rod, tree);
-    OverlapMeasure measure(surface, out);
+    if (m_live == 0) return out;
+    OverlapMeasure measure(rod, out);
     for (const auto& o : m_obstacles) {
         if (!o->object) continue;  // removed
         const fcl::CollisionObjectd& object = *o->object;

@@ -91,7 +91,7 @@ public:
     /// behind its nearest triangles), its surface triangles across a convex object (FCL's GJK
     /// and EPA), a polyhedron's corners and a mesh's vertices and points along its edges inside
     /// the rod's closed surface. measurePenetration (cgarods/bullet/penetration.h) asks it.
-    ObstacleOverlap deepestOverlap(const Rod& rod, const SphereTree& tree) const override;
+    ObstacleOverlap deepestOverlap(const RodSurfaceGeometry& rod) const override;
 
 private:
     struct Obstacle {

@@ -12,6 +12,7 @@
 #include "cga/types.h"
 #include "cgarods/rod/rod.h"
 #include "cgarods/rod/sphere_tree.h"
+#include "cgarods/rod/surface_geometry.h"
 
 namespace cgarods {
 
@@ -82,10 +83,10 @@ public:
     virtual void beginSubstep(double dt) = 0;
     /// Appends the rod's contacts with the obstacles to `out`.
     virtual void collide(const ObstacleQuery& rod, double dt, ObstacleResult& out) = 0;
-    /// The rod's deepest overlap with the obstacles now, from the geometry: the user's check on
-    /// the contacts (none for a back-end that cannot measure it).
-    virtual ObstacleOverlap deepestOverlap(const Rod& rod, const SphereTree& tree) const {
-        (void)rod, (void)tree;
+    /// A rod's deepest overlap with the obstacles now, from the geometry of its surface: the
+    /// user's check on the contacts (none for a back-end that cannot measure it).
+    virtual ObstacleOverlap deepestOverlap(const RodSurfaceGeometry& rod) const {
+        (void)rod;
         return {};
     }
 };
