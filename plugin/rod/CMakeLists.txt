@@ -15,9 +15,11 @@ cgarods_add_library(rod
     src/rod_contact.cpp
     src/elastic_linear.cpp
     src/elastic_per_vertex.cpp
+    src/corotational_tangent.cpp
     src/elastic_per_element.cpp
     src/explicit_integrator.cpp
     src/implicit_integrator.cpp
+    src/implicit_newton.cpp
     src/static_solver.cpp
     src/rod_step.cpp
     src/rod_diagnostics.cpp)

@@ -53,7 +53,7 @@ public:
     }
 
     const BlockMatrix3& pattern() const override { return m_K; }
-    const double* tangent() override { return nullptr; }  // K itself, in the rest frame
+    const double* tangent(const NodeState&, bool) override { return nullptr; }  // K itself, in the rest frame
     const std::vector<cga::Rotor>& rotations() const override { return m_none; }
 
 private:

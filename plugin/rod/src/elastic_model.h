@@ -55,10 +55,12 @@ public:
     virtual bool rotationalDofs() const { return false; }
     /// The block pattern of the tangent (for today's models, K's).
     virtual const BlockMatrix3& pattern() const = 0;
-    /// The tangent stiffness at the state of the last forces() call in pattern()'s blocks, world
-    /// frame (assembled by this call); nullptr when it is pattern()'s own constant values, in the
-    /// placement's rest frame (the linear model).
-    virtual const double* tangent() = 0;
+    /// The tangent stiffness at `state`, which must be that of the last forces() call (its
+    /// rotations), in pattern()'s blocks, world frame (assembled by this call); nullptr when it is
+    /// pattern()'s own constant values, in the placement's rest frame (the linear model).
+    /// `exact`: the force's whole derivative, the rotations' included (PerElement; the Newton
+    /// solves); otherwise K_R alone, the rotations held (a model without an exact one gives that).
+    virtual const double* tangent(const NodeState& state, bool exact) = 0;
     /// The rotations of the last forces() state: per element, per node, or none. Transient.
     virtual const std::vector<cga::Rotor>& rotations() const = 0;
 };

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "cgarods/rod/rod.h"
+#include "corotational_tangent.h"
 #include "elastic_model.h"
 #include "rod_internal.h"
 
@@ -58,14 +59,26 @@ public:
 
     const BlockMatrix3& pattern() const override { return m_settings.stiffnessBlocks(); }
 
-    // K_R = sum_e R_e Ke R_e^T in K's block structure.
-    const double* tangent() override {
+    // K_R = sum_e R_e Ke R_e^T in K's block structure, or (exact) sum_e R_e L_e R_e^T with L_e
+    // the element's whole derivative (corotational_tangent.h).
+    const double* tangent(const NodeState& s, bool exact) override {
         m_warped.assign(pattern().values().size(), 0.0);
         const int k = m_mesh.nodesPerElement(), k3 = 3 * k;
+        cga::Vec3 xe[10], Xe[10];
         for (int e = 0; e < m_mesh.elementCount(); ++e) {
             const double* Ke = m_settings.elementStiffness().data() + static_cast<size_t>(e) * static_cast<size_t>(k3 * k3);
             const int* blocks = m_settings.elementBlocks().data() + static_cast<size_t>(e) * static_cast<size_t>(k * k);
             const std::array<double, 9>& Rm = m_rotationMatrices[static_cast<size_t>(e)];
+            if (exact) {
+                const TetNodes& el = m_mesh.elements[static_cast<size_t>(e)];
+                for (int a = 0; a < k; ++a) {
+                    xe[a] = s.x[static_cast<size_t>(el[static_cast<size_t>(a)])];
+                    Xe[a] = m_mesh.nodes[static_cast<size_t>(el[static_cast<size_t>(a)])];
+                }
+                const std::array<double, 9> F = deformationGradient(e, s.x);
+                detail::corotationalTangent({k, Ke, gradients(e), &Rm, &F, xe, Xe}, m_exact);
+                Ke = m_exact;
+            }
             for (int a = 0; a < k; ++a)
                 for (int b = 0; b < k; ++b) {
                     double B[9];
@@ -217,6 +230,7 @@ private:
     // turned offsets (t) and Ke times w and u: 3k <= 30 each.
     double m_du[30], m_dw[30], m_turned[30], m_y[30], m_yu[30];
     std::vector<double> m_warped;  // K_R in K's block structure
+    double m_exact[900];           // one element's exact tangent L_e (3k)^2
 };
 
 }  // namespace

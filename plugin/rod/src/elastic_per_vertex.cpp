@@ -65,8 +65,8 @@ public:
     const BlockMatrix3& pattern() const override { return m_K; }
 
     // K_R with blocks R_i K_ij R_j^T (symmetric; the forces turn rows only, so this is their
-    // Jacobian up to that asymmetry).
-    const double* tangent() override {
+    // Jacobian up to that asymmetry). No exact one: the forces have no potential.
+    const double* tangent(const NodeState&, bool) override {
         m_warped.assign(m_K.values().size(), 0.0);
         const std::vector<int>& start = m_K.rowStart();
         const std::vector<int>& cols = m_K.columns();

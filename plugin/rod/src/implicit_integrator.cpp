@@ -1,5 +1,5 @@
-// The implicit integrator: linearised backward Euler, and the linear system that it (and the
-// static solver) solve, by a direct LDL^T factorisation or by warm-started CG.
+// The implicit integrator's linear system (shared with the Newton step and the static solver),
+// and the prefactorised step of the linear model away from contact.
 #include <algorithm>
 #include <stdexcept>
 
@@ -15,7 +15,15 @@ using detail::turn;
 void Rod::LinearSystem::invalidate() {
     factorised = false;
     patternValid = false;
-    lastSolution.resize(0);
+    newtonAnalysed = false;
+}
+
+double* Rod::LinearSystem::entry(Eigen::Index row, Eigen::Index col) {
+    const int* inner = matrix.innerIndexPtr();
+    const int* begin = inner + matrix.outerIndexPtr()[col];
+    const int* end = inner + matrix.outerIndexPtr()[col + 1];
+    const int* it = std::lower_bound(begin, end, static_cast<int>(row));
+    return it != end && *it == row ? matrix.valuePtr() + (it - inner) : nullptr;
 }
 
 void Rod::LinearSystem::buildPattern(const Rod& rod, const BlockMatrix3& K) {
@@ -65,33 +73,6 @@ void Rod::LinearSystem::fill(const Rod& rod, const BlockMatrix3& K, const double
             a[diagonal[static_cast<size_t>(rod.m_freeDof[static_cast<size_t>(i)] + r)]] += massFactor * masses[static_cast<size_t>(i)];
 }
 
-void Rod::LinearSystem::refactorise() {
-    if (!analysed) {
-        ldlt.analyzePattern(matrix);
-        analysed = true;
-    }
-    ldlt.factorize(matrix);
-    if (ldlt.info() != Eigen::Success) throw std::domain_error("the implicit system could not be factorised");
-    vNext = ldlt.solve(rhs);
-}
-
-void Rod::LinearSystem::conjugateGradient(const Rod& rod) {
-    const Eigen::Index nFree = matrix.rows();
-    if (lastSolution.size() != nFree) {
-        lastSolution.resize(nFree);
-        for (int i : rod.m_freeNodes)
-            lastSolution.segment<3>(rod.m_freeDof[static_cast<size_t>(i)])
-                << v0[static_cast<size_t>(i)].x, v0[static_cast<size_t>(i)].y, v0[static_cast<size_t>(i)].z;
-    }
-    cg.setTolerance(1e-10);
-    cg.setMaxIterations(std::max<Eigen::Index>(100, nFree));
-    cg.compute(matrix);
-    vNext = cg.solveWithGuess(rhs, lastSolution);
-    // A step long against the rod's fastest modes makes the system ill-conditioned for
-    // Jacobi-preconditioned CG: this step is then solved directly.
-    if (cg.info() != Eigen::Success) refactorise();
-}
-
 void Rod::LinearSystem::drivenLoad(const Rod& rod, double beta, bool turnFrame, const double* tangent) {
     const size_t n = rod.m_screws.size();
     const cga::Rotor toFrame = inverse(rod.m_placementRotor);
@@ -126,51 +107,38 @@ void Rod::LinearSystem::rightHandSide(const Rod& rod, double dt, bool turnFrame)
     }
 }
 
-// Linearised backward Euler: with f(x+) = f(x) - K (x+ - x) (K warped by this step's rotations),
+// The linear model away from contact (stepNewton takes every other implicit step): with
+// f(x+) = f(x) - K (x+ - x),
 //   ((1 + dt alpha) M + (dt^2 + dt beta) K_ff) v+_f = M v_f + dt (f_f - K_fk (dx_k + beta v+_k)),
-// f without Rayleigh damping. Unwarped, A is constant and factorised once; warped, it changes
-// every step and is solved as setWarpedSolver says. Contact and couplings are explicit.
+// f without Rayleigh damping. A is constant: factorised once, while dt and the constraints hold.
 void Rod::stepImplicit(double dt) {
     const Material& mat = m_settings->material();
     const double alpha = mat.rayleighAlpha(), beta = mat.rayleighBeta();
-    const bool warped = m_settings->warping() != Warping::None;
     LinearSystem& S = *m_system;
 
     S.x0 = m_positions;
     S.v0 = m_velocities;
     m_evalAhead = 0;
-    computeForces(S.x0, S.v0, m_forces, true, false);  // and this state's rotations
-    kickCouplings(dt);
-    const double* tangent = warped ? m_elasticModel->tangent() : nullptr;
+    computeForces(S.x0, S.v0, m_forces, true, false);
 
-    // The solve's frame: K's rest frame for the unwarped model (turned by the placement), the
-    // world for the warped one (its K_R is in the world already).
-    const bool turnFrame = !warped && m_placementTurns;
-
+    // The solve's frame: K's rest frame, turned by the placement.
+    const bool turnFrame = m_placementTurns;
     advanceDrives(m_time + dt, dt);
     refreshPositions();
-    S.drivenLoad(*this, beta, turnFrame, tangent);
+    S.drivenLoad(*this, beta, turnFrame, nullptr);
     S.rightHandSide(*this, dt, turnFrame);
 
-    const double massFactor = 1.0 + dt * alpha, stiffnessFactor = dt * dt + dt * beta;
     const BlockMatrix3& K = m_elasticModel->pattern();
-    if (!warped) {
-        if (!S.factorised || dt != S.factorisedDt) {
-            S.fill(*this, K, nullptr, massFactor, stiffnessFactor);
-            S.ldlt.compute(S.matrix);
-            if (S.ldlt.info() != Eigen::Success) throw std::domain_error("the implicit system could not be factorised");
-            S.factorisedDt = dt;
-            S.factorised = true;
-        }
-        S.vNext = S.ldlt.solve(S.rhs);
-    } else {
-        S.fill(*this, K, tangent, massFactor, stiffnessFactor);
-        if (m_warpedSolver == WarpedSolver::Refactorize)
-            S.refactorise();
-        else
-            S.conjugateGradient(*this);
-        S.lastSolution = S.vNext;
+    if (!S.factorised || dt != S.factorisedDt) {
+        S.fill(*this, K, nullptr, 1.0 + dt * alpha, dt * dt + dt * beta);
+        S.ldlt.compute(S.matrix);
+        if (S.ldlt.info() != Eigen::Success) throw std::domain_error("the implicit system could not be factorised");
+        S.factorisedDt = dt;
+        S.factorised = true;
     }
+    S.vNext = S.ldlt.solve(S.rhs);
+    m_newtonIterations = 0;
+    m_newtonConverged = true;
 
     // eq. (11) with T(t + dt): the free nodes move with their new twists.
     for (int i : m_freeNodes) {
@@ -185,9 +153,7 @@ void Rod::stepImplicit(double dt) {
         m_screws[k] = m_screws[k] * cga::exp(0.5 * dt * m_twists[k]);
     }
     refreshPositions();
-    m_evalAhead = dt;
     computeForces(m_positions, m_velocities, m_forces, false);  // energies of the new state
-    m_evalAhead = 0;
 }
 
 }  // namespace cgarods

@@ -21,11 +21,6 @@ struct Rod::LinearSystem {
     /// A = massFactor M + stiffnessFactor K over the free DOFs, with `values` in K's block
     /// structure (a warped K), or K's own when null.
     void fill(const Rod& rod, const BlockMatrix3& K, const double* values, double massFactor, double stiffnessFactor);
-    /// v+ = A^-1 rhs for a warped rod: a new LDL^T factorisation (the pattern analysed once).
-    void refactorise();
-    /// v+ for a warped rod by CG, warm-started from the last step's velocities (v0 the first
-    /// time); a step whose CG does not converge is factorised instead.
-    void conjugateGradient(const Rod& rod);
     /// K z for the fixed nodes' motion over the step, z = dx_k + beta v+_k (zero when none moves).
     void drivenLoad(const Rod& rod, double beta, bool turnFrame, const double* tangent);
     /// rhs = M v_f + dt (f_f - K_fk z) in the solve's frame.
@@ -36,10 +31,18 @@ struct Rod::LinearSystem {
     bool patternValid = false;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
     Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> cg;
-    Eigen::VectorXd lastSolution;
     double factorisedDt = 0;  // the unwarped implicit A's dt
     bool factorised = false;  // the unwarped implicit A is factorised for factorisedDt
-    bool analysed = false;    // ldlt's pattern analysed (warped: refactorised every step)
+    bool analysed = false;    // ldlt's pattern analysed (the static solver's refactorisations)
+
+    /// The entry (row, col) of A's values, or null when the pattern has none.
+    double* entry(Eigen::Index row, Eigen::Index col);
+
+    // The Newton step's factorisation (its pattern analysed once, as A's pattern changes only
+    // with the free nodes) and, for the linear model turned by its placement, K in the world.
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> newtonLdlt;
+    bool newtonAnalysed = false;
+    std::vector<double> worldK;
 
     // The implicit step's work vectors, kept so that the step itself does not allocate (Eigen's
     // solvers may still allocate their own temporaries).

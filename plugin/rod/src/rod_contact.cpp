@@ -21,18 +21,22 @@ namespace {
 // normal, vRel the node's velocity relative to the surface, `anchor` where the node first touched
 // (in the surface's present position). The force is eq. (20) f = n eps k plus damping, never
 // pulling, and friction: a tangential spring to the anchor capped at the Coulomb limit, beyond
-// which the anchor slides along. Adds the springs' energy to `energy`.
+// which the anchor slides along (`sliding` says so). Adds the springs' energy to `energy`.
+// `limitNormal` >= 0 is the normal force that sets the Coulomb limit instead of this one's (a
+// Newton step's lagged normal force: implicit_newton.cpp).
 cga::Vec3 penaltyForce(double eps, const cga::Vec3& n, const cga::Vec3& x, const cga::Vec3& vRel, cga::Vec3& anchor,
-                       bool& anchored, double k, double c, double mu, bool updateAnchors, double& energy) {
+                       bool& anchored, double k, double c, double mu, bool updateAnchors, double& energy, bool& sliding,
+                       double limitNormal = -1) {
     const double vn = cga::dot(vRel, n);
     const double fn = std::max(0.0, k * eps - c * vn);
     if (!anchored) anchor = x;
     cga::Vec3 slip = x - anchor;
     slip = slip - cga::dot(slip, n) * n;
     cga::Vec3 ft = -k * slip - c * (vRel - vn * n);
-    const double ftMag = cga::norm(ft), limit = mu * fn;
+    const double ftMag = cga::norm(ft), limit = mu * (limitNormal >= 0 ? limitNormal : fn);
     double spring2 = cga::dot(slip, slip);  // the friction spring's squared stretch
-    if (ftMag > limit) {
+    sliding = ftMag > limit;
+    if (sliding) {
         spring2 = std::min(spring2, (limit / k) * (limit / k));  // sliding: it holds the limit only
         ft = (ftMag > 0 ? limit / ftMag : 0.0) * ft;
         if (updateAnchors) {
@@ -56,6 +60,7 @@ int Rod::addPlane(const cga::Plane& plane) {
     m_planes.push_back(plane);
     m_anchors.emplace_back(m_screws.size(), cga::Vec3{});
     m_anchored.emplace_back(m_screws.size(), 0);
+    m_planeTouch.emplace_back(m_screws.size(), 0);
     markConstraintsChanged();
     return static_cast<int>(m_planes.size()) - 1;
 }
@@ -85,11 +90,13 @@ void Rod::addPlaneContact(size_t i, const cga::Vec3& x, const cga::Vec3& v, cga:
         const double eps = m_contact.threshold - dist;
         if (eps <= 0) {
             if (updateAnchors) m_anchored[p][i] = 0;
+            m_planeTouch[p][i] = 0;
             continue;
         }
-        bool anchored = m_anchored[p][i] != 0;
+        bool anchored = m_anchored[p][i] != 0, sliding = false;
         f = f + penaltyForce(eps, {pl.e1, pl.e2, pl.e3}, x, v, m_anchors[p][i], anchored, m_contact.hardness,
-                             m_contact.damping, m_contact.friction, updateAnchors, m_contactEnergy);
+                             m_contact.damping, m_contact.friction, updateAnchors, m_contactEnergy, sliding);
+        m_planeTouch[p][i] = sliding ? 2 : 1;
         m_anchored[p][i] = anchored ? 1 : 0;
         m_maxPenetration = std::max(m_maxPenetration, eps);
         ++m_contactCount;
@@ -160,7 +167,8 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
                          std::vector<cga::Vec3>& force, bool updateAnchors) {
     m_couplingPower = 0;
     const double since = m_time + m_evalAhead - m_couplingStart;
-    for (NodeCoupling& c : *m_couplings) {
+    for (size_t j = 0; j < m_couplings->size(); ++j) {
+        NodeCoupling& c = (*m_couplings)[j];
         const size_t i = static_cast<size_t>(c.node);
         // The rod's side: its node, or a point of a surface triangle by its weights.
         cga::Vec3 xr = x[i], vr = v[i];
@@ -170,7 +178,10 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
                 xr = xr + c.weights[k] * x[static_cast<size_t>(c.nodes[k])];
                 vr = vr + c.weights[k] * v[static_cast<size_t>(c.nodes[k])];
             }
-            if (c.followsFace) {  // the face's inward normal now (its nodes are outward, right hand)
+            // The face's inward normal now (its nodes are outward, right hand); held through a
+            // Newton step's iterations (their tangent has no term for a turning normal, which a
+            // deep first iterate's force makes large) and taken at the step's end.
+            if (c.followsFace && (updateAnchors || !m_newtonIterating)) {
                 const cga::Vec3& a = x[static_cast<size_t>(c.nodes[0])];
                 const cga::Vec3 n = cga::cross(x[static_cast<size_t>(c.nodes[1])] - a, x[static_cast<size_t>(c.nodes[2])] - a);
                 const double length = cga::norm(n);
@@ -212,7 +223,7 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
             }
             cga::Vec3 anchor = c.anchor + shift;
             f = penaltyForce(eps, c.normal, xr, vr - vp, anchor, c.anchored, c.hardness, c.damping, c.friction,
-                             updateAnchors, m_contactEnergy);
+                             updateAnchors, m_contactEnergy, c.sliding, m_frictionNormals ? (*m_frictionNormals)[j] : -1.0);
             if (updateAnchors) c.anchor = anchor - shift;
             c.penetration = std::max(c.penetration, c.depth + left);  // the true depth
             m_maxPenetration = std::max(m_maxPenetration, c.depth);

@@ -34,7 +34,9 @@ StepReport Rod::step(double dt) {
     m_savedTwists = m_twists;
     std::string why;
     try {
-        if (integrator == Integrator::Implicit)
+        if (integrator == Integrator::Implicit && needsNewton())
+            stepNewton(dt);
+        else if (integrator == Integrator::Implicit)
             stepImplicit(dt);
         else
             stepExplicit(dt, integrator == Integrator::VerletIC);
@@ -66,8 +68,9 @@ double Rod::criticalTimeStep() const {
 
 double Rod::maxStableTimeStep(bool withContact, double bodyRate2, double bodyDampingRate) const {
     const bool contact = withContact || !m_planes.empty() || (m_couplings && !m_couplings->empty());
-    if (m_settings->integrator() != Integrator::Implicit) return stableStep(true, contact, bodyRate2, bodyDampingRate);
-    return contact ? stableStep(false, true, bodyRate2, bodyDampingRate) : INFINITY;
+    // The implicit step has contacts, couplings and the coupled bodies inside its solve.
+    if (m_settings->integrator() == Integrator::Implicit) return INFINITY;
+    return stableStep(true, contact, bodyRate2, bodyDampingRate);
 }
 
 // Central differences with modal damping ratio xi at the highest frequency omega:

@@ -70,7 +70,7 @@ struct Rod::StaticIteration {
 
     // K_ff (warped by the present rotations) factorised.
     void factorise() {
-        const double* tangent = warped ? rod.m_elasticModel->tangent() : nullptr;
+        const double* tangent = warped ? rod.m_elasticModel->tangent({rod.m_screws, rod.m_positions, rod.m_velocities}, false) : nullptr;
         LinearSystem& S = *rod.m_system;
         S.fill(rod, rod.m_elasticModel->pattern(), tangent, 0.0, 1.0);
         S.ldlt.compute(S.matrix);

@@ -79,9 +79,10 @@ TEST(CouplingBatch, RefusesABadCouplingNamingItAndTheField) {
     rod->endCouplings();  // none open: nothing
 }
 
-// An implicit rod evaluates its forces twice a step (at the start, with the couplings' kick, and
-// for the new state's energies) and once at a batch's start; the batch's end costs nothing.
-// Before the batch API it also evaluated them at every batch's end: 2 N + 2 a batch of N steps.
+// An implicit rod evaluates its forces once at a batch's start and not at its end (before the
+// batch API it also did at every batch's end); within the batch, a Newton step evaluates them
+// at its first iterate, once for each of an iteration's line search trials (and again when its
+// lagged friction limit changed), and for the new state: at least 2 + 1 per iteration.
 TEST(CouplingBatch, ImplicitRodEvaluatesOnceAtTheBatchStartAndNotAtItsEnd) {
     auto rod = clampedRod(Integrator::Implicit);
     std::vector<CouplingBody> bodies(1);
@@ -94,12 +95,18 @@ TEST(CouplingBatch, ImplicitRodEvaluatesOnceAtTheBatchStartAndNotAtItsEnd) {
         const std::uint64_t before = rod->forceEvaluations();
         rod->beginCouplings({bodies, couplings});
         EXPECT_EQ(rod->forceEvaluations() - before, 1u);
+        std::uint64_t least = 1, iterations = 0;
         for (int s = 0; s < kSteps; ++s) {
             ASSERT_TRUE(rod->step(dt).ok);
+            iterations += static_cast<std::uint64_t>(rod->lastNewtonIterations());
+            least += 2u + static_cast<std::uint64_t>(rod->lastNewtonIterations());
             Rod::advanceCouplingBodies(bodies, dt);
         }
+        const std::uint64_t beforeEnd = rod->forceEvaluations();
+        EXPECT_GE(beforeEnd - before, least) << "batch " << batch;
+        EXPECT_LE(beforeEnd - before, least + 7u * iterations) << "batch " << batch;  // halvings, lagged friction
         rod->endCouplings();
-        EXPECT_EQ(rod->forceEvaluations() - before, 1u + 2u * kSteps) << "batch " << batch;
+        EXPECT_EQ(rod->forceEvaluations(), beforeEnd) << "batch " << batch;
         EXPECT_NE(cga::norm(couplings[1].impulse), 0.0);  // the results stay in the caller's vectors
     }
     // A step after a batch settles the forces without the couplings first: one more evaluation.

@@ -65,6 +65,21 @@ enum class WarpedSolver {
     Refactorize,        ///< a new LDL^T factorisation every step (the pattern is analysed once)
 };
 
+/// How an implicit rod solves each step: backward Euler, M (v+ - v) = dt f(x + dt v+, v+), with
+/// elasticity, damping, contacts, friction, attachments and the coupled bodies' velocities all
+/// in f, by Newton iterations with a backtracking line search, warm-started from v.
+struct ImplicitSettings {
+    /// Newton iterations per step, >= 1. One is the linearised step (the cheapest; exact for the
+    /// linear model away from contact); the iterations stop earlier once converged.
+    int maxIterations = 4;
+    /// Converged when no free node's (or coupled body's) residual momentum exceeds this
+    /// fraction of the step's momentum scale (the largest of m |v| and dt |f| on a node), > 0.
+    double tolerance = 1e-6;
+    /// The rotations' derivative in the corotational tangent (Warping::PerElement): Newton's
+    /// quadratic convergence under large rotations. False: K_R alone (cheaper to assemble).
+    bool exactTangent = true;
+};
+
 /// What many rods can share: rest mesh, material, integrator, warping, and what is computed
 /// from them.
 class RodSettings {
@@ -211,6 +226,7 @@ struct NodeCoupling {
     cga::Vec3 force{0, 0, 0};    ///< at the last evaluation, N
     double penetration = 0;      ///< deepest, m (Contact); stretch (Attachment)
     double depth = 0;            ///< Contact: eps at the last evaluation, m (< 0: apart), pressure's reach not in it
+    bool sliding = false;        ///< Contact: friction at its Coulomb limit at the last evaluation
 };
 
 /// One batch of couplings for a rod (the Bullet plugin's substep): the bodies, shared by every
@@ -341,6 +357,14 @@ public:
     void endCouplings();
     /// Whether a batch of couplings is open.
     bool hasCouplings() const { return m_couplings != nullptr; }
+    /// The implicit step's Newton settings (Integrator::Implicit). Throws std::invalid_argument
+    /// naming a bad field.
+    void setImplicitSettings(const ImplicitSettings& settings);
+    const ImplicitSettings& implicitSettings() const { return m_implicit; }
+    /// Newton iterations of the last implicit step (0 for the prefactorised linear step) and
+    /// whether it converged to ImplicitSettings::tolerance.
+    int lastNewtonIterations() const { return m_newtonIterations; }
+    bool lastStepConverged() const { return m_newtonConverged; }
     /// Advances the batch's bodies by their velocities over dt (once per step, after every rod
     /// that shares them has stepped).
     static void advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt);
@@ -416,6 +440,10 @@ private:
     void presentAccelerations(bool extractRotations = true);
     void stepExplicit(double dt, bool verlet);
     void stepImplicit(double dt);
+    // The Newton implicit step (implicit_newton.cpp) and its parts.
+    struct NewtonStep;
+    void stepNewton(double dt);
+    bool needsNewton() const;
     void updateDiagnostics(double dt);
     void refreshPositions();
     void refreshVelocities();
@@ -450,6 +478,7 @@ private:
     ContactSettings m_contact;
     std::vector<std::vector<cga::Vec3>> m_anchors;  // per plane, per node
     std::vector<std::vector<char>> m_anchored;
+    std::vector<std::vector<char>> m_planeTouch;  // per plane, per node, at the last evaluation: 0 apart, 1 sticking, 2 sliding
     double m_contactEnergy = 0, m_maxPenetration = 0;
     int m_contactCount = 0;
 
@@ -477,6 +506,13 @@ private:
     // Implicit and static solves.
     std::unique_ptr<LinearSystem> m_system;
     WarpedSolver m_warpedSolver = WarpedSolver::ConjugateGradient;
+    ImplicitSettings m_implicit;
+    int m_newtonIterations = 0;
+    bool m_newtonIterating = false;  // within a Newton step's iterations (rod_contact.cpp)
+    // Within them, per coupling, the normal force that sets its Coulomb limit (lagged by one
+    // iterate), or null.
+    const std::vector<double>* m_frictionNormals = nullptr;
+    bool m_newtonConverged = true;
 
     RodDiagnostics m_diagnostics;
     std::string m_error;

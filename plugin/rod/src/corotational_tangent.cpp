@@ -1,0 +1,94 @@
+// The exact tangent of a corotational element (see corotational_tangent.h for the terms). With
+// T = [t_a]x stacked (t_a = R^T (x_a - x_0)), W = [H^-1 [g_a]x] side by side (w = W R^T dx),
+// Z = [z_b]x stacked (z_b = (Ke u)_b + q x g_b), Gb = [g_b]x stacked, y = Ke u:
+//   L = Ke + (Ke T - Z) W - Gb G,
+//   G = H^-1 ((Ke T)^T (T W + I) + Y W + [y_a]x - D),   Y = sum_a [y_a]x [t_a]x,
+//   D = [q g_a^T - (g_a . q) I] - [S q]x W            (the derivative of H q),
+// the world tangent R L R^T block by block.
+#include "corotational_tangent.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace cgarods::detail {
+namespace {
+
+using Mat3 = Eigen::Matrix3d;
+using Vec3e = Eigen::Vector3d;
+constexpr int kMax = 30;  // 3 k for quadratic elements
+using Tall = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMax, 3>;
+using Wide = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMax>;
+using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, kMax, kMax>;
+
+Mat3 cross(const Vec3e& v) {
+    Mat3 m;
+    m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+    return m;
+}
+
+Mat3 matrix(const std::array<double, 9>& m) {
+    return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(m.data());
+}
+
+}  // namespace
+
+bool corotationalTangent(const CorotationalElement& el, double* out) {
+    const int k = el.k, n = 3 * k;
+    const Eigen::Map<const Square> Ke(el.Ke, n, n);
+    Eigen::Map<Square> L(out, n, n);
+    L = Ke;
+    const Mat3 R = matrix(*el.R), F = matrix(*el.F);
+    Mat3 S = R.transpose() * F;
+    S = 0.5 * (S + S.transpose()).eval();
+    const Mat3 H = S.trace() * Mat3::Identity() - S;
+    if (!(H.determinant() > 1e-12 * std::pow(std::abs(S.trace()), 3))) return false;  // a collapsed element
+    const Mat3 Hinv = H.inverse();
+
+    // Turned offsets t, displacements u, y = Ke u, and the gradients g.
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMax, 1> u(n);
+    Tall T(n, 3), Gb(n, 3);
+    Wide W(3, n);
+    const cga::Vec3 x0 = el.x[0], X0 = el.X[0];
+    for (int a = 0; a < k; ++a) {
+        const cga::Vec3 dx = el.x[a] - x0, dX = el.X[a] - X0;
+        const Vec3e t = R.transpose() * Vec3e(dx.x, dx.y, dx.z);
+        u.segment<3>(3 * a) = t - Vec3e(dX.x, dX.y, dX.z);
+        T.block<3, 3>(3 * a, 0) = cross(t);
+        const Vec3e g(el.gradients[3 * a], el.gradients[3 * a + 1], el.gradients[3 * a + 2]);
+        Gb.block<3, 3>(3 * a, 0) = cross(g);
+        W.block<3, 3>(0, 3 * a) = Hinv * cross(g);
+    }
+    const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMax, 1> y = Ke * u;
+
+    // q = H^-1 tau, tau = sum y_a x t_a (the rotation's share of the forces); Y; z.
+    Vec3e tau = Vec3e::Zero();
+    Mat3 Y = Mat3::Zero();
+    Wide Yy(3, n), D(3, n);
+    for (int a = 0; a < k; ++a) {
+        const cga::Vec3 dx = el.x[a] - x0;
+        const Vec3e t = R.transpose() * Vec3e(dx.x, dx.y, dx.z);
+        const Vec3e ya = y.segment<3>(3 * a);
+        tau += ya.cross(t);
+        Y += cross(ya) * cross(t);
+        Yy.block<3, 3>(0, 3 * a) = cross(ya);
+    }
+    const Vec3e q = Hinv * tau;
+    Tall Z(n, 3);
+    for (int a = 0; a < k; ++a) {
+        const Vec3e g(el.gradients[3 * a], el.gradients[3 * a + 1], el.gradients[3 * a + 2]);
+        Z.block<3, 3>(3 * a, 0) = cross(y.segment<3>(3 * a) + q.cross(g));
+        D.block<3, 3>(0, 3 * a) = q * g.transpose() - g.dot(q) * Mat3::Identity();
+    }
+    D -= cross(S * q) * W;
+
+    const Tall KT = Ke * T;
+    const Wide KTt = KT.transpose();
+    const Wide G = Hinv * (KTt * T * W + KTt + Y * W + Yy - D);
+    L.noalias() += (KT - Z) * W;
+    L.noalias() -= Gb * G;
+    const Square sym = 0.5 * (L + L.transpose());
+    L = sym;
+    return true;
+}
+
+}  // namespace cgarods::detail
