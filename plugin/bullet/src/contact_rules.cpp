@@ -266,8 +266,10 @@ void RodSystem::softenLightBodies() {
     // Per body: sum k w, sum c w and the limit of the first.
     std::vector<double>& sums = m_scratchGaps;
     sums.assign(3 * m_bodies.size(), 0.0);
+    // An implicit rod's contacts hold the bodies inside its solve: no step of its own to keep.
+    auto explicitRod = [&](size_t k) { return m_awake[k] && m_rods[k]->rod().settings().integrator() != Integrator::Implicit; };
     for (size_t k = 0; k < m_rods.size(); ++k) {
-        if (!m_awake[k]) continue;
+        if (!explicitRod(k)) continue;
         const double omega = m_rods[k]->rod().settings().maxAngularFrequency();
         for (const NodeCoupling& c : m_couplings[k]) {
             if (c.body < 0 || c.kind != NodeCoupling::Kind::Contact || !c.reachable) continue;
@@ -292,7 +294,7 @@ void RodSystem::softenLightBodies() {
     }
     m_bodyScales = std::move(scales);
     for (size_t k = 0; k < m_rods.size(); ++k) {
-        if (!m_awake[k]) continue;
+        if (!explicitRod(k)) continue;
         for (NodeCoupling& c : m_couplings[k]) {
             if (c.body < 0 || c.kind != NodeCoupling::Kind::Contact) continue;
             const size_t b = static_cast<size_t>(c.body);

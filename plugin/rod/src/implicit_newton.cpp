@@ -437,7 +437,7 @@ void Rod::stepNewton(double dt) {
         const Eigen::VectorXd v = N.v;
         const std::vector<Vec6> V = N.V;
         bool better = false;
-        for (int halving = 0; halving <= 6 && !better; ++halving, step *= 0.5) {
+        for (int halving = 0; halving <= 12 && !better; ++halving, step *= 0.5) {
             N.v = v + step * N.dv;
             for (size_t s = 0; s < N.bodies.size(); ++s) N.V[s] = V[s] + step * N.dV[s];
             const double trial = N.evaluate(N.v, N.V);

@@ -202,7 +202,7 @@ void Rod::computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::
     m_maxPenetration = 0;
     m_contactCount = 0;
     for (size_t i = 0; i < n; ++i) {
-        cga::Vec3 f = m_elastic[i] + masses[i] * (m_gravity - alpha * v[i]) + m_externalForces[i];
+        cga::Vec3 f = m_elastic[i] + masses[i] * (m_loadScale * m_gravity - alpha * v[i]) + m_loadScale * m_externalForces[i];
 
         addPlaneContact(i, x[i], v[i], f, updateAnchors);
         force[i] = f;

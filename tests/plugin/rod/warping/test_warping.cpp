@@ -143,8 +143,8 @@ double bentVolumeRatio(Warping w) {
     std::vector<int> fixed = nodesWhere(mesh, atRoot());
     fixed.insert(fixed.end(), tipNodes.begin(), tipNodes.end());
     rod.pin(fixed);
-    // The static iteration uses the warped stiffness without the geometric terms, so under this
-    // much rotation it converges linearly (about 400 iterations for the corotational model).
+    // Newton with the exact corotational tangent: 17 iterations (the older iteration with K_R
+    // alone, which converged linearly under this much rotation, took about 400).
     const StaticReport r = rod.solveStatic(800, 1e-8);
     EXPECT_TRUE(r.converged) << name(w) << ": residual " << r.residual << " after " << r.iterations;
     TetMesh deformed = mesh;
@@ -310,7 +310,7 @@ TEST(Warping, EveryIntegratorAndSolverRunsWarped) {
                 m.setRayleighDamping(5.0, 0.0);
                 auto s = std::make_shared<RodSettings>(beam.mesh(order, 6, 1), m, integrator, w);
                 Rod rod(s);
-                if (n == 3) rod.setWarpedSolver(WarpedSolver::Refactorize);
+                rod.setWarpedSolver(n == 3 ? WarpedSolver::Refactorize : WarpedSolver::ConjugateGradient);
                 rod.pin(nodesWhere(s->mesh(), atRoot()));
                 rod.setGravity({0, 0, -9.81});
                 const double dt = integrator == Integrator::Implicit ? 5e-3 : 0.5 * rod.criticalTimeStep();
@@ -339,7 +339,7 @@ TEST(Warping, WarpedImplicitStepFarPastTheExplicitLimitIsSolved) {
     for (int k = 0; k < 2; ++k) {
         auto s = std::make_shared<RodSettings>(beam.mesh(ElementOrder::Quadratic, 5, 1), m, Integrator::Implicit, Warping::PerElement);
         Rod rod(s);
-        if (k == 1) rod.setWarpedSolver(WarpedSolver::Refactorize);
+        rod.setWarpedSolver(k == 1 ? WarpedSolver::Refactorize : WarpedSolver::ConjugateGradient);
         rod.pin(nodesWhere(s->mesh(), atRoot()));
         rod.setGravity({0, 0, -9.81});
         const double dt = 16e-3;

@@ -57,12 +57,16 @@ enum class Warping {
     PerElement,  ///< corotational: a rotation per element, forces that sum to zero
 };
 
-/// How a warped implicit rod solves its system, which changes every step.
+/// How an implicit rod solves each Newton iteration's linear system, which changes every
+/// iteration.
 enum class WarpedSolver {
-    /// Warm-started from the last step's velocities, Jacobi-preconditioned; a step whose CG does
-    /// not converge (a step long against the rod's fastest modes) is factorised instead.
+    /// Jacobi-preconditioned CG from a zero step; one that does not converge (a step long against
+    /// the rod's fastest modes) is factorised instead. Only for a rod coupled to no moving body
+    /// (the bodies' Schur complement needs the factorisation).
     ConjugateGradient,
-    Refactorize,        ///< a new LDL^T factorisation every step (the pattern is analysed once)
+    /// A new LDL^T factorisation every iteration (the pattern analysed once): the default, 9 times
+    /// faster than CG on an 81-node rod at 1/240 s (0.3 ms against 2.6 ms a solve, many_rods).
+    Refactorize,
 };
 
 /// How an implicit rod solves each step: backward Euler, M (v+ - v) = dt f(x + dt v+, v+), with
@@ -70,8 +74,10 @@ enum class WarpedSolver {
 /// in f, by Newton iterations with a backtracking line search, warm-started from v.
 struct ImplicitSettings {
     /// Newton iterations per step, >= 1. One is the linearised step (the cheapest; exact for the
-    /// linear model away from contact); the iterations stop earlier once converged.
-    int maxIterations = 4;
+    /// linear model away from contact); the iterations stop once converged, which most steps are
+    /// in one to three. An impact at 1/60 s can take ten: with fewer it ends unconverged, and
+    /// backward Euler's energy may then rise.
+    int maxIterations = 12;
     /// Converged when no free node's (or coupled body's) residual momentum exceeds this
     /// fraction of the step's momentum scale (the largest of m |v| and dt |f| on a node), > 0.
     double tolerance = 1e-6;
@@ -254,10 +260,16 @@ struct RodDiagnostics {
 
 /// What Rod::solveStatic did.
 struct StaticReport {
+    /// The largest residual force at the full load is below the tolerance: nothing else counts.
     bool converged = false;
+    /// Newton iterations, over every load stage.
     int iterations = 0;
     /// Largest residual force on a free node at the end, N.
     double residual = 0;
+    /// The largest fraction of the loads (gravity, wrenches) at which it converged: 1 when
+    /// converged; below, the rod is left at that stage's equilibrium (or, after the full load's
+    /// last iteration, at that iterate).
+    double loadReached = 0;
 };
 
 /// What one step did.
@@ -390,15 +402,18 @@ public:
     /// Advances the rod by dt (s, > 0 and finite, else std::invalid_argument).
     StepReport step(double dt);
     /// Moves the free nodes to static equilibrium under the present loads (gravity, wrenches,
-    /// contact springs), with pinned and driven nodes where they are: Newton-like iterations
-    /// with the (warped) stiffness, backtracking when the residual grows, until the largest
-    /// residual nodal force is below tolerance times the largest nodal load, or the step is
-    /// below 1e-10 of the rod's size (round-off). Velocities are zeroed.
+    /// contact springs), with pinned and driven nodes where they are: Newton's method with the
+    /// exact tangent (PerElement; K_R for PerVertex, K for None), a backtracking line search, and
+    /// load stepping where Newton fails at the full load, until the largest residual nodal force
+    /// is below tolerance times the largest nodal load (converged; a tolerance below round-off,
+    /// 1e-14 of the largest K entry times the rod's size, is taken at it) or maxIterations Newton
+    /// iterations in all. Velocities are zeroed. Plane contacts' springs are in the tangent, a
+    /// batch's couplings in the forces only.
     /// Throws std::domain_error, leaving the rod as it was, if no node is fixed (a free rod has
     /// no equilibrium) or the iteration diverges (per-vertex warping far from rest can: its
     /// forces have no potential).
     StaticReport solveStatic(int maxIterations = 200, double tolerance = 1e-9);
-    /// How a warped implicit rod solves its system (default: ConjugateGradient; README).
+    /// How an implicit rod solves its Newton iterations' systems (default: Refactorize).
     void setWarpedSolver(WarpedSolver solver) { m_warpedSolver = solver; }
     /// True when the rod stopped in an error state; step() then does nothing.
     bool failed() const { return !m_error.empty(); }
@@ -505,10 +520,11 @@ private:
 
     // Implicit and static solves.
     std::unique_ptr<LinearSystem> m_system;
-    WarpedSolver m_warpedSolver = WarpedSolver::ConjugateGradient;
+    WarpedSolver m_warpedSolver = WarpedSolver::Refactorize;
     ImplicitSettings m_implicit;
     int m_newtonIterations = 0;
     bool m_newtonIterating = false;  // within a Newton step's iterations (rod_contact.cpp)
+    double m_loadScale = 1.0;        // the static solver's load stage: gravity and wrenches scaled
     // Within them, per coupling, the normal force that sets its Coulomb limit (lagged by one
     // iterate), or null.
     const std::vector<double>* m_frictionNormals = nullptr;
