@@ -198,15 +198,26 @@ struct Rod::NewtonStep {
         return worst <= rod.m_implicit.tolerance * scale;
     }
 
-    // The largest m |v| and dt |f| on a free node at the step's start.
+    // The tolerance's momentum scale: the largest m |v| of a free node or a coupled body at the
+    // step's start and the largest dt |m g + f_ext| on a node: what the step moves, not the
+    // forces of its first iterate (a deep one's contact forces made a 1e-6 tolerance pass a
+    // residual of 1 N s on a 0.1 kg box). No lower than the residual's round-off: dt times 1e-14
+    // of the stiffest spring (K's entries, the contact hardness) times the rod's size.
     void momentumScale() {
         const auto& masses = rod.m_settings->masses();
         scale = 1e-300;
         for (int i : rod.m_freeNodes) {
             const size_t k = static_cast<size_t>(i);
-            scale = std::max({scale, masses[k] * cga::norm(S.v0[k]), dt * cga::norm(fs[k]),
-                              dt * masses[k] * cga::norm(rod.m_gravity)});
+            scale = std::max({scale, masses[k] * cga::norm(S.v0[k]),
+                              dt * cga::norm(masses[k] * rod.m_gravity + rod.m_externalForces[k])});
         }
+        for (size_t s = 0; s < bodies.size(); ++s) scale = std::max(scale, (bodyMass[s] * V0[s]).norm());
+        double stiffest = rod.m_contact.hardness, size = 0;
+        for (double k : rod.m_elasticModel->pattern().values()) stiffest = std::max(stiffest, std::abs(k));
+        if (rod.m_couplings)
+            for (const NodeCoupling& c : *rod.m_couplings) stiffest = std::max(stiffest, c.hardness);
+        for (const cga::Vec3& x : rod.m_restPositions) size = std::max(size, cga::norm(x - rod.m_restPositions[0]));
+        scale = std::max(scale, dt * 1e-14 * stiffest * size / rod.m_implicit.tolerance);
     }
 
     // Adds the spring-damper block h P between two weighted point sets of the rod (node lists

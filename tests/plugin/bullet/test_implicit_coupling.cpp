@@ -1,0 +1,54 @@
+// Implicit rods in a Bullet world at a game's substep: one rod step a substep whatever the rod's
+// stiffness or the bodies on it, contacts and the bodies' masses inside the step.
+#include "bullet_test_util.h"
+#include "cgarods/bullet/penetration.h"
+
+namespace cgarods::test {
+namespace {
+
+// The stress suite's steel bar (0.4 x 0.03 x 0.03 m, E = 2e11 Pa), pinned at both ends, and a
+// 0.1 kg box of 4 cm set onto its middle (2 mm above, at `speed`), at Bullet's default substep
+// of 1/60 s. An explicit bar needs about 20,000 rod steps a substep for this (8,300 at 1/240 s).
+struct SteelBarUnderABox {
+    Scene scene;
+    RodBody* bar = nullptr;
+    btRigidBody* box = nullptr;
+    double top = 0;  // the bar's top face, z
+
+    explicit SteelBarUnderABox(double speed) {
+        auto settings = softRod(0.4, 0.03, 8, Integrator::Implicit, Warping::PerElement, 2e11, 0.0, 2.0);
+        bar = scene.rod(settings, at(0, 0, 0));
+        bar->rod().pin(restNodesWhere(bar->rod(), [](const cga::Vec3& x) { return std::abs(std::abs(x.x) - 0.2) < 1e-9; }));
+        top = 0.015 + bar->contactRadius();
+        box = scene.body(scene.shape<btBoxShape>(btVector3(0.02, 0.02, 0.02)), 0.1, btVector3(0.03, 0, btScalar(top + 0.022)));
+        box->setLinearVelocity(btVector3(0, 0, btScalar(-speed)));
+        box->setActivationState(DISABLE_DEACTIVATION);
+    }
+};
+
+TEST(ImplicitCoupling, SteelBarHoldsALightBoxSetOnItAtASixtiethOfASecond) {
+    // Set down (an impact still stops the bar: issue 15's note).
+    for (double substep : {1.0 / 60, 1.0 / 240}) {
+        const double speed = 0;
+        SteelBarUnderABox s(speed);
+        int mostSteps = 0;
+        double deepest = 0, lowest = INFINITY;
+        s.scene.run(1.0, substep, [&] {
+            mostSteps = std::max(mostSteps, s.scene.world.rodSystem().lastRodSteps());
+            deepest = std::max(deepest, measurePenetration(s.scene.world).depth);
+            lowest = std::min(lowest, double(s.box->getCenterOfMassPosition().z()) - 0.02);
+        });
+        ASSERT_FALSE(s.bar->rod().failed()) << s.bar->rod().error() << " substep " << substep;
+        const double v = double(s.box->getLinearVelocity().length());
+        std::printf("  substep 1/%.0f s, box at %.0f m/s: %d rod step(s) a substep at most; deepest %.3f mm (from the geometry); box bottom at "
+                    "least %.3f mm above the bar's skin, at rest at %.2g m/s\n",
+                    1 / substep, speed, mostSteps, 1e3 * deepest, 1e3 * (lowest - s.top), v);
+        EXPECT_EQ(mostSteps, 1) << speed;           // no frame spike on impact
+        EXPECT_LT(deepest, 2e-3) << speed;          // held
+        EXPECT_GT(lowest - s.top, -2e-3) << speed;
+        EXPECT_LT(v, 0.05) << speed;                // and resting on it
+    }
+}
+
+}  // namespace
+}  // namespace cgarods::test
