@@ -326,7 +326,10 @@ struct Rod::NewtonStep {
 
     void addCoupling(const NodeCoupling& c, bool forced) {
         const bool attachment = c.kind == NodeCoupling::Kind::Attachment;
-        if (!attachment && !forced && !(c.depth + c.pressure / c.hardness > 0)) return;  // apart at the iterate
+        // Apart at the iterate, or pulling free faster than its spring pushes (the normal force
+        // clamped at zero: no spring, no damper acts).
+        const bool pushing = c.depth + c.pressure / c.hardness > 0 && cga::dot(c.force, c.normal) > 0;
+        if (!attachment && !forced && !pushing) return;
         const Mat3 hP = attachment ? Mat3((dt * dt * c.hardness + dt * c.damping) * Mat3::Identity())
                                    : contactBlock(c.normal, c.hardness, c.damping, dt, c.anchored, c.sliding, c.friction > 0);
         const int single[1] = {c.node};
@@ -365,7 +368,9 @@ struct Rod::NewtonStep {
     void solve() {
         // A rod on its own may solve by CG (rod.h, WarpedSolver), from a zero step; a CG that
         // falls short, as a step long against the rod's fastest modes makes it, is factorised.
-        if (bodies.empty() && rod.m_warpedSolver == WarpedSolver::ConjugateGradient) {
+        const WarpedSolver solver = rod.m_warpedSolver;
+        const bool cg = solver == WarpedSolver::ConjugateGradient || (solver == WarpedSolver::Automatic && r.size() > 3000);
+        if (bodies.empty() && cg) {
             S.cg.setTolerance(1e-10);
             S.cg.setMaxIterations(std::max<Eigen::Index>(100, S.matrix.rows()));
             S.cg.compute(S.matrix);

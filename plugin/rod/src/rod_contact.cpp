@@ -94,9 +94,13 @@ void Rod::addPlaneContact(size_t i, const cga::Vec3& x, const cga::Vec3& v, cga:
             continue;
         }
         bool anchored = m_anchored[p][i] != 0, sliding = false;
-        f = f + penaltyForce(eps, {pl.e1, pl.e2, pl.e3}, x, v, m_anchors[p][i], anchored, m_contact.hardness,
-                             m_contact.damping, m_contact.friction, updateAnchors, m_contactEnergy, sliding);
-        m_planeTouch[p][i] = sliding ? 2 : 1;
+        const cga::Vec3 n{pl.e1, pl.e2, pl.e3};
+        const cga::Vec3 fc = penaltyForce(eps, n, x, v, m_anchors[p][i], anchored, m_contact.hardness, m_contact.damping,
+                                          m_contact.friction, updateAnchors, m_contactEnergy, sliding);
+        f = f + fc;
+        // Pushing (its normal force not clamped at zero by a fast parting): the Newton step's
+        // tangent counts only these.
+        m_planeTouch[p][i] = !(cga::dot(fc, n) > 0) ? 0 : sliding ? 2 : 1;
         m_anchored[p][i] = anchored ? 1 : 0;
         m_maxPenetration = std::max(m_maxPenetration, eps);
         ++m_contactCount;

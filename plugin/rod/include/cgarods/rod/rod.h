@@ -64,9 +64,13 @@ enum class WarpedSolver {
     /// the rod's fastest modes) is factorised instead. Only for a rod coupled to no moving body
     /// (the bodies' Schur complement needs the factorisation).
     ConjugateGradient,
-    /// A new LDL^T factorisation every iteration (the pattern analysed once): the default, 9 times
-    /// faster than CG on an 81-node rod at 1/240 s (0.3 ms against 2.6 ms a solve, many_rods).
+    /// A new LDL^T factorisation every iteration (the pattern analysed once).
     Refactorize,
+    /// Refactorize up to 3,000 free DOFs, ConjugateGradient above: the default. Measured at the
+    /// ends (README): LDL^T 9 times faster than CG on an 81-node rod (0.3 against 2.6 ms a
+    /// solve, many_rods), CG 10-15 times faster on 8,000-10,000 nodes; the crossover between is
+    /// a guess.
+    Automatic,
 };
 
 /// How an implicit rod solves each step: backward Euler, M (v+ - v) = dt f(x + dt v+, v+), with
@@ -413,7 +417,7 @@ public:
     /// no equilibrium) or the iteration diverges (per-vertex warping far from rest can: its
     /// forces have no potential).
     StaticReport solveStatic(int maxIterations = 200, double tolerance = 1e-9);
-    /// How an implicit rod solves its Newton iterations' systems (default: Refactorize).
+    /// How an implicit rod solves its Newton iterations' systems (default: Automatic).
     void setWarpedSolver(WarpedSolver solver) { m_warpedSolver = solver; }
     /// True when the rod stopped in an error state; step() then does nothing.
     bool failed() const { return !m_error.empty(); }
@@ -520,7 +524,7 @@ private:
 
     // Implicit and static solves.
     std::unique_ptr<LinearSystem> m_system;
-    WarpedSolver m_warpedSolver = WarpedSolver::Refactorize;
+    WarpedSolver m_warpedSolver = WarpedSolver::Automatic;
     ImplicitSettings m_implicit;
     int m_newtonIterations = 0;
     bool m_newtonIterating = false;  // within a Newton step's iterations (rod_contact.cpp)
