@@ -1,6 +1,6 @@
 // An elastic rod (paper, section 4): a tetrahedral mesh under real-time linear FEM whose nodes
 // are located by CGA screws, moved by twists and pushed by wrenches, integrated by Iterated
-// Commutators (eqs. 10-12), their Verlet variant (eqs. 16-18) or linearised backward Euler.
+// Commutators (eqs. 10-12), their Verlet variant (eqs. 16-18) or backward Euler.
 //
 // Settings apart from state (as Jolt does): RodSettings holds what many rods can share, built
 // and validated once (mesh, material, integrator, the assembled K and the masses); a Rod holds
@@ -17,8 +17,9 @@
 // node's rotation. Warping::None is the paper's linear model (rotations are not extracted).
 //
 // Limitations (stated, not hidden): without warping a rod turned far from its rest orientation
-// feels spurious forces; the implicit integrator treats contact forces explicitly; per-vertex
-// warping is not exactly momentum-conserving (its "ghost" forces are measured in the tests).
+// feels spurious forces; per-vertex warping is not exactly momentum-conserving (its "ghost"
+// forces are measured in the tests); the implicit step's Newton iteration converges only
+// linearly where many contacts come and go or slide (README, "Game-rate stepping").
 #pragma once
 
 #include <array>
@@ -45,8 +46,10 @@ enum class Integrator {
     ExplicitIC,
     /// The Verlet variant, eqs. (16)-(18): second order, one force evaluation per step.
     VerletIC,
-    /// Linearised backward Euler: (M + dt C + dt^2 K) v+ = M v + dt f, factorised once and reused
-    /// while dt and the constraints do not change. Stable at any step; damps.
+    /// Backward Euler, M (v+ - v) = dt f(x + dt v+, v+) with contacts, friction, attachments and
+    /// the coupled bodies inside the solve: Newton iterations (ImplicitSettings). The linear
+    /// model away from contact solves (M + dt C + dt^2 K) v+ = M v + dt f with one factorisation
+    /// reused while dt and the constraints hold. Stable at any step; damps.
     Implicit,
 };
 
@@ -396,7 +399,7 @@ public:
     /// past it is reported in StepReport::exceededCriticalStep.
     double criticalTimeStep() const;
     /// The largest step this rod's integrator is stable at: criticalTimeStep() for the explicit
-    /// schemes, the contact's own limit for the implicit one (it treats contact explicitly).
+    /// schemes, infinite for the implicit one (contacts and bodies are inside its solve).
     /// `withContact` counts contact even with no plane or coupling present. `bodyRate2` (1/s^2)
     /// and `bodyDampingRate` (1/s) are the largest sum of k and of c over the couplings on one
     /// coupled body, each weighted by that body's inverse mass plus its inverse inertia at the
