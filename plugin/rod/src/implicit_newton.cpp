@@ -430,6 +430,20 @@ void Rod::stepNewton(double dt) {
         N.v.segment<3>(m_freeDof[k]) << S.v0[k].x, S.v0[k].y, S.v0[k].z;  // warm start: v
     }
     N.findBodies();
+    // Whatever ends the step (a failed factorisation throws, and Rod::step restores the rod),
+    // the rod forgets the iteration's state (the lagged limits live in N) and the bodies keep
+    // the velocities they came with unless the step completes.
+    struct Reset {
+        Rod& rod;
+        NewtonStep& N;
+        bool done = false;
+        ~Reset() {
+            rod.m_newtonIterating = false;
+            rod.m_frictionNormals = nullptr;
+            rod.m_evalAhead = 0;
+            if (!done) N.setBodyVelocities(N.V0);
+        }
+    } reset{*this, N};
     m_evalAhead = dt;
     m_newtonIterating = true;
     double merit = N.evaluate(N.v, N.V);
@@ -489,7 +503,7 @@ void Rod::stepNewton(double dt) {
     N.setBodyVelocities(N.V0);
     kickCouplings(dt);
     N.takeSolvedBodyVelocities();
-    m_evalAhead = 0;
+    reset.done = true;
 }
 
 }  // namespace cgarods
