@@ -9,7 +9,7 @@ cgarods_add_library(rod
     src/sphere_tree.cpp
     src/surface_geometry.cpp
     # The rod, one job a file (private headers beside them: rod_internal.h, elastic_model.h,
-    # implicit_system.h).
+    # implicit_system.h, corotational_tangent.h).
     src/rod_settings.cpp
     src/rod_state.cpp
     src/rod_contact.cpp

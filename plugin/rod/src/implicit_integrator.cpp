@@ -18,6 +18,15 @@ void Rod::LinearSystem::invalidate() {
     newtonAnalysed = false;
 }
 
+bool Rod::LinearSystem::factoriseNewton() {
+    if (!newtonAnalysed) {
+        newtonLdlt.analyzePattern(matrix);
+        newtonAnalysed = true;
+    }
+    newtonLdlt.factorize(matrix);
+    return newtonLdlt.info() == Eigen::Success;
+}
+
 double* Rod::LinearSystem::entry(Eigen::Index row, Eigen::Index col) {
     const int* inner = matrix.innerIndexPtr();
     const int* begin = inner + matrix.outerIndexPtr()[col];

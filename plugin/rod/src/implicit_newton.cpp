@@ -377,12 +377,7 @@ struct Rod::NewtonStep {
             dv = S.cg.solve(-r);
             if (S.cg.info() == Eigen::Success) return;
         }
-        if (!S.newtonAnalysed) {
-            S.newtonLdlt.analyzePattern(S.matrix);
-            S.newtonAnalysed = true;
-        }
-        S.newtonLdlt.factorize(S.matrix);
-        if (S.newtonLdlt.info() != Eigen::Success) throw std::domain_error("the implicit system could not be factorised");
+        if (!S.factoriseNewton()) throw std::domain_error("the implicit system could not be factorised");
         dv = S.newtonLdlt.solve(-r);
         if (bodies.empty()) return;
         const Eigen::MatrixXd X = S.newtonLdlt.solve(Arb);

@@ -41,6 +41,8 @@ struct Rod::LinearSystem {
     // The Newton step's factorisation (its pattern analysed once, as A's pattern changes only
     // with the free nodes) and, for the linear model turned by its placement, K in the world.
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> newtonLdlt;
+    /// newtonLdlt of the present A (its pattern analysed the first time); whether it succeeded.
+    bool factoriseNewton();
     bool newtonAnalysed = false;
     std::vector<double> worldK;
 

@@ -1,6 +1,7 @@
 // The static solver: the free nodes moved to equilibrium under the present loads by Newton's
 // method with the exact tangent (corotational_tangent.h for PerElement warping), a backtracking
-// line search on the residual, and load stepping where the full load is too far for Newton.
+// line search on the potential energy, and load stepping where the full load is too far for
+// Newton.
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -72,12 +73,7 @@ struct Rod::StaticIteration {
         if (!S.patternValid) S.buildPattern(rod, rod.m_elasticModel->pattern());
         S.fill(rod, rod.m_elasticModel->pattern(), tangent, 0.0, 1.0);
         addPlaneSprings(S);
-        if (!S.newtonAnalysed) {
-            S.newtonLdlt.analyzePattern(S.matrix);
-            S.newtonAnalysed = true;
-        }
-        S.newtonLdlt.factorize(S.matrix);
-        if (S.newtonLdlt.info() != Eigen::Success) throw std::domain_error("Rod::solveStatic: the stiffness is singular");
+        if (!S.factoriseNewton()) throw std::domain_error("Rod::solveStatic: the stiffness is singular");
         return S.newtonLdlt.solve(freeValues(rod.m_forces));
     }
 
