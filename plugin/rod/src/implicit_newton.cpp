@@ -364,6 +364,41 @@ struct Rod::NewtonStep {
         return S.worldK.data();
     }
 
+    // Backtracking on the squared residual (Armijo), from the full step; `merit` becomes the
+    // accepted iterate's. A step that no halving makes better leaves the iterate where it was
+    // (false): the iteration ends at the best iterate so far.
+    bool lineSearch(double& merit) {
+        double step = 1.0;
+        const Eigen::VectorXd v0 = v;
+        const std::vector<Vec6> W0 = V;
+        for (int halving = 0; halving <= 12; ++halving, step *= 0.5) {
+            v = v0 + step * dv;
+            for (size_t s = 0; s < bodies.size(); ++s) V[s] = W0[s] + step * dV[s];
+            const double trial = evaluate(v, V);
+            if (trial <= (1.0 - 1e-4 * step) * merit) {
+                merit = trial;
+                return true;
+            }
+        }
+        v = v0;
+        V = W0;
+        return false;
+    }
+
+    // eq. (11) with T(t + dt): the free nodes move with their new twists.
+    void moveNodes() {
+        for (int i : rod.m_freeNodes) {
+            const size_t k = static_cast<size_t>(i);
+            const Eigen::Index d = rod.m_freeDof[k];
+            const cga::Vec3 w{v[d], v[d + 1], v[d + 2]};
+            const cga::Rotor Rinv = inverse(cga::rotorPart(rod.m_screws[k]));
+            cga::Vec3 omega = cga::angular(rod.m_twists[k]);
+            if (rod.m_hasExternalWrenches) omega = omega + dt * turn(Rinv, rod.m_externalTorques[k]);
+            rod.m_twists[k] = cga::twist(omega, turn(Rinv, w));
+            rod.m_screws[k] = rod.m_screws[k] * cga::exp(0.5 * dt * rod.m_twists[k]);
+        }
+    }
+
     // Newton's step: A [dv; dV] = -[r; r_b], the bodies through their Schur complement.
     void solve() {
         // A rod on its own may solve by CG (rod.h, WarpedSolver), from a zero step; a CG that
@@ -456,38 +491,11 @@ void Rod::stepNewton(double dt) {
             if (round == 3 || !N.addPenetrating()) break;
         }
         ++m_newtonIterations;
-        // Backtracking on the squared residual (Armijo), from the full step. A step that no
-        // halving makes better ends the iteration at the best iterate so far.
-        double step = 1.0;
-        const Eigen::VectorXd v = N.v;
-        const std::vector<Vec6> V = N.V;
-        bool better = false;
-        for (int halving = 0; halving <= 12 && !better; ++halving, step *= 0.5) {
-            N.v = v + step * N.dv;
-            for (size_t s = 0; s < N.bodies.size(); ++s) N.V[s] = V[s] + step * N.dV[s];
-            const double trial = N.evaluate(N.v, N.V);
-            better = trial <= (1.0 - 1e-4 * step) * merit;
-            if (better) merit = trial;
-        }
-        if (!better) {
-            N.v = v;
-            N.V = V;
-            break;
-        }
+        if (!N.lineSearch(merit)) break;
         m_newtonConverged = N.converged();
     }
 
-    // eq. (11) with T(t + dt): the free nodes move with their new twists.
-    for (int i : m_freeNodes) {
-        const size_t k = static_cast<size_t>(i);
-        const Eigen::Index d = m_freeDof[k];
-        const cga::Vec3 v{N.v[d], N.v[d + 1], N.v[d + 2]};
-        const cga::Rotor Rinv = inverse(cga::rotorPart(m_screws[k]));
-        cga::Vec3 omega = cga::angular(m_twists[k]);
-        if (m_hasExternalWrenches) omega = omega + dt * turn(Rinv, m_externalTorques[k]);
-        m_twists[k] = cga::twist(omega, turn(Rinv, v));
-        m_screws[k] = m_screws[k] * cga::exp(0.5 * dt * m_twists[k]);
-    }
+    N.moveNodes();
     m_newtonIterating = false;
     m_frictionNormals = nullptr;
     refreshPositions();
