@@ -20,6 +20,7 @@ cgarods_add_library(rod
     src/explicit_integrator.cpp
     src/implicit_integrator.cpp
     src/implicit_newton.cpp
+    src/implicit_newton_contacts.cpp
     src/static_solver.cpp
     src/rod_step.cpp
     src/rod_diagnostics.cpp)

@@ -23,10 +23,10 @@ namespace {
 // pulling, and friction: a tangential spring to the anchor capped at the Coulomb limit, beyond
 // which the anchor slides along (`sliding` says so). Adds the springs' energy to `energy`.
 // `limitNormal` >= 0 is the normal force that sets the Coulomb limit instead of this one's (a
-// Newton step's lagged normal force: implicit_newton.cpp).
+// Newton step's lagged normal force: implicit_newton.cpp). `slide` says how it slides.
 cga::Vec3 penaltyForce(double eps, const cga::Vec3& n, const cga::Vec3& x, const cga::Vec3& vRel, cga::Vec3& anchor,
                        bool& anchored, double k, double c, double mu, bool updateAnchors, double& energy, bool& sliding,
-                       double limitNormal = -1) {
+                       FrictionSlide& slide, double limitNormal = -1) {
     const double vn = cga::dot(vRel, n);
     const double fn = std::max(0.0, k * eps - c * vn);
     if (!anchored) anchor = x;
@@ -36,6 +36,8 @@ cga::Vec3 penaltyForce(double eps, const cga::Vec3& n, const cga::Vec3& x, const
     const double ftMag = cga::norm(ft), limit = mu * (limitNormal >= 0 ? limitNormal : fn);
     double spring2 = cga::dot(slip, slip);  // the friction spring's squared stretch
     sliding = ftMag > limit;
+    slide = FrictionSlide{};
+    if (sliding && ftMag > 0) slide = FrictionSlide{(1.0 / ftMag) * ft, limit / ftMag};
     if (sliding) {
         spring2 = std::min(spring2, (limit / k) * (limit / k));  // sliding: it holds the limit only
         ft = (ftMag > 0 ? limit / ftMag : 0.0) * ft;
@@ -61,6 +63,7 @@ int Rod::addPlane(const cga::Plane& plane) {
     m_anchors.emplace_back(m_screws.size(), cga::Vec3{});
     m_anchored.emplace_back(m_screws.size(), 0);
     m_planeTouch.emplace_back(m_screws.size(), 0);
+    m_planeSlide.emplace_back(m_screws.size());
     markConstraintsChanged();
     return static_cast<int>(m_planes.size()) - 1;
 }
@@ -96,7 +99,7 @@ void Rod::addPlaneContact(size_t i, const cga::Vec3& x, const cga::Vec3& v, cga:
         bool anchored = m_anchored[p][i] != 0, sliding = false;
         const cga::Vec3 n{pl.e1, pl.e2, pl.e3};
         const cga::Vec3 fc = penaltyForce(eps, n, x, v, m_anchors[p][i], anchored, m_contact.hardness, m_contact.damping,
-                                          m_contact.friction, updateAnchors, m_contactEnergy, sliding);
+                                          m_contact.friction, updateAnchors, m_contactEnergy, sliding, m_planeSlide[p][i]);
         f = f + fc;
         // Pushing (its normal force not clamped at zero by a fast parting): the Newton step's
         // tangent counts only these.
@@ -227,7 +230,7 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
             }
             cga::Vec3 anchor = c.anchor + shift;
             f = penaltyForce(eps, c.normal, xr, vr - vp, anchor, c.anchored, c.hardness, c.damping, c.friction,
-                             updateAnchors, m_contactEnergy, c.sliding, m_frictionNormals ? (*m_frictionNormals)[j] : -1.0);
+                             updateAnchors, m_contactEnergy, c.sliding, c.slide, m_frictionNormals ? (*m_frictionNormals)[j] : -1.0);
             if (updateAnchors) c.anchor = anchor - shift;
             c.penetration = std::max(c.penetration, c.depth + left);  // the true depth
             m_maxPenetration = std::max(m_maxPenetration, c.depth);

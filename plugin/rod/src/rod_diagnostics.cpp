@@ -27,9 +27,15 @@ void Rod::updateDiagnostics(double dt) {
         }
     }
     loadPower += m_couplingPower;  // what moving bodies do on the rod
-    // Energy budget: what the loads and drives put in (trapezoid rule over the step: the mean of
-    // the powers at its start and end), and the kinetic energy the drives gave their own nodes.
-    m_diagnostics.energyBudget += dt * (0.5 * (drivePower + m_drivePower) + 0.5 * (loadPower + m_loadPower));
+    // Energy budget: what the loads and drives put in, and the kinetic energy the drives gave
+    // their own nodes. The explicit steps' work is the trapezoid rule over the step (the mean of
+    // the powers at its start and end); the implicit step's, the rule backward Euler itself
+    // takes, the end's power times dt: its start power is that of contacts not yet answered (a
+    // body arriving with the velocity gravity gave it this substep against a steel bar's contact
+    // damper: 2e4 W, which made a resting box's budget grow by 1,500 J a second).
+    const bool endPoint = m_settings->integrator() == Integrator::Implicit;
+    m_diagnostics.energyBudget += endPoint ? dt * (drivePower + loadPower)
+                                           : dt * (0.5 * (drivePower + m_drivePower) + 0.5 * (loadPower + m_loadPower));
     m_drivePower = drivePower;
     m_loadPower = loadPower;
     m_diagnostics.energyBudget += fixedKinetic - m_fixedKinetic;

@@ -31,22 +31,27 @@ TEST(ImplicitCoupling, SteelBarHoldsALightBoxSetOnItAtASixtiethOfASecond) {
     for (double substep : {1.0 / 60, 1.0 / 240}) {
         const double speed = 0;
         SteelBarUnderABox s(speed);
-        int mostSteps = 0;
+        int mostSteps = 0, steps = 0, unconverged = 0;
         double deepest = 0, lowest = INFINITY;
         s.scene.run(1.0, substep, [&] {
             mostSteps = std::max(mostSteps, s.scene.world.rodSystem().lastRodSteps());
+            ++steps;
+            if (!s.bar->rod().lastStepConverged()) ++unconverged;
             deepest = std::max(deepest, measurePenetration(s.scene.world).depth);
             lowest = std::min(lowest, double(s.box->getCenterOfMassPosition().z()) - 0.02);
         });
         ASSERT_FALSE(s.bar->rod().failed()) << s.bar->rod().error() << " substep " << substep;
         const double v = double(s.box->getLinearVelocity().length());
         std::printf("  substep 1/%.0f s, box at %.0f m/s: %d rod step(s) a substep at most; deepest %.3f mm (from the geometry); box bottom at "
-                    "least %.3f mm above the bar's skin, at rest at %.2g m/s\n",
-                    1 / substep, speed, mostSteps, 1e3 * deepest, 1e3 * (lowest - s.top), v);
+                    "least %.3f mm above the bar's skin, at rest at %.2g m/s; %d of %d steps unconverged\n",
+                    1 / substep, speed, mostSteps, 1e3 * deepest, 1e3 * (lowest - s.top), v, unconverged, steps);
         EXPECT_EQ(mostSteps, 1) << speed;           // no frame spike on impact
         EXPECT_LT(deepest, 2e-3) << speed;          // held
         EXPECT_GT(lowest - s.top, -2e-3) << speed;
         EXPECT_LT(v, 0.05) << speed;                // and resting on it
+        // Newton converges (2 of 60 and 2 of 240 steps measured unconverged; 59 of 60 before its
+        // line search took the step's energy and the first touch)
+        EXPECT_LE(10 * unconverged, steps) << speed;
     }
 }
 

@@ -182,6 +182,15 @@ struct CouplingBody {
     cga::Vec3 angularImpulse{0, 0, 0};       ///< about the centre, N m s
 };
 
+/// Friction at its Coulomb limit (penaltyForce): the force is scale * |trial| along `direction`,
+/// the trial force (the spring to the anchor and the damper) capped, scale = limit / |trial|
+/// < 1. An implicit step's tangent takes its derivative, scale (I - n n^T - d d^T) times the
+/// trial's stiffness: the cap's change of direction, not of size.
+struct FrictionSlide {
+    cga::Vec3 direction{0, 0, 0};
+    double scale = 0;  ///< 0: sticking (or apart)
+};
+
 /// A node coupled to a body for a batch of steps: a contact (penalty, eq. 20, against the plane
 /// through `point` with normal `normal`, moving with the body) or an attachment (a spring that
 /// holds the node at `point`, moving with the body).
@@ -240,6 +249,7 @@ struct NodeCoupling {
     double penetration = 0;      ///< deepest, m (Contact); stretch (Attachment)
     double depth = 0;            ///< Contact: eps at the last evaluation, m (< 0: apart), pressure's reach not in it
     bool sliding = false;        ///< Contact: friction at its Coulomb limit at the last evaluation
+    FrictionSlide slide;         ///< Contact: how, while sliding
 };
 
 /// One batch of couplings for a rod (the Bullet plugin's substep): the bodies, shared by every
@@ -500,6 +510,7 @@ private:
     ContactSettings m_contact;
     std::vector<std::vector<cga::Vec3>> m_anchors;  // per plane, per node
     std::vector<std::vector<char>> m_anchored;
+    std::vector<std::vector<FrictionSlide>> m_planeSlide;  // per plane, per node, at the last evaluation
     std::vector<std::vector<char>> m_planeTouch;  // per plane, per node, at the last evaluation: 0 apart, 1 sticking, 2 sliding
     double m_contactEnergy = 0, m_maxPenetration = 0;
     int m_contactCount = 0;

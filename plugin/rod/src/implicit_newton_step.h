@@ -1,0 +1,127 @@
+// The Newton implicit step's state (Rod::NewtonStep): its iterate, residual, matrix and contact
+// active set, kept between its iterations. The iteration (Rod::stepNewton, the residual and the
+// line search) is implicit_newton.cpp; Newton's matrix and which contacts it holds,
+// implicit_newton_contacts.cpp.
+#pragma once
+
+#include <Eigen/Dense>
+#include <vector>
+
+#include "implicit_system.h"
+#include "rod_internal.h"
+
+namespace cgarods {
+
+// The step's iterate and everything the solve keeps between its iterations.
+struct Rod::NewtonStep {
+    using Mat3 = Eigen::Matrix3d;
+    using Mat6 = Eigen::Matrix<double, 6, 6>;
+    using Vec6 = Eigen::Matrix<double, 6, 1>;
+    static Eigen::Vector3d toEigen(const cga::Vec3& v) { return {v.x, v.y, v.z}; }
+    static Mat3 crossMatrix(const cga::Vec3& v) {
+        Mat3 m;
+        m << 0, -v.z, v.y, v.z, 0, -v.x, -v.y, v.x, 0;
+        return m;
+    }
+    static Mat3 contactBlock(const cga::Vec3& n, double k, double c, double dt, bool anchored, const FrictionSlide* slide,
+                             bool friction);
+
+    Rod& rod;
+    double dt;
+    LinearSystem& S;
+    std::vector<cga::Vec3> xs, vs, fs;  // the iterate's nodes (fixed ones at t + dt) and forces
+    Eigen::VectorXd v, r, dv;           // free DOFs: velocities, residual, Newton's step
+    // Coupled bodies that move (inverse mass > 0): batch index, mass, velocities at the step's
+    // start and of the iterate, residual and step (6 each: linear, angular).
+    std::vector<int> bodies, slotOf;
+    std::vector<Mat6> bodyMass;
+    std::vector<Vec6> V0, V, rb, dV;
+    Eigen::MatrixXd Arb, Abb;  // A's rod-body and body-body blocks
+    double scale = 0;          // the momentum scale of the tolerance
+    double phi = 0;            // the step's incremental potential at the last evaluation
+    // Contacts apart at the iterate that A holds all the same, because the last Newton step
+    // would have driven them in (addPenetrating): per plane and node, and per coupling.
+    std::vector<std::vector<char>> planeForced;
+    std::vector<char> couplingForced;
+    std::vector<double> frictionNormals;  // per coupling: the last accepted iterate's normal force
+
+    bool lagFriction();
+    bool frictionFrozen = false;
+    int lags = 0;
+
+    NewtonStep(Rod& r, double step) : rod(r), dt(step), S(*r.m_system) {}
+
+    CouplingBody& body(size_t slot) { return (*rod.m_couplingBodies)[static_cast<size_t>(bodies[slot])]; }
+
+    void findBodies();
+
+    void takeSolvedBodyVelocities();
+
+    void creditBodyWork();
+
+    void setBodyVelocities(const std::vector<Vec6>& W);
+
+    double evaluate(const Eigen::VectorXd& w, const std::vector<Vec6>& W);
+
+    cga::Vec3 pointOf(const NodeCoupling& c) const;
+
+    bool converged() const;
+
+    void momentumScale();
+
+    void addRodBlock(const int* nodesA, const double* wA, int nA, const int* nodesB, const double* wB, int nB,
+                     const Mat3& hP) {
+        for (int a = 0; a < nA; ++a) {
+            const int ra = rod.m_freeDof[static_cast<size_t>(nodesA[a])];
+            if (ra < 0) continue;
+            for (int b = 0; b < nB; ++b) {
+                const int cb = rod.m_freeDof[static_cast<size_t>(nodesB[b])];
+                if (cb < 0) continue;
+                const double w = wA[a] * wB[b];
+                for (int p = 0; p < 3; ++p)
+                    for (int q = 0; q < 3; ++q)
+                        if (double* e = S.entry(ra + p, cb + q)) *e += w * hP(p, q);
+            }
+        }
+    }
+
+    void assemble();
+
+    double depthAfterStep(const NodeCoupling& c, double& now) const;
+
+    double planeDepthAfterStep(size_t p, size_t k, double& now) const;
+
+    template <class F>
+    void eachPlaneNode(F f) const {
+        for (size_t p = 0; p < rod.m_planes.size(); ++p) {
+            const cga::Vec3 n{rod.m_planes[p].e1, rod.m_planes[p].e2, rod.m_planes[p].e3};
+            for (int i : rod.m_freeNodes) f(p, static_cast<size_t>(i), n);
+        }
+    }
+
+    double reach(const NodeCoupling& c) const;
+
+    bool addPenetrating();
+
+    bool addForcedForces(Eigen::VectorXd& rr, std::vector<Vec6>& rrb);
+
+    bool dropPulling();
+
+    void clearForced();
+
+    void addCoupling(const NodeCoupling& c, bool forced);
+
+    const double* worldStiffness();
+
+    double firstTouch() const;
+
+    bool lineSearch(double& merit);
+
+    void moveNodes();
+
+    void solve();
+
+    double slope() const;
+};
+
+}  // namespace cgarods
