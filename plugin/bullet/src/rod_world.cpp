@@ -47,6 +47,20 @@ void RodSystem::removeRod(RodBody* rod) {
     objectRemoved(rod);
 }
 
+void RodSystem::reset(RodBody* rod) {
+    if (!rod) throw std::invalid_argument("RodSystem::reset: the rod is null");
+    if (std::find(m_rods.begin(), m_rods.end(), rod) == m_rods.end())
+        throw std::invalid_argument("RodSystem::reset: the rod is not in this world");
+    rod->rod().reset();
+    // What its contacts carried (friction anchors, held forces) and what other rods' contacts
+    // with it carried belong to the pose it left.
+    m_cache->erase(*rod);
+    m_cache->forget(rod);
+    m_cache->of(*rod);
+    rod->refit();
+    rod->activate(true);
+}
+
 void RodSystem::objectRemoved(const void* object) {
     for (RodBody* rod : m_rods) rod->detachAll(object);
     m_cache->forget(object);

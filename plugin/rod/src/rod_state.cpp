@@ -46,6 +46,34 @@ Rod::Rod(std::shared_ptr<const RodSettings> settings, const cga::Motor& placemen
     markConstraintsChanged();
 }
 
+void Rod::reset() {
+    if (m_couplings) throw std::logic_error("Rod::reset: within a batch of couplings (call it between steps)");
+    const cga::Motor R = cga::toMotor(m_placementRotor);
+    for (size_t i = 0; i < m_screws.size(); ++i) m_screws[i] = cga::toMotor(cga::translator(m_restPositions[i])) * R;
+    for (const Drive& d : m_drives) {
+        const cga::Motor U = cga::normalised(d.motion(m_time - d.startTime));
+        if (!cga::isFinite(U)) throw std::domain_error("Rod::reset: a drive's motion returned a non-finite motor");
+        for (size_t k = 0; k < d.nodes.size(); ++k) m_screws[static_cast<size_t>(d.nodes[k])] = U * d.start[k];
+    }
+    m_twists.assign(m_screws.size(), cga::Twist{});
+    m_accelerations.assign(m_screws.size(), cga::Twist{});
+    for (size_t p = 0; p < m_planes.size(); ++p) {
+        m_anchored[p].assign(m_screws.size(), 0);
+        m_planeTouch[p].assign(m_screws.size(), 0);
+        m_planeSlide[p].assign(m_screws.size(), FrictionSlide{});
+    }
+    // The rotations' warm starts from the rest again (a failed rod's may be anything).
+    m_elasticModel = makeElasticModel(*m_settings, m_restPositions, m_placementRotor);
+    m_error.clear();
+    m_diagnostics = RodDiagnostics{};
+    m_diagnostics.time = m_time;
+    m_drivePower = m_loadPower = m_fixedKinetic = 0;
+    m_newtonIterations = 0;
+    m_newtonConverged = true;
+    refreshPositions();
+    markConstraintsChanged();  // forces, accelerations and the energy budget from this state
+}
+
 cga::Vec3 Rod::velocity(int node) const {
     requireNode(*this, node, "velocity");
     return m_velocities[static_cast<size_t>(node)];

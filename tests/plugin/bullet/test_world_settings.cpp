@@ -188,5 +188,34 @@ TEST(BulletWorldSettings, ARodsWorldTransformIsRefused) {
     EXPECT_FALSE(rod->rod().failed());
 }
 
+// A game's respawn of a failed rod: a rod allowed one rod step a substep (far past its
+// stable step) stops as unstable; RodSystem::reset puts it back where it was made,
+// and with the usual cap it then falls and rests on the ground, stable.
+TEST(BulletWorldSettings, AFailedRodResetStepsAgain) {
+    Scene scene;
+    scene.body(scene.shape<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0)), 0, btVector3(0, 0, 0));
+    RodBody* rod = scene.rod(softRod(0.3, 0.04, 3, Integrator::VerletIC, Warping::None, 1e6), at(0, 0, 0.05));
+    const cga::Vec3 made = meanPosition(rod->rod());
+    scene.world.rodSystem().setMaxRodSteps(1);
+    scene.run(0.5, 1.0 / 240);
+    ASSERT_TRUE(rod->rod().failed()) << "a rod at one rod step a substep (its stable step is shorter) did not stop";
+
+    scene.world.rodSystem().setMaxRodSteps(1000);
+    scene.world.rodSystem().reset(rod);
+    EXPECT_FALSE(rod->rod().failed());
+    EXPECT_LT(cga::norm(meanPosition(rod->rod()) - made), 1e-12);
+    double lowest = INFINITY;
+    scene.run(1.0, 1.0 / 240, [&] {
+        for (int i = 0; i < rod->rod().nodeCount(); ++i) lowest = std::min(lowest, rod->rod().position(i).z);
+    });
+    EXPECT_FALSE(rod->rod().failed()) << rod->rod().error();
+    EXPECT_TRUE(scene.world.rodSystem().errors().empty());
+    const double drop = made.z - meanPosition(rod->rod()).z;
+    std::printf("  after the reset: fell %.2f mm and rests, lowest node %.2f mm above the ground\n", 1e3 * drop, 1e3 * lowest);
+    EXPECT_NEAR(drop, 0.03, 2e-3);          // from 5 cm to lying on the ground (its half thickness 2 cm)
+    EXPECT_GT(lowest, -1e-3);               // on the ground, not through it
+    EXPECT_THROW(scene.world.rodSystem().reset(nullptr), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace cgarods::test

@@ -149,6 +149,47 @@ TEST(Integrators, ExplicitPastTheCriticalStepIsReportedAndStopped) {
     }
 }
 
+// A game's respawn: a rod stopped as unstable, reset, is back at its placed rest pose, at rest,
+// with a fresh budget, and steps stably again; a driven node is where its drive holds it now.
+TEST(Rod, ResetBringsAFailedRodBackToWhereItWasMade) {
+    auto s = smallCantilever(Integrator::VerletIC);
+    const cga::Motor placement = cga::toMotor(cga::translator({0.3, -0.2, 1.0})) * cga::toMotor(cga::rotor({0, 0, 1}, 0.7));
+    Rod rod(s, placement);
+    const Rod made(s, placement);
+    const std::vector<int> root = rootNodes(s->mesh());
+    rod.drive(root, [](double t) { return cga::toMotor(cga::translator({0, 0, 0.01 * t})); });
+    rod.setGravity({0, 0, -9.81});
+    rod.setVelocity({0.5, 0, 0});
+    const double dt = 1.5 * rod.criticalTimeStep();
+    for (int k = 0; k < 2000 && !rod.failed(); ++k) rod.step(dt);
+    ASSERT_TRUE(rod.failed()) << "the rod did not fail at 1.5 dt_crit";
+    const double t = rod.diagnostics().time;
+
+    rod.reset();
+    EXPECT_FALSE(rod.failed());
+    EXPECT_EQ(rod.diagnostics().time, t);  // time goes on
+    std::vector<char> driven(static_cast<size_t>(rod.nodeCount()), 0);
+    for (int i : root) driven[static_cast<size_t>(i)] = 1;
+    double worst = 0, fastest = 0;
+    for (int i = 0; i < rod.nodeCount(); ++i) {
+        const cga::Vec3 expect = made.position(i) + cga::Vec3{0, 0, driven[static_cast<size_t>(i)] ? 0.01 * t : 0.0};
+        worst = std::max(worst, cga::norm(rod.position(i) - expect));
+        fastest = std::max(fastest, cga::norm(rod.velocity(i)));
+    }
+    EXPECT_LT(worst, 1e-12);
+    EXPECT_EQ(fastest, 0.0);
+    EXPECT_NEAR(rod.diagnostics().energyBudget, rod.diagnostics().totalEnergy(), 1e-12);
+
+    // And it steps again, stably, below its critical step.
+    for (int k = 0; k < 400; ++k) ASSERT_TRUE(rod.step(0.5 * rod.criticalTimeStep()).ok) << rod.error();
+    double sag = 0;
+    for (int i = 0; i < rod.nodeCount(); ++i) sag = std::max(sag, cga::norm(rod.position(i) - made.position(i)));
+    EXPECT_GT(sag, 0.0);
+    EXPECT_LT(sag, 0.05);  // m: a cantilever sagging under gravity, not a blow-up
+    std::printf("  reset at t = %.4f s: nodes %.2g m from where they were made, then 400 stable steps, largest move %.3g mm\n", t, worst,
+                1e3 * sag);
+}
+
 TEST(Rod, FreeFallUnderGravity) {
     auto s = smallCantilever(Integrator::VerletIC);
     Rod rod(s);

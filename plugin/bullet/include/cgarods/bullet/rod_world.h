@@ -114,6 +114,12 @@ public:
     int threads() const;
     /// Groups of rods that stepped independently in the last substep.
     int lastGroups() const { return static_cast<int>(m_groups.size()); }
+    /// Puts a rod of this world back where it was made and lets it step again, if it had
+    /// stopped (Rod::reset): a game's respawn of a failed rod. Its contacts start afresh (their
+    /// friction anchors and held forces forgotten, other rods' with it too); it wakes up; its
+    /// attachments stay. Call it between steps. Throws std::invalid_argument for a null rod or
+    /// one not in this world.
+    void reset(RodBody* rod);
     /// Messages of rods that stopped unstable during the last step (also in Rod::error()).
     const std::vector<std::string>& errors() const { return m_errors; }
 

@@ -436,6 +436,12 @@ public:
     bool failed() const { return !m_error.empty(); }
     /// Why the rod stopped, or empty.
     const std::string& error() const { return m_error; }
+    /// Puts the rod back where it was made (every node at its placed rest pose, at rest) and
+    /// clears a stop, so that a failed rod steps again: a game's respawn. Pins, drives (their
+    /// nodes where the drive holds them now), loads, planes, gravity, settings and the time stay;
+    /// friction anchors and the energy budget start again. Throws std::logic_error within a
+    /// batch of couplings (between beginCouplings and endCouplings).
+    void reset();
     /// Figures of the last step (or of the initial state; after endCouplings they still count
     /// the batch's couplings until the next step). Transient: do not store.
     const RodDiagnostics& diagnostics() const { return m_diagnostics; }
