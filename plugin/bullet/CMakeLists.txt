@@ -14,6 +14,7 @@ cgarods_add_library(bullet
     src/rod_rod_collision.cpp
     src/rod_contact_queries.cpp
     src/rod_couplings.cpp
+    src/kinematic_bodies.cpp
     src/rod_dynamics_world.cpp
     src/rod_world.cpp)
 target_link_libraries(cgarods_bullet PUBLIC cgarods::cga cgarods::rod cgarods::Bullet)

@@ -22,12 +22,11 @@ const void* contactObject(const PendingContact& p) {
     return p.object ? static_cast<const void*>(p.object) : p.obstacle;
 }
 
-// The world plane of a remembered contact (a body's moved with it since; an obstacle's kept in
-// the world, moved with it when remembered).
-void rememberedPlane(const PendingContact& p, const ContactMemory::Plane& m, cga::Vec3& point,
+// The world plane of a remembered contact (a body's moved with it since, T its pose; an
+// obstacle's kept in the world, moved with it when remembered).
+void rememberedPlane(const PendingContact& p, const ContactMemory::Plane& m, const btTransform& T, cga::Vec3& point,
                      cga::Vec3& normal) {
     if (p.object) {
-        const btTransform& T = p.object->getWorldTransform();
         point = toVec3(T * m.localPoint);
         normal = toVec3(T.getBasis() * m.localNormal);
     } else {
@@ -104,7 +103,8 @@ int memoryKey(const RodBody& rod, const PendingContact& p) {
 // one would be now (its plane moved with its body, less what it still forgave), not deeper: the
 // rest is new geometry, forgiven, and recedes at the recovery speed. A contact with nothing
 // remembered starts at the surface, its depth receding likewise.
-void forgiveNewGeometry(const RodBody& rod, const RodContactState& state, const PendingContact& p, NodeCoupling& c) {
+void forgiveNewGeometry(const RodBody& rod, const RodContactState& state, const PendingContact& p, NodeCoupling& c,
+                        const btTransform& objectPose) {
     const cga::Vec3 x = rod.rod().couplingPoint(c);
     const double depth = c.radius - cga::dot(c.normal, x - c.point);
     double carried = 0;  // the remembered spring's depth now
@@ -122,7 +122,7 @@ void forgiveNewGeometry(const RodBody& rod, const RodContactState& state, const 
         if (it == memory.end()) continue;
         for (int k = 0; k < it->second.count && !found; ++k) {
             cga::Vec3 point, normal;
-            rememberedPlane(p, it->second.planes[k], point, normal);
+            rememberedPlane(p, it->second.planes[k], objectPose, point, normal);
             if (cga::dot(normal, c.normal) < 0.9) continue;  // another face
             found = true;
             carried = std::max(0.0, c.radius - cga::dot(normal, x - point) - it->second.planes[k].offset);

@@ -43,8 +43,10 @@ EdgeCrossing edgeCrossing(const RodBody& rod, const PendingContact& p);
 
 /// The key of a contact's memory and friction anchor (see ContactMemory).
 int memoryKey(const RodBody& rod, const PendingContact& p);
-/// Depth continuity: the forgiven depth and the held force of a new coupling from its memory.
-void forgiveNewGeometry(const RodBody& rod, const RodContactState& state, const PendingContact& p, NodeCoupling& c);
+/// Depth continuity: the forgiven depth and the held force of a new coupling from its memory;
+/// `objectPose` is the body's pose as the rods see it (RodSystem::seenTransform).
+void forgiveNewGeometry(const RodBody& rod, const RodContactState& state, const PendingContact& p, NodeCoupling& c,
+                        const btTransform& objectPose);
 /// Remembers a contact's true plane, what it still forgives and the force it holds.
 void rememberContact(const RodBody& rod, RodContactState& state, const PendingContact& p, const NodeCoupling& c,
                      double dt);

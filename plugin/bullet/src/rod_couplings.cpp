@@ -110,7 +110,7 @@ int RodSystem::couplingBody(const btCollisionObject* object) {
         CouplingBody b;
         b.inverseMass = double(body->getInvMass());
         b.inverseInertia = toArray(body->getInvInertiaTensorWorld());
-        b.centre = toVec3(body->getCenterOfMassPosition());
+        b.centre = toVec3(seenTransform(body).getOrigin());  // a rigid body's transform is its centre of mass's
         // With this substep's gravity and applied forces, which Bullet's solver adds to the
         // velocities only later (btSequentialImpulseConstraintSolver's external impulse): the
         // rods then hold the body against them during their steps, and the body's final
@@ -149,7 +149,7 @@ bool RodSystem::contactCoupling(RodBody& rod, const RodContactState& state, cons
     } else if (p.obstacle) {
         onObstacle(rod, state, p, c);
     } else {
-        const btTransform& T = p.object->getWorldTransform();
+        const btTransform T = seenTransform(p.object);
         c.point = toVec3(T * p.localPoint);
         c.normal = toVec3((T.getBasis() * p.localNormal).normalized());
         c.body = couplingBody(p.object);
@@ -167,7 +167,7 @@ bool RodSystem::contactCoupling(RodBody& rod, const RodContactState& state, cons
         c.followsFace = cga::norm(face) > 0 && cga::dot(c.normal, face) < -0.99 * cga::norm(face);
     }
     if (!p.otherRod) {
-        forgiveNewGeometry(rod, state, p, c);
+        forgiveNewGeometry(rod, state, p, c, p.object ? seenTransform(p.object) : btTransform::getIdentity());
         // Whether it may touch this substep: its gap beyond the spring's reach against twice what
         // the rod's fastest node and the body cover, and the recovery.
         const double gap = cga::dot(c.normal, r.couplingPoint(c) - c.point) - c.radius - c.pressure / c.hardness;
@@ -179,7 +179,7 @@ bool RodSystem::contactCoupling(RodBody& rod, const RodContactState& state, cons
 
 void RodSystem::attachmentCouplings(RodBody& rod, std::vector<NodeCoupling>& couplings) {
     for (const RodAttachment& a : rod.attachments()) {
-        const btTransform T = a.body ? a.body->getCenterOfMassTransform() : btTransform::getIdentity();
+        const btTransform T = a.body ? seenTransform(a.body) : btTransform::getIdentity();
         const int body = a.body ? couplingBody(a.body) : -1;
         for (size_t n = 0; n < a.nodes.size(); ++n) {
             NodeCoupling c;
@@ -261,7 +261,7 @@ void RodSystem::reportContacts() {
                 if (src.mainPlane) state.planes[{src.obstacle, c.node}] = src.obstaclePlane;
             } else if (!src.otherRod) {
                 if (c.anchored && src.triangle < 0)
-                    state.anchors[{src.object, memoryKey(rod, src)}] = src.object->getWorldTransform().inverse() * toBt(c.anchor);
+                    state.anchors[{src.object, memoryKey(rod, src)}] = seenTransform(src.object).inverse() * toBt(c.anchor);
                 if (src.mainPlane) state.planes[{src.object, c.node}] = {src.localPoint, src.localNormal};
             }
         }

@@ -220,6 +220,7 @@ void RodSystem::limitContactSprings() {
 
 void RodSystem::beginSubstep(double dt) {
     m_substep = dt;
+    followKinematicBodies(dt);
     m_errors.clear();
     m_lastRodSteps = 0;
     m_bodies.clear();

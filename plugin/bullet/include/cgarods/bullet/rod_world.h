@@ -167,6 +167,10 @@ private:
     void contactsAdded(RodBody& rod, const btCollisionObjectWrapper* other, std::vector<detail::PendingContact>& pending,
                        size_t first);
     double lookahead(const RodBody& rod, const btCollisionObject* other, btScalar dt) const;
+    // Kinematic bodies where the rods see them this substep, on their way through the frame
+    // (kinematic_bodies.cpp); any other object where it is.
+    void followKinematicBodies(double dt);
+    btTransform seenTransform(const btCollisionObject* object) const;
 
     btCollisionWorld* m_world;
     btCollisionDispatcher* m_dispatcher;
@@ -190,6 +194,9 @@ private:
     std::vector<char> m_refused;  // per rod, this substep: a setting the world controls was refused
     std::vector<RodGroup> m_groups;
     std::unordered_map<const btCollisionObject*, double> m_bodyScales;  // softenLightBodies, last substep
+    // Kinematic bodies' poses as the rods see them: this substep's start, and its end (the next
+    // substep's start while the body is on its way).
+    std::unordered_map<const btCollisionObject*, btTransform> m_seen, m_seenNext;
     std::vector<int> m_scratchNodes;     // collide: candidate nodes
     std::vector<double> m_scratchGaps;   // collide: each node's least gap to the object
     std::vector<std::vector<double>> m_nodeScales;  // limitContactSprings: each rod's nodes' factors
