@@ -97,10 +97,15 @@ TEST(Stress, YoungsModulusInABulletWorld) {
         previous = r.maxRodStepsPerSubstep;
     }
     EXPECT_GT(previous, 1000) << "steel needs more than the default cap of rod steps per substep";
-    // With the default cap steel steps past its limit: detected, not NaN.
+    // With the default cap steel would need more than its budget: it takes one implicit step a
+    // substep instead (a coarser solve, not a stopped rod), and holds the box as the implicit
+    // rod does.
     const CaseResult& capped = get(results, "E/VerletIC/2e+11/cap1000");
-    EXPECT_EQ(capped.maxRodStepsPerSubstep, 1000);
-    EXPECT_TRUE(capped.exceededCriticalStep);
+    EXPECT_EQ(capped.maxRodStepsPerSubstep, 1);
+    EXPECT_TRUE(capped.exceededCriticalStep);  // its stable steps would exceed the budget
+    EXPECT_EQ(capped.outcome, Outcome::Stable);
+    const double implicitDrift = get(results, "E/Implicit/2e+11").maxAbsDrift;
+    EXPECT_NEAR(capped.maxAbsDrift, implicitDrift, 1e-4 * implicitDrift);  // 1.2e-7 apart, measured
 }
 
 TEST(Stress, PoissonRatioUpTo049) {

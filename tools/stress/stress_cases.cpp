@@ -593,7 +593,8 @@ std::vector<StressCase> stressSuite(SuiteLength length) {
     const double eSeconds = full ? 0.25 : 0.1;
     for (double E : {1e4, 1e6, 1e8, 1e10, 2e11})
         add(format("E/VerletIC/%.0e", E), StiffnessCase{E, Integrator::VerletIC, 20000, eSeconds}, Expect::Stable);
-    add("E/VerletIC/2e+11/cap1000", StiffnessCase{2e11, Integrator::VerletIC, 1000, eSeconds}, Expect::Detected);
+    // Past the budget the rods take one implicit step a substep (RodSystem::setMaxRodSteps).
+    add("E/VerletIC/2e+11/cap1000", StiffnessCase{2e11, Integrator::VerletIC, 1000, eSeconds}, Expect::Stable);
     add("E/Implicit/2e+11", StiffnessCase{2e11, Integrator::Implicit, 20000, eSeconds}, Expect::Stable);
 
     // nu

@@ -176,8 +176,16 @@ void RodSystem::groupRods() {
             // Contact counts only when the rod has couplings this substep (an implicit rod alone
             // takes one step).
             const double stable = 0.9 * m_rods[k]->rod().maxStableTimeStep(!m_couplings[k].empty(), bodyRate[0], bodyRate[1]);
-            if (stable < dt)
-                group.steps = std::max(group.steps, static_cast<int>(std::min<double>(m_maxRodSteps, std::ceil(dt / stable))));
+            if (!(stable < dt)) continue;
+            const double needed = std::ceil(dt / stable);
+            if (needed > m_maxRodSteps)
+                group.coarse = true;
+            else
+                group.steps = std::max(group.steps, static_cast<int>(needed));
+        }
+        if (group.coarse) {
+            group.steps = 1;
+            m_lastCoarseRods += static_cast<int>(group.rods.size());
         }
         group.stepSize = dt / group.steps;
     }
@@ -223,6 +231,7 @@ void RodSystem::beginSubstep(double dt) {
     followKinematicBodies(dt);
     m_errors.clear();
     m_lastRodSteps = 0;
+    m_lastCoarseRods = 0;
     m_bodies.clear();
     m_bodyObjects.clear();
     m_bodyIndex.clear();
@@ -268,7 +277,8 @@ void RodSystem::stepGroups(const btVector3& gravity) {
             for (size_t k : group.rods) {
                 Rod& rod = m_rods[k]->rod();
                 if (rod.failed()) continue;
-                const StepReport report = rod.step(group.stepSize);
+                const StepReport report =
+                    group.coarse ? rod.step(group.stepSize, Integrator::Implicit) : rod.step(group.stepSize);
                 if (!report.ok) group.errors.push_back(report.message);
             }
             for (int b : group.bodies) Rod::advanceCouplingBody(m_bodies[static_cast<size_t>(b)], group.stepSize);

@@ -151,7 +151,7 @@ void Rod::stateAtEvaluation(int i, double when, double dt, cga::Vec3& x, cga::Ve
     x = m_positions[n];
     v = m_velocities[n];
     const double lag = when - m_time;
-    const Integrator integrator = m_settings->integrator();
+    const Integrator integrator = m_stepIntegrator;
     if (!(dt > 0) || m_fixed[n]) {
         x = x + lag * v;
         return;

@@ -33,7 +33,7 @@ void Rod::updateDiagnostics(double dt) {
     // takes, the end's power times dt: its start power is that of contacts not yet answered (a
     // body arriving with the velocity gravity gave it this substep against a steel bar's contact
     // damper: 2e4 W, which made a resting box's budget grow by 1,500 J a second).
-    const bool endPoint = m_settings->integrator() == Integrator::Implicit;
+    const bool endPoint = m_stepIntegrator == Integrator::Implicit;
     m_diagnostics.energyBudget += endPoint ? dt * (drivePower + loadPower)
                                            : dt * (0.5 * (drivePower + m_drivePower) + 0.5 * (loadPower + m_loadPower));
     m_drivePower = drivePower;

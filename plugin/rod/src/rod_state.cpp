@@ -21,6 +21,7 @@ Rod::~Rod() = default;
 
 Rod::Rod(std::shared_ptr<const RodSettings> settings, const cga::Motor& placement) : m_settings(std::move(settings)) {
     if (!m_settings) throw std::invalid_argument("Rod: settings are null");
+    m_stepIntegrator = m_settings->integrator();
     const cga::Motor P = cga::normalised(placement);
     m_placementRotor = cga::rotorPart(P);
     m_placementTurns = !isIdentity(m_placementRotor);

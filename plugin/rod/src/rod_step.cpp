@@ -9,7 +9,9 @@
 
 namespace cgarods {
 
-StepReport Rod::step(double dt) {
+StepReport Rod::step(double dt) { return step(dt, m_settings->integrator()); }
+
+StepReport Rod::step(double dt, Integrator integrator) {
     StepReport report;
     if (!std::isfinite(dt) || !(dt > 0)) {
         std::ostringstream msg;
@@ -22,7 +24,7 @@ StepReport Rod::step(double dt) {
         return report;
     }
     if (m_forcesHoldEndedBatch) settleForces(false);  // a batch ended: its couplings leave the forces
-    const Integrator integrator = m_settings->integrator();
+    m_stepIntegrator = integrator;
     if (integrator != Integrator::Implicit && dt > criticalTimeStep()) {
         report.exceededCriticalStep = true;
         std::ostringstream msg;
@@ -40,6 +42,8 @@ StepReport Rod::step(double dt) {
             stepImplicit(dt);
         else
             stepExplicit(dt, integrator == Integrator::VerletIC);
+        // An explicit rod's next step after an implicit one starts from this state's forces.
+        if (integrator == Integrator::Implicit) m_accelerationsValid = false;
         updateDiagnostics(dt);
         m_time += dt;
         m_diagnostics.time = m_time;

@@ -55,5 +55,37 @@ TEST(ImplicitCoupling, SteelBarHoldsALightBoxSetOnItAtASixtiethOfASecond) {
     }
 }
 
+// The budget degrades, not stops: issue 15's clamped 1 m x 5 cm beam (E = 1e8 Pa, Rayleigh beta
+// 1e-4 s, Verlet, no warping) at Bullet's default 1/60 s substep needs more rod steps a substep
+// than the default budget of 1,000 (501 without beta), and was stopped as unstable at the first
+// substep. Now it takes one implicit step a substep and settles at its static sag (0.01% off).
+TEST(ImplicitCoupling, AnExplicitBeamPastItsBudgetTakesImplicitStepsAndSettles) {
+    auto settings = softRod(1.0, 0.05, 10, Integrator::VerletIC, Warping::None, 1e8, 1e-4, 2.0);
+    const auto clamp = [](const cga::Vec3& x) { return x.x < -0.5 + 1e-9; };
+    Rod reference(settings);
+    reference.pin(restNodesWhere(reference, clamp));
+    reference.setGravity({0, 0, -9.81});
+    const StaticReport sag = reference.solveStatic();
+    ASSERT_TRUE(sag.converged);
+    const std::vector<int> tip = restNodesWhere(reference, [](const cga::Vec3& x) { return x.x > 0.5 - 1e-9; });
+    const double staticTip = meanPosition(reference).z, staticEnd = reference::meanPosition(reference.positions(), tip).z;
+
+    Scene scene;
+    RodBody* beam = scene.rod(settings, at(0, 0, 0));
+    beam->rod().pin(restNodesWhere(beam->rod(), clamp));
+    int coarse = 0, most = 0;
+    scene.run(3.0, 1.0 / 60, [&] {
+        coarse = std::max(coarse, scene.world.rodSystem().lastCoarseRods());
+        most = std::max(most, scene.world.rodSystem().lastRodSteps());
+    });
+    ASSERT_FALSE(beam->rod().failed()) << beam->rod().error();
+    const double end = reference::meanPosition(beam->rod().positions(), tip).z;
+    std::printf("  beam at 1/60 s: %d coarse rod(s), %d rod step(s) a substep at most; tip at %.3f mm, static %.3f mm (centre %.3f)\n",
+                coarse, most, 1e3 * end, 1e3 * staticEnd, 1e3 * staticTip);
+    EXPECT_EQ(coarse, 1);
+    EXPECT_EQ(most, 1);
+    EXPECT_NEAR(end, staticEnd, 0.02 * std::abs(staticEnd));
+}
+
 }  // namespace
 }  // namespace cgarods::test

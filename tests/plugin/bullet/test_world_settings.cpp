@@ -188,19 +188,19 @@ TEST(BulletWorldSettings, ARodsWorldTransformIsRefused) {
     EXPECT_FALSE(rod->rod().failed());
 }
 
-// A game's respawn of a failed rod: a rod allowed one rod step a substep (far past its
-// stable step) stops as unstable; RodSystem::reset puts it back where it was made,
-// and with the usual cap it then falls and rests on the ground, stable.
+// A game's respawn of a failed rod: a rod stepped past its critical step stops as unstable;
+// RodSystem::reset puts it back where it was made, and in the world it then falls and rests on
+// the ground, stable.
 TEST(BulletWorldSettings, AFailedRodResetStepsAgain) {
     Scene scene;
     scene.body(scene.shape<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0)), 0, btVector3(0, 0, 0));
     RodBody* rod = scene.rod(softRod(0.3, 0.04, 3, Integrator::VerletIC, Warping::None, 1e6), at(0, 0, 0.05));
     const cga::Vec3 made = meanPosition(rod->rod());
-    scene.world.rodSystem().setMaxRodSteps(1);
-    scene.run(0.5, 1.0 / 240);
-    ASSERT_TRUE(rod->rod().failed()) << "a rod at one rod step a substep (its stable step is shorter) did not stop";
+    // Stepped by hand past its critical step (a world degrades to implicit steps instead).
+    rod->rod().setVelocity(0, {0, 0, 1});
+    for (int k = 0; k < 5000 && !rod->rod().failed(); ++k) rod->rod().step(2.0 * rod->rod().criticalTimeStep());
+    ASSERT_TRUE(rod->rod().failed()) << "a rod stepped at twice its critical step did not stop";
 
-    scene.world.rodSystem().setMaxRodSteps(1000);
     scene.world.rodSystem().reset(rod);
     EXPECT_FALSE(rod->rod().failed());
     EXPECT_LT(cga::norm(meanPosition(rod->rod()) - made), 1e-12);

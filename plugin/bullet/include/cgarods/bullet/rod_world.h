@@ -99,12 +99,17 @@ public:
     /// contacts (waking the rod when a moving obstacle touched it).
     void collideObstacles(RodBody& rod, RodObstacles& obstacles, double dt);
 
-    /// The most rod steps one substep may take (then a rod may step past its stable step,
-    /// reported by its StepReport). Usually 1000; that is the default.
+    /// The most rod steps one substep may take: the budget. Rods (a group that shares bodies or
+    /// contacts) whose stable steps would need more take one implicit step for the substep
+    /// instead (Rod::step with Integrator::Implicit: contacts, couplings and bodies inside its
+    /// solve; a coarser, damped solve, not a stopped rod), and go back to their own integrator
+    /// when they fit again. Usually 1000; that is the default.
     void setMaxRodSteps(int steps);
     int maxRodSteps() const { return m_maxRodSteps; }
     /// The rod steps of the last substep (the largest over all rods).
     int lastRodSteps() const { return m_lastRodSteps; }
+    /// The rods that took the coarser implicit step in the last substep (setMaxRodSteps).
+    int lastCoarseRods() const { return m_lastCoarseRods; }
     /// Threads that step the rods: groups of rods that share nothing (no rigid body they touch
     /// or are attached to, no contact with each other) step in parallel on a oneTBB arena of
     /// this many threads. 1, the default, steps on the calling thread only, as Bullet does
@@ -132,6 +137,7 @@ private:
         std::vector<int> bodies;   // indices into m_bodies
         int steps = 1;
         double stepSize = 0;
+        bool coarse = false;  // one implicit step: its stable steps exceed the budget
         std::vector<std::string> errors;
     };
     struct Pool;
@@ -179,7 +185,7 @@ private:
     CreateFunc* m_queryFunc;   // the closest-points table's (contactTest, contactPairTest)
     std::vector<RodBody*> m_rods;
     std::vector<RodObstacles*> m_obstacles;
-    int m_maxRodSteps = 1000, m_lastRodSteps = 0;
+    int m_maxRodSteps = 1000, m_lastRodSteps = 0, m_lastCoarseRods = 0;
     double m_maxRigidSpeed = 0;
     std::vector<std::string> m_errors;
     // Every rod's contacts between detection and its step, and from one substep to the next.

@@ -418,6 +418,10 @@ public:
     double maxStableTimeStep(bool withContact, double bodyRate2 = 0, double bodyDampingRate = 0) const;
     /// Advances the rod by dt (s, > 0 and finite, else std::invalid_argument).
     StepReport step(double dt);
+    /// One step with `integrator` in place of the settings' (the same rod, state and budget
+    /// otherwise): a coarser solve for once, as RodSystem takes an implicit step for an explicit
+    /// rod whose stable steps would exceed a substep's budget (RodSystem::setMaxRodSteps).
+    StepReport step(double dt, Integrator integrator);
     /// Moves the free nodes to static equilibrium under the present loads (gravity, wrenches,
     /// contact springs), with pinned and driven nodes where they are: Newton's method with the
     /// exact tangent (PerElement; K_R for PerVertex, K for None), a backtracking line search, and
@@ -553,6 +557,7 @@ private:
     // iterate), or null.
     const std::vector<double>* m_frictionNormals = nullptr;
     bool m_newtonConverged = true;
+    Integrator m_stepIntegrator = Integrator::VerletIC;  // of the step in progress, or the last
 
     RodDiagnostics m_diagnostics;
     std::string m_error;
