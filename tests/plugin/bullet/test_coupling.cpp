@@ -66,7 +66,9 @@ TEST(BulletCoupling, BallRestsOnPinnedRodWithTheStaticSag) {
     // Rolling friction is not modelled: Bullet's angular damping stands in for it, so that the
     // ball stops rolling about in its dent (damping changes no static figure).
     ball->setDamping(btScalar(0.5), btScalar(2.0));
-    scene.run(6.0, 1.0 / 240);
+    // Settled by 2 s (the ball under 1 cm/s); 3 s, for the suite's time under ASan (the mid sag is
+    // then 1.18% of the ball's part off the static one, 0.73% at 6 s).
+    scene.run(3.0, 1.0 / 240);
     ASSERT_FALSE(rod->rod().failed()) << rod->rod().error();
     EXPECT_LT(ball->getLinearVelocity().length(), 2e-2);  // (float Bullet: 1 cm/s of chatter)
 
