@@ -238,9 +238,12 @@ void Rod::NewtonStep::moveNodes() {
         const cga::Vec3 w{v[d], v[d + 1], v[d + 2]};
         const cga::Rotor Rinv = inverse(cga::rotorPart(rod.m_screws[k]));
         cga::Vec3 omega = cga::angular(rod.m_twists[k]);
-        if (rod.m_hasExternalWrenches) omega = omega + dt * turn(Rinv, rod.m_externalTorques[k]);
+        if (rod.m_hasExternalWrenches) omega = omega + stepTime * turn(Rinv, rod.m_externalTorques[k]);
+        // BDF2's x+ = x^ + h v+ is not x + dt v+: the motor moves by the twist that carries the
+        // node there in dt, and the node keeps v+ as its velocity.
+        const cga::Vec3 move = rod.m_lastStepBdf2 ? (1.0 / stepTime) * (S.x0[k] + dt * w - rod.m_positions[k]) : w;
+        rod.m_screws[k] = rod.m_screws[k] * cga::exp(0.5 * stepTime * cga::twist(omega, turn(Rinv, move)));
         rod.m_twists[k] = cga::twist(omega, turn(Rinv, w));
-        rod.m_screws[k] = rod.m_screws[k] * cga::exp(0.5 * dt * rod.m_twists[k]);
     }
 }
 
@@ -295,7 +298,34 @@ double Rod::NewtonStep::slope() const {
 }
 
 bool Rod::needsNewton() const {
-    return m_settings->warping() != Warping::None || !m_planes.empty() || (m_couplings && !m_couplings->empty());
+    return m_settings->warping() != Warping::None || !m_planes.empty() || (m_couplings && !m_couplings->empty()) ||
+           m_implicit.scheme == ImplicitScheme::BDF2;
+}
+
+// BDF2 (second order): M (3 v+ - 4 v + v-) / 2 = dt f(x+, v+), x+ = (4 x - x-) / 3 + (2 dt / 3) v+,
+// with x-, v- the last step's start. It is backward Euler's solve, M (v+ - v^) = h f(x^ + h v+),
+// from x^ = (4 x - x-) / 3 and v^ = (4 v - v-) / 3 over h = 2 dt / 3: the Newton step takes it as
+// it is. Returns h, and leaves x^, v^ in S (dt and x, v there for backward Euler). The history
+// moves on either way.
+double Rod::implicitStart(double dt) {
+    LinearSystem& S = *m_system;
+    bool movingBody = false;
+    if (m_couplings)
+        for (const NodeCoupling& c : *m_couplings)
+            movingBody = movingBody || (c.body >= 0 && (*m_couplingBodies)[static_cast<size_t>(c.body)].inverseMass > 0);
+    m_lastStepBdf2 = m_implicit.scheme == ImplicitScheme::BDF2 && m_bdfValid && std::abs(m_bdfDt - dt) <= 1e-12 * dt && !movingBody;
+    S.x0 = m_positions;
+    S.v0 = m_velocities;
+    if (m_lastStepBdf2)
+        for (size_t i = 0; i < S.x0.size(); ++i) {
+            S.x0[i] = (1.0 / 3.0) * (4.0 * m_positions[i] - m_bdfPositions[i]);
+            S.v0[i] = (1.0 / 3.0) * (4.0 * m_velocities[i] - m_bdfVelocities[i]);
+        }
+    m_bdfPositions = m_positions;
+    m_bdfVelocities = m_velocities;
+    m_bdfDt = dt;
+    m_bdfValid = false;  // until the step completes
+    return m_lastStepBdf2 ? 2.0 * dt / 3.0 : dt;
 }
 
 void Rod::setImplicitSettings(const ImplicitSettings& s) {
@@ -312,11 +342,11 @@ void Rod::setImplicitSettings(const ImplicitSettings& s) {
 void Rod::stepNewton(double dt) {
     LinearSystem& S = *m_system;
     if (!S.patternValid) S.buildPattern(*this, m_elasticModel->pattern());
-    S.x0 = m_positions;
-    S.v0 = m_velocities;
+    const double h = implicitStart(dt);
     advanceDrives(m_time + dt, dt);
     refreshPositions();  // the fixed nodes at t + dt
-    NewtonStep N(*this, dt);
+    NewtonStep N(*this, h);
+    N.stepTime = dt;
     N.xs = m_positions;
     N.vs = m_velocities;
     N.fs.resize(m_positions.size());
@@ -379,6 +409,7 @@ void Rod::stepNewton(double dt) {
     kickCouplings(dt);
     N.takeSolvedBodyVelocities();
     reset.done = true;
+    m_bdfValid = true;
 }
 
 }  // namespace cgarods

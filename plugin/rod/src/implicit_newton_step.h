@@ -27,7 +27,8 @@ struct Rod::NewtonStep {
                              bool friction);
 
     Rod& rod;
-    double dt;
+    double dt;             // the solve's step: the rod's, or BDF2's 2/3 of it (Rod::implicitStart)
+    double stepTime = 0;   // the rod's step
     LinearSystem& S;
     std::vector<cga::Vec3> xs, vs, fs;  // the iterate's nodes (fixed ones at t + dt) and forces
     Eigen::VectorXd v, r, dv;           // free DOFs: velocities, residual, Newton's step
@@ -49,7 +50,7 @@ struct Rod::NewtonStep {
     bool frictionFrozen = false;
     int lags = 0;
 
-    NewtonStep(Rod& r, double step) : rod(r), dt(step), S(*r.m_system) {}
+    NewtonStep(Rod& r, double step) : rod(r), dt(step), stepTime(step), S(*r.m_system) {}
 
     CouplingBody& body(size_t slot) { return (*rod.m_couplingBodies)[static_cast<size_t>(bodies[slot])]; }
 

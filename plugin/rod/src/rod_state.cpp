@@ -208,6 +208,7 @@ void Rod::markConstraintsChanged() {
             dof += 3;
         }
     m_accelerationsValid = false;
+    m_bdfValid = false;
     m_system->invalidate();
     m_forcesHoldEndedBatch = false;  // the budget starts again below
     computeForces(m_positions, m_velocities, m_forces, false);

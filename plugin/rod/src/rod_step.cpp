@@ -25,6 +25,7 @@ StepReport Rod::step(double dt, Integrator integrator) {
     }
     if (m_forcesHoldEndedBatch) settleForces(false);  // a batch ended: its couplings leave the forces
     m_stepIntegrator = integrator;
+    if (integrator != Integrator::Implicit || !needsNewton()) m_bdfValid = false;  // BDF2's history breaks
     if (integrator != Integrator::Implicit && dt > criticalTimeStep()) {
         report.exceededCriticalStep = true;
         std::ostringstream msg;

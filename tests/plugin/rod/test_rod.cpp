@@ -48,6 +48,15 @@ std::shared_ptr<RodSettings> smallCantilever(Integrator integrator, ElementOrder
     return std::make_shared<RodSettings>(beam.mesh(order, 5, 1), beam.material(), integrator);
 }
 
+// A node of the free end (the first with the largest x).
+int rod0TipNode(const RodSettings& s) {
+    const auto& nodes = s.mesh().nodes;
+    int tip = 0;
+    for (size_t i = 1; i < nodes.size(); ++i)
+        if (nodes[i].x > nodes[static_cast<size_t>(tip)].x + 1e-12) tip = static_cast<int>(i);
+    return tip;
+}
+
 // Error at time T of a rod released from its first mode shape, against u0 cos(omega t).
 double modeError(Integrator integrator, double dt, double T) {
     auto s = smallCantilever(integrator);
@@ -120,6 +129,43 @@ TEST(Integrators, ImplicitIsStableFarPastTheCriticalStep) {
         previous = E;
     }
     EXPECT_LT(previous, rod.diagnostics().energyBudget);
+}
+
+// Numerical damping you can choose (ImplicitSettings::scheme): the cantilever released from its
+// first mode, undamped, at 20 implicit steps a period. Backward Euler damps the swing by about
+// (omega dt)^2 / 2 a step; BDF2 keeps it.
+TEST(Integrators, Bdf2KeepsTheFirstModeSwingingWhereBackwardEulerDampsIt) {
+    auto s = smallCantilever(Integrator::Implicit);
+    double omega;
+    const Eigen::VectorXd mode = firstMode(*s, &omega);
+    const Eigen::VectorXd u0 = (1e-3 / mode.cwiseAbs().maxCoeff()) * mode;
+    const double period = 2 * M_PI / omega, dt = period / 20;
+    const int tip = rod0TipNode(*s);
+    double decay[2];
+    for (int scheme = 0; scheme < 2; ++scheme) {
+        Rod rod(s);
+        rod.pin(rootNodes(s->mesh()));
+        ImplicitSettings implicit;
+        implicit.scheme = scheme ? ImplicitScheme::BDF2 : ImplicitScheme::BackwardEuler;
+        rod.setImplicitSettings(implicit);
+        displace(rod, u0);
+        const double z0 = rod.restPosition(tip).z;
+        // The swing's amplitude in the first and in the fifth period.
+        double first = 0, fifth = 0;
+        int bdf2Steps = 0;
+        for (int n = 0; n < 100; ++n) {
+            ASSERT_TRUE(rod.step(dt).ok) << rod.error();
+            bdf2Steps += rod.lastStepBdf2() ? 1 : 0;
+            const double a = std::abs(rod.position(tip).z - z0);
+            if (n < 20) first = std::max(first, a);
+            if (n >= 80) fifth = std::max(fifth, a);
+        }
+        decay[scheme] = 1.0 - std::pow(fifth / first, 0.25);  // the amplitude lost a period
+        EXPECT_EQ(bdf2Steps, scheme ? 99 : 0);                 // the first step has no history
+    }
+    std::printf("  20 steps a period: amplitude lost a period, backward Euler %.1f%%, BDF2 %.1f%%\n", 100 * decay[0], 100 * decay[1]);
+    EXPECT_GT(decay[0], 0.4);            // (1 + (omega dt)^2)^-10 = 0.39 kept a period
+    EXPECT_LT(decay[1], 0.2 * decay[0]);
 }
 
 TEST(Integrators, ExplicitPastTheCriticalStepIsReportedAndStopped) {

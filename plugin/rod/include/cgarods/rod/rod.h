@@ -79,6 +79,11 @@ enum class WarpedSolver {
 /// How an implicit rod solves each step: backward Euler, M (v+ - v) = dt f(x + dt v+, v+), with
 /// elasticity, damping, contacts, friction, attachments and the coupled bodies' velocities all
 /// in f, by Newton iterations with a backtracking line search, warm-started from v.
+/// The implicit step's time discretisation. Backward Euler (first order) damps every mode by
+/// about (omega dt)^2 / 2 a step; BDF2 (second order, the previous step's state in it) damps by
+/// (omega dt)^4-order terms only, so a rod at a game's 1/60 s keeps its low modes swinging.
+enum class ImplicitScheme { BackwardEuler, BDF2 };
+
 struct ImplicitSettings {
     /// Newton iterations per step, >= 1. One is the linearised step (the cheapest; exact for the
     /// linear model away from contact); the iterations stop once converged, which most steps are
@@ -91,6 +96,10 @@ struct ImplicitSettings {
     /// The rotations' derivative in the corotational tangent (Warping::PerElement): Newton's
     /// quadratic convergence under large rotations. False: K_R alone (cheaper to assemble).
     bool exactTangent = true;
+    /// BDF2 where the rod has the previous step's state at the same dt and no moving body
+    /// coupled this step (whose Bullet step is first order); backward Euler for the step otherwise
+    /// (the first step, after any change from outside, with a coupled dynamic body).
+    ImplicitScheme scheme = ImplicitScheme::BackwardEuler;
 };
 
 /// What many rods can share: rest mesh, material, integrator, warping, and what is computed
@@ -394,6 +403,8 @@ public:
     /// whether it converged to ImplicitSettings::tolerance.
     int lastNewtonIterations() const { return m_newtonIterations; }
     bool lastStepConverged() const { return m_newtonConverged; }
+    /// Whether the last implicit step was BDF2 (ImplicitSettings::scheme).
+    bool lastStepBdf2() const { return m_lastStepBdf2; }
     /// Advances the batch's bodies by their velocities over dt (once per step, after every rod
     /// that shares them has stepped).
     static void advanceCouplingBodies(std::vector<CouplingBody>& bodies, double dt);
@@ -484,6 +495,7 @@ private:
     void stepImplicit(double dt);
     // The Newton implicit step (implicit_newton.cpp) and its parts.
     struct NewtonStep;
+    double implicitStart(double dt);
     void stepNewton(double dt);
     bool needsNewton() const;
     void updateDiagnostics(double dt);
@@ -558,6 +570,12 @@ private:
     const std::vector<double>* m_frictionNormals = nullptr;
     bool m_newtonConverged = true;
     Integrator m_stepIntegrator = Integrator::VerletIC;  // of the step in progress, or the last
+    // BDF2's history: the nodes at the last Newton step's start, valid while nothing changed the
+    // rod from outside and every step since was a Newton step of this dt.
+    std::vector<cga::Vec3> m_bdfPositions, m_bdfVelocities;
+    double m_bdfDt = 0;
+    bool m_bdfValid = false;
+    bool m_lastStepBdf2 = false;
 
     RodDiagnostics m_diagnostics;
     std::string m_error;
