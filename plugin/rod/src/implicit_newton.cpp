@@ -27,7 +27,6 @@ namespace cgarods {
 using detail::inverse;
 using detail::turn;
 
-
 // Friction's Coulomb limit from the last accepted iterate's normal force, so that within an
 // iteration it does not change with the normal motion (its derivative mu k t n^T would be an
 // unsymmetric term of A). Lagging it at every iteration is a fixed-point iteration on top of

@@ -32,14 +32,6 @@ Rod::NewtonStep::Mat3 Rod::NewtonStep::contactBlock(const cga::Vec3& n, double k
     return A;
 }
 
-// The coupling's point on the rod at the iterate.
-cga::Vec3 Rod::NewtonStep::pointOf(const NodeCoupling& c) const {
-    if (!c.onTriangle()) return xs[static_cast<size_t>(c.node)];
-    cga::Vec3 p{0, 0, 0};
-    for (size_t k = 0; k < 3; ++k) p = p + c.weights[k] * xs[static_cast<size_t>(c.nodes[k])];
-    return p;
-}
-
 // A at the present iterate (the last evaluation's state).
 void Rod::NewtonStep::assemble() {
     const Material& mat = rod.m_settings->material();

@@ -64,8 +64,6 @@ struct Rod::NewtonStep {
 
     double evaluate(const Eigen::VectorXd& w, const std::vector<Vec6>& W);
 
-    cga::Vec3 pointOf(const NodeCoupling& c) const;
-
     bool converged() const;
 
     void momentumScale();
