@@ -106,7 +106,7 @@ void Rod::NewtonStep::creditBodyWork() {
     if (bodies.empty()) return;
     const double since = rod.m_time + rod.m_evalAhead - rod.m_couplingStart;
     for (const NodeCoupling& c : *rod.m_couplings) {
-        if (c.body < 0 || slotOf[static_cast<size_t>(c.body)] < 0) continue;
+        if (slot(c) < 0) continue;
         cga::Vec3 p, vp;
         rod.couplingTarget(c, since, p, vp);
         if (c.kind == NodeCoupling::Kind::Contact && c.offset > 0 && c.offset - c.recoverySpeed * since > 0)
@@ -154,14 +154,11 @@ double Rod::NewtonStep::evaluate(const Eigen::VectorXd& w, const std::vector<Vec
     }
     if (!bodies.empty())
         for (const NodeCoupling& c : *rod.m_couplings) {
-            if (c.body < 0 || slotOf[static_cast<size_t>(c.body)] < 0) continue;
-            const size_t s = static_cast<size_t>(slotOf[static_cast<size_t>(c.body)]);
             // About the body's point of the contact, as J_b has it (the node's own point
             // would add -[f]x dt J_r, an unsymmetric term that a deep first iterate's force
             // makes large on a light body: a 0.1 kg box was spun at 48 rad/s).
-            const cga::Vec3 arm = c.point - body(s).centre;
-            rb[s].head<3>() += dt * toEigen(c.force);
-            rb[s].tail<3>() += dt * toEigen(cga::cross(arm, c.force));
+            const int s = slot(c);
+            if (s >= 0) addBodyShare(c, s, c.force, rb[static_cast<size_t>(s)]);
         }
     for (const Vec6& b : rb) merit += b.squaredNorm();
     return std::isfinite(merit) ? merit : INFINITY;
@@ -213,8 +210,7 @@ bool Rod::NewtonStep::lineSearch(double& merit) {
     const Eigen::VectorXd v0 = v;
     const std::vector<Vec6> W0 = V;
     const double phi0 = phi;
-    double slope = r.dot(dv);
-    for (size_t s = 0; s < bodies.size(); ++s) slope += rb[s].dot(dV[s]);
+    const double slope = this->slope();
     for (int halving = 0; halving <= 12; ++halving, step *= 0.5) {
         v = v0 + step * dv;
         for (size_t s = 0; s < bodies.size(); ++s) V[s] = W0[s] + step * dV[s];

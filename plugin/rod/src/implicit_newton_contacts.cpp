@@ -74,11 +74,7 @@ double Rod::NewtonStep::depthAfterStep(const NodeCoupling& c, double& now) const
         const int d = rod.m_freeDof[node];
         if (d >= 0) move = move + (c.onTriangle() ? c.weights[static_cast<size_t>(a)] : 1.0) * cga::Vec3{dv[d], dv[d + 1], dv[d + 2]};
     }
-    if (c.body >= 0 && slotOf[static_cast<size_t>(c.body)] >= 0) {
-        const Vec6& d = dV[static_cast<size_t>(slotOf[static_cast<size_t>(c.body)])];
-        const cga::Vec3 arm = c.point - (*rod.m_couplingBodies)[static_cast<size_t>(c.body)].centre;
-        move = move - (cga::Vec3{d[0], d[1], d[2]} + cga::cross({d[3], d[4], d[5]}, arm));
-    }
+    if (const int s = slot(c); s >= 0) move = move - onBody(c, s, dV[static_cast<size_t>(s)]);
     return now - dt * cga::dot(c.normal, move);
 }
 
@@ -97,18 +93,9 @@ double Rod::NewtonStep::planeDepthAfterStep(size_t p, size_t k, double& now) con
 // first solve) predicts contacts far away (a box's edge 9 cm off, whose plane is no surface
 // there), which forced would pull it there.
 double Rod::NewtonStep::reach(const NodeCoupling& c) const {
-    cga::Vec3 vr{0, 0, 0}, vp = c.velocity;
-    const int count = c.onTriangle() ? 3 : 1;
-    for (int a = 0; a < count; ++a) {
-        const size_t node = static_cast<size_t>(c.onTriangle() ? c.nodes[static_cast<size_t>(a)] : c.node);
-        vr = vr + (c.onTriangle() ? c.weights[static_cast<size_t>(a)] : 1.0) * S.v0[node];
-    }
-    if (c.body >= 0 && slotOf[static_cast<size_t>(c.body)] >= 0) {
-        const Vec6& b = V0[static_cast<size_t>(slotOf[static_cast<size_t>(c.body)])];
-        const cga::Vec3 arm = c.point - (*rod.m_couplingBodies)[static_cast<size_t>(c.body)].centre;
-        vp = cga::Vec3{b[0], b[1], b[2]} + cga::cross({b[3], b[4], b[5]}, arm);
-    }
-    return c.radius + dt * std::abs(cga::dot(c.normal, vr - vp));
+    const int s = slot(c);
+    const cga::Vec3 vp = s >= 0 ? onBody(c, s, V0[static_cast<size_t>(s)]) : c.velocity;
+    return c.radius + dt * std::abs(cga::dot(c.normal, onRod(c, S.v0) - vp));
 }
 
 // Primal active set: a contact apart at the iterate that Newton's step would drive into its
@@ -166,21 +153,14 @@ bool Rod::NewtonStep::addForcedForces(Eigen::VectorXd& rr, std::vector<Vec6>& rr
         const NodeCoupling& c = (*rod.m_couplings)[j];
         if (!couplingForced[j]) continue;
         any = true;
-        cga::Vec3 p, vp, vr{0, 0, 0};
+        cga::Vec3 p, vp;
         rod.couplingTarget(c, since, p, vp);
         if (c.offset > 0 && c.offset - c.recoverySpeed * since > 0) vp = vp + c.recoverySpeed * c.normal;
-        const int single[1] = {c.node};
-        const int* nodes = c.onTriangle() ? c.nodes.data() : single;
-        const double* weights = c.onTriangle() ? c.weights.data() : one;
-        const int count = c.onTriangle() ? 3 : 1;
-        for (int a = 0; a < count; ++a) vr = vr + weights[a] * vs[static_cast<size_t>(nodes[a])];
         const double eps = c.depth + c.pressure / c.hardness;
-        const cga::Vec3 f = (c.hardness * eps - c.damping * cga::dot(c.normal, vr - vp)) * c.normal;
-        addAt(nodes, weights, count, f);
-        if (c.body < 0 || slotOf[static_cast<size_t>(c.body)] < 0) continue;
-        Vec6& b = rrb[static_cast<size_t>(slotOf[static_cast<size_t>(c.body)])];
-        b.head<3>() += dt * toEigen(f);
-        b.tail<3>() += dt * toEigen(cga::cross(c.point - body(static_cast<size_t>(slotOf[static_cast<size_t>(c.body)])).centre, f));
+        const cga::Vec3 f = (c.hardness * eps - c.damping * cga::dot(c.normal, onRod(c, vs) - vp)) * c.normal;
+        const int single[1] = {c.node};
+        addAt(c.onTriangle() ? c.nodes.data() : single, c.onTriangle() ? c.weights.data() : one, c.onTriangle() ? 3 : 1, f);
+        if (const int s = slot(c); s >= 0) addBodyShare(c, s, f, rrb[static_cast<size_t>(s)]);
     }
     return any;
 }

@@ -53,6 +53,27 @@ struct Rod::NewtonStep {
     NewtonStep(Rod& r, double step) : rod(r), dt(step), stepTime(step), S(*r.m_system) {}
 
     CouplingBody& body(size_t slot) { return (*rod.m_couplingBodies)[static_cast<size_t>(bodies[slot])]; }
+    // The slot of the moving body a coupling acts on, or -1.
+    int slot(const NodeCoupling& c) const { return c.body < 0 ? -1 : slotOf[static_cast<size_t>(c.body)]; }
+    // The coupling's side on the rod of per-node `values` (its node, or its triangle's by weight).
+    cga::Vec3 onRod(const NodeCoupling& c, const std::vector<cga::Vec3>& values) const {
+        if (!c.onTriangle()) return values[static_cast<size_t>(c.node)];
+        cga::Vec3 sum{0, 0, 0};
+        for (size_t k = 0; k < 3; ++k) sum = sum + c.weights[k] * values[static_cast<size_t>(c.nodes[k])];
+        return sum;
+    }
+    // The velocity of the coupling's point on body `slot` at body velocities W (J_b W).
+    cga::Vec3 onBody(const NodeCoupling& c, int slot, const Vec6& W) const {
+        const cga::Vec3 arm = c.point - (*rod.m_couplingBodies)[static_cast<size_t>(bodies[static_cast<size_t>(slot)])].centre;
+        return cga::Vec3{W[0], W[1], W[2]} + cga::cross({W[3], W[4], W[5]}, arm);
+    }
+    // Adds dt J_b^T f (the body takes -f; about the body's point of the contact, as J_b has it)
+    // to a body residual.
+    void addBodyShare(const NodeCoupling& c, int slot, const cga::Vec3& f, Vec6& residual) const {
+        const cga::Vec3 arm = c.point - (*rod.m_couplingBodies)[static_cast<size_t>(bodies[static_cast<size_t>(slot)])].centre;
+        residual.head<3>() += dt * toEigen(f);
+        residual.tail<3>() += dt * toEigen(cga::cross(arm, f));
+    }
 
     void findBodies();
 
