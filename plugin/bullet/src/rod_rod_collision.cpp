@@ -91,10 +91,40 @@ bool faceOf(const RodBody& rod, int t, std::array<cga::Vec3, 3>& q, cga::Vec3& n
     return true;
 }
 
+// Every surface triangle of a rod as faceOf gives it, found once per detection: a leaf pair
+// reads each triangle's face many times (every edge and node of the other leaf).
+struct Face {
+    std::array<cga::Vec3, 3> q;
+    cga::Vec3 n;
+    bool ok;
+};
+std::vector<Face> facesOf(const RodBody& rod) {
+    std::vector<Face> faces(rod.sphereTree().triangles().size());
+    for (size_t t = 0; t < faces.size(); ++t) faces[t].ok = faceOf(rod, static_cast<int>(t), faces[t].q, faces[t].n);
+    return faces;
+}
+
+// Is the point x farther than `reach` from every point of leaf's sphere? (Then from every
+// triangle in it: a cheap test before the triangles, exact in what it skips.)
+bool beyondLeaf(const cga::Vec3& x, const SphereTree::Node& leaf, double reach) {
+    const cga::Vec3 d = x - leaf.centre;
+    const double r = leaf.radius + reach;
+    return cga::dot(d, d) > r * r;
+}
+
+// The same for every point of the segment p0 p1.
+bool segmentBeyondLeaf(const cga::Vec3& p0, const cga::Vec3& p1, const SphereTree::Node& leaf, double reach) {
+    const cga::Vec3 e = p1 - p0;
+    const double e2 = cga::dot(e, e);
+    const double t = e2 > 0 ? std::clamp(cga::dot(leaf.centre - p0, e) / e2, 0.0, 1.0) : 0.0;
+    return beyondLeaf(p0 + t * e, leaf, reach);
+}
+
 // One leaf pair, one way: what of `nodesRod`'s leaf touches `trisRod`'s leaf.
 struct LeafPass {
     const RodBody& nodesRod;
     const RodBody& trisRod;
+    const std::vector<Face>& faces;  // trisRod's
     bool self;
     double ahead, behindLimit, exclusion2;
 
@@ -111,12 +141,22 @@ struct LeafPass {
     void nodes(const SphereTree::Node& nodesLeaf, const SphereTree::Node& trisLeaf, std::vector<NodeHit>& out) const {
         const SphereTree& nt = nodesRod.sphereTree();
         const SphereTree& tt = trisRod.sphereTree();
+        // Skipped without a closest point, exactly where the test below would drop the node: the
+        // closest point of a triangle is at least as far as its plane.
+        const double reach = ahead + nodesRod.contactRadius(), slack = 1e-9;
         for (int s = nodesLeaf.first; s < nodesLeaf.first + nodesLeaf.count; ++s)
-            for (int i : nt.triangles()[static_cast<size_t>(s)])
+            for (int i : nt.triangles()[static_cast<size_t>(s)]) {
+                const cga::Vec3& x = nodesRod.rod().position(i);
+                if (beyondLeaf(x, trisLeaf, std::max(reach, behindLimit) + slack)) continue;
                 for (int t = trisLeaf.first; t < trisLeaf.first + trisLeaf.count; ++t) {
                     const SurfaceTriangle& tri = tt.triangles()[static_cast<size_t>(t)];
+                    const Face& face = faces[static_cast<size_t>(t)];
+                    if (face.ok) {
+                        const double height = cga::dot(face.n, x - face.q[0]);
+                        if (height > reach + slack || height < -behindLimit - slack) continue;
+                    }
                     if (excluded(i, tri)) continue;
-                    const SurfacePoint sp = closestOnTriangle(trisRod.rod(), tri, nodesRod.rod().position(i));
+                    const SurfacePoint sp = closestOnTriangle(trisRod.rod(), tri, x);
                     // Behind a triangle a node is inside the other rod or beside it (at an edge
                     // of a section, which the other faces tell apart): only a node that projects
                     // into the triangle's interior and is less than a quarter of the other rod's
@@ -127,23 +167,29 @@ struct LeafPass {
                     const double gap = sp.distance - nodesRod.contactRadius();
                     if (gap < ahead) out.push_back({i, t, gap, sp.normal});
                 }
+            }
     }
 
     // Each surface edge once (from the triangle where it runs from the lower node to the higher:
     // the other triangle on it runs the other way).
     void edges(const SphereTree::Node& edgesLeaf, const SphereTree::Node& trisLeaf, std::vector<EdgeHit>& out) const {
         const SphereTree& et = nodesRod.sphereTree();
-        std::array<cga::Vec3, 3> q;
-        cga::Vec3 n;
+        // An edge's point counts only over a triangle, within reach above it or behindLimit
+        // below: so within that of the leaf's sphere.
+        const double reach = std::max(ahead + nodesRod.contactRadius(), behindLimit) + 1e-9;
         for (int s = edgesLeaf.first; s < edgesLeaf.first + edgesLeaf.count; ++s) {
             const SurfaceTriangle& edgeTri = et.triangles()[static_cast<size_t>(s)];
             for (int e = 0; e < 3; ++e) {
                 const int i = edgeTri[static_cast<size_t>(e)], j = edgeTri[static_cast<size_t>((e + 1) % 3)];
                 if (i > j) continue;
                 const cga::Vec3 &p0 = nodesRod.rod().position(i), &p1 = nodesRod.rod().position(j);
+                if (segmentBeyondLeaf(p0, p1, trisLeaf, reach)) continue;
                 for (int t = trisLeaf.first; t < trisLeaf.first + trisLeaf.count; ++t) {
                     const SurfaceTriangle& tri = trisRod.sphereTree().triangles()[static_cast<size_t>(t)];
-                    if (excluded(i, tri) || excluded(j, tri) || !faceOf(trisRod, t, q, n)) continue;
+                    const Face& face = faces[static_cast<size_t>(t)];
+                    if (!face.ok || excluded(i, tri) || excluded(j, tri)) continue;
+                    const std::array<cga::Vec3, 3>& q = face.q;
+                    const cga::Vec3& n = face.n;
                     double t0, t1;
                     if (!clipToPrism(p0, p1, q, n, t0, t1)) continue;
                     for (const double at : {t0, t1}) {
@@ -278,8 +324,11 @@ void RodSystem::collideRodsInto(RodBody& a, RodBody& b, const btDispatcherInfo& 
     const bool self = &a == &b;
     const double exclusion2 = a.selfContactExclusion() * a.selfContactExclusion();
     // Side 0: a's nodes and edges against b's triangles; side 1: b's against a's.
-    const LeafPass pass[2] = {{a, b, self, ahead, 0.25 * b.section(), exclusion2},
-                              {b, a, self, ahead, 0.25 * a.section(), exclusion2}};
+    const std::vector<Face> facesA = facesOf(a);
+    const std::vector<Face> facesB = self ? std::vector<Face>{} : facesOf(b);
+    const std::vector<Face>& onB = self ? facesA : facesB;
+    const LeafPass pass[2] = {{a, b, onB, self, ahead, 0.25 * b.section(), exclusion2},
+                              {b, a, facesA, self, ahead, 0.25 * a.section(), exclusion2}};
     std::vector<NodeHit> nodeHits[2];
     std::vector<EdgeHit> edgeHits[2];
     SphereTree::queryPair(a.sphereTree(), b.sphereTree(), ahead, [&](const SphereTree::Node& la, const SphereTree::Node& lb) {
