@@ -22,6 +22,14 @@ function(cgarods_test_suite name dir library label)
     cgarods_set_warnings(${name})
     cgarods_set_sanitizers(${name})
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label} ${ARGN})
+    cgarods_test_programs(${label} ${name})
+endfunction()
+
+# cgarods_test_programs(LABEL TARGET...): the programs LABEL's tests run, built by the target
+# cgarods_tests_LABEL (and cgarods_tests: every label's), so that a pass that runs some labels
+# builds those and not the benchmarks and tools (tools/test.sh --sanitize, --float).
+function(cgarods_test_programs label)
+    set_property(GLOBAL APPEND PROPERTY CGAROD_TEST_PROGRAMS_${label} ${ARGN})
 endfunction()
 
 # ---- The references and the Bullet scene (tools/reference, tools/bullet_scene) ---------------
@@ -120,8 +128,9 @@ endif()
 
 # ---- scene_tests and the cgarods command (label render) -------------------------------------
 #
-# The scenes, the command's exit codes on bad input, and every bundled demo headless for one
-# simulated second.
+# The scenes, the command's exit codes on bad input, and every bundled demo headless through the
+# command for a tenth of a simulated second (each demo's first second runs in contact_tests,
+# DemoContact, with its penetration measured: here the command's own path is what is tested).
 
 if(TARGET cgarods_scene)
     cgarods_test_suite(scene_tests tools cgarods_scene render)
@@ -130,6 +139,7 @@ if(TARGET cgarods_scene)
     target_link_libraries(scene_tests PRIVATE nlohmann_json::nlohmann_json)
     target_compile_definitions(scene_tests PRIVATE CGAROD_CLI="$<TARGET_FILE:cgarods>")
     add_dependencies(scene_tests cgarods)
+    cgarods_test_programs(render cgarods)
     set(_expect ${CMAKE_CURRENT_SOURCE_DIR}/tools/expect_exit.cmake)
     set(_bad ${CMAKE_CURRENT_SOURCE_DIR}/tools/scenes)
     set(_regex_bad_material "rods\\[0\\]\\.material\\.E: must be in")
@@ -173,7 +183,7 @@ if(TARGET cgarods_scene)
     file(GLOB _demos CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/demos/scenes/*.json)
     foreach(_demo ${_demos})
         get_filename_component(_name ${_demo} NAME_WE)
-        add_test(NAME demo_${_name} COMMAND cgarods run ${_name} --seconds 1)
+        add_test(NAME demo_${_name} COMMAND cgarods run ${_name} --seconds 0.1)
         set_tests_properties(demo_${_name} PROPERTIES LABELS render)
         file(READ ${_demo} _text)
         if(NOT TARGET cgarods_fcl AND _text MATCHES "\"obstacles\"")
@@ -216,6 +226,18 @@ endif()
 if(TARGET cgarods_stress_cases)
     cgarods_test_suite(stress_tests stress cgarods_stress_cases stress)
 endif()
+
+# ---- What each label's tests run (cgarods_test_programs) -------------------------------------
+
+add_custom_target(cgarods_tests)
+foreach(_label cga plugin fem warping bullet fcl render parallel stress contact golden)
+    get_property(_programs GLOBAL PROPERTY CGAROD_TEST_PROGRAMS_${_label})
+    add_custom_target(cgarods_tests_${_label})
+    if(_programs)
+        add_dependencies(cgarods_tests_${_label} ${_programs})
+    endif()
+    add_dependencies(cgarods_tests cgarods_tests_${_label})
+endforeach()
 
 # ---- Packaging tests (label build) ------------------------------------------------------------
 #

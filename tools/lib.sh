@@ -14,7 +14,9 @@ cgarods_setup() {
 
 # cgarods_configure_build BUILD_DIR [CMAKE_ARGS...]
 # Configures (the caller's defaults, then CGAROD_CMAKE_ARGS, then its own args: later wins) and
-# builds everything with one job per core.
+# builds with one job per core: everything, or the targets in the array CGAROD_TARGETS when the
+# caller sets it (a pass that runs some tests builds what they run: tests/CMakeLists.txt,
+# cgarods_tests_LABEL).
 cgarods_configure_build() {
     local build_dir=$1
     shift
@@ -25,7 +27,11 @@ cgarods_configure_build() {
     echo "== configure $build_dir: $* ${env_args[*]}"
     cmake -S "$CGAROD_ROOT" -B "$build_dir" -G "${CGAROD_GENERATOR:-Ninja}" "$@" "${env_args[@]}"
     echo "== build $build_dir"
-    cmake --build "$build_dir" -j"$(nproc)"
+    local targets=()
+    if [[ -n "${CGAROD_TARGETS+set}" ]]; then
+        targets=(--target "${CGAROD_TARGETS[@]}")
+    fi
+    cmake --build "$build_dir" -j"$(nproc)" "${targets[@]}"
 }
 
 # Can LeakSanitizer run here? It cannot under ptrace (debuggers, some containers/CI sandboxes),

@@ -10,6 +10,8 @@
 #                and without video (CGAROD_WITH_FCL=OFF, CGAROD_WITH_VIDEO=OFF); runs the tests
 #                that touch Bullet (labels plugin, bullet, render, contact) and shows fcl and the
 #                rendering tests skipped
+# The default pass builds everything (benchmarks and tools too); --sanitize and --float build
+# what their tests run (the targets cgarods_tests, cgarods_tests_LABEL).
 # Extra configure arguments: CGAROD_CMAKE_ARGS, then the command line (later wins), e.g.
 #   tools/test.sh -DCGAROD_BULLET_DOUBLE=OFF
 set -euo pipefail
@@ -36,10 +38,26 @@ elif ((float)); then
     build_dir=${CGAROD_FLOAT_BUILD_DIR:-build-float}
     defaults=(-DCMAKE_BUILD_TYPE=Release -DCGAROD_BULLET_DOUBLE=OFF -DCGAROD_WITH_FCL=OFF -DCGAROD_WITH_VIDEO=OFF)
     labels=(-L "plugin|bullet|fcl|render|contact")
+    CGAROD_TARGETS=(cgarods_tests_plugin cgarods_tests_bullet cgarods_tests_fcl cgarods_tests_render cgarods_tests_contact)
 elif ((sanitize)); then
     build_dir=${CGAROD_ASAN_BUILD_DIR:-build-asan}
     defaults=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DCGAROD_SANITIZE=ON)
+    CGAROD_TARGETS=(cgarods_tests)
     cgarods_sanitizer_env
+    # The longest scene runs (over 35 s each under the sanitizers: 13 of the pass's 30 CPU
+    # minutes) are left to the release and float passes: each is a longer run of code that
+    # shorter tests run here too (in the comment after it).
+    skip=(
+        'BulletCoupling\.RodRestsOnAnotherRod$'              # ContactHold.RodAcrossARod*, demo_many_rods
+        'Warping\.EveryIntegratorAndSolverRunsWarped$'       # each warped integrator's own tests
+        'DemoContact\.TruePenetrationWithinItsBound/"rod_field"$'  # Parallel.RodField*, demo_rod_field
+        'Golden\.RodField$'                                  # Parallel.RodField* (the same scene)
+        'BulletCoupling\.BallRestsOnPinnedRodWithTheStaticSag$'  # demo_ball_hits_rod, DemoContact
+        'ContactHold\.PileOfRodsOnADynamicBox$'              # DemoContact many_rods, rod_on_boxes
+        'DemoContact\.TruePenetrationWithinItsBound/"cables"$'  # ImplicitCoupling.*, demo_cables
+        'Fcl\.SameScenesAsBulletShapesAgree$'                # Fcl.EveryGeometryStopsAFallingRod
+    )
+    labels=(-E "$(IFS='|'; echo "${skip[*]}")")
 else
     build_dir=${CGAROD_BUILD_DIR:-build}
     defaults=(-DCMAKE_BUILD_TYPE=Release)
