@@ -188,7 +188,8 @@ TEST(ContactHold, RodAcrossARodBetweenTheirNodes) {
 
 // Every bundled demo, its first simulated second (the sanitizer pass runs it too): its true
 // penetration within the bound (2 mm, or 5% of the section for sections over 4 cm), measured
-// every frame.
+// every frame. `cables` (32 implicit rods, about 35 s of wall time a simulated second) runs its
+// first quarter second: its boxes swing clear of everything, so only its start can overlap.
 class DemoContact : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(DemoContact, TruePenetrationWithinItsBound) {
@@ -205,11 +206,11 @@ TEST_P(DemoContact, TruePenetrationWithinItsBound) {
     double section = INFINITY;
     for (const auto& rod : s->rods()) section = std::min(section, rod->section());
     const double bound = section > 0.04 ? 0.05 * section : 0.002;
-    expectHolds(GetParam().c_str(), run(*s, 1.0), bound);
+    expectHolds(GetParam().c_str(), run(*s, GetParam() == "cables" ? 0.25 : 1.0), bound);
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryDemo, DemoContact,
-                         ::testing::Values("ball_hits_rod", "cantilevers", "fcl_mesh", "hanging_box", "many_rods", "rod_field",
+                         ::testing::Values("ball_hits_rod", "cables", "cantilevers", "fcl_mesh", "hanging_box", "many_rods", "rod_field",
                                            "rod_on_boxes", "tilted_plane", "twisted_rod"));
 
 }  // namespace
