@@ -246,6 +246,7 @@ void Rod::NewtonStep::moveNodes() {
 void Rod::NewtonStep::solve() {
     // A rod on its own may solve by CG (rod.h, WarpedSolver), from a zero step; a CG that
     // falls short, as a step long against the rod's fastest modes makes it, is factorised.
+    factored = false;
     const WarpedSolver solver = rod.m_warpedSolver;
     Eigen::VectorXd rr = r;
     std::vector<Vec6> rrb = rb;
@@ -263,26 +264,76 @@ void Rod::NewtonStep::solve() {
         }
     }
     if (!S.factoriseNewton()) throw std::domain_error("the implicit system could not be factorised");
-    if (bodies.empty()) {
-        dv = S.newtonLdlt.solve(-rr);
-        if (forced && !(slope() < 0)) dv = S.newtonLdlt.solve(-r);
-        return;
+    if (!bodies.empty()) {
+        X = S.newtonLdlt.solve(Arb);
+        Sb.compute(Abb - Arb.transpose() * X);
     }
-    const Eigen::MatrixXd X = S.newtonLdlt.solve(Arb);
-    const Eigen::LDLT<Eigen::MatrixXd> Sb(Abb - Arb.transpose() * X);
-    const auto solveWith = [&](const Eigen::VectorXd& rodR, const std::vector<Vec6>& bodyR) {
-        dv = S.newtonLdlt.solve(-rodR);
-        Eigen::VectorXd rhs(Abb.rows());
-        for (size_t s = 0; s < bodies.size(); ++s) rhs.segment<6>(static_cast<Eigen::Index>(6 * s)) = -bodyR[s];
-        rhs -= Arb.transpose() * dv;
-        const Eigen::VectorXd y = Sb.solve(rhs);
-        dv -= X * y;
-        for (size_t s = 0; s < bodies.size(); ++s) dV[s] = y.segment<6>(static_cast<Eigen::Index>(6 * s));
-    };
-    solveWith(rr, rrb);
+    factored = true;
+    touchState(heldTouch);
+    solveWithFactors(rr, rrb);
     // The forced contacts' step need not lower the step's energy (its pulls are not in it):
     // then the plain Newton step.
-    if (forced && !(slope() < 0)) solveWith(r, rb);
+    if (forced && !(slope() < 0)) solveWithFactors(r, rb);
+}
+
+// [dv; dV] = -A^-1 [rodR; bodyR] with the held factors, the bodies through their Schur
+// complement.
+void Rod::NewtonStep::solveWithFactors(const Eigen::VectorXd& rodR, const std::vector<Vec6>& bodyR) {
+    dv = S.newtonLdlt.solve(-rodR);
+    if (bodies.empty()) return;
+    Eigen::VectorXd rhs(Abb.rows());
+    for (size_t s = 0; s < bodies.size(); ++s) rhs.segment<6>(static_cast<Eigen::Index>(6 * s)) = -bodyR[s];
+    rhs -= Arb.transpose() * dv;
+    const Eigen::VectorXd y = Sb.solve(rhs);
+    dv -= X * y;
+    for (size_t s = 0; s < bodies.size(); ++s) dV[s] = y.segment<6>(static_cast<Eigen::Index>(6 * s));
+}
+
+// Which contacts A holds and how (assemble: a plane contact's touch, a coupling's push, each
+// one's friction anchor and slide): a chord step is taken only with the same set, since a
+// contact that starts or stops touching changes A by a stiff spring (a 0.1 kg box on a steel
+// bar stopped the bar in float Bullet, its budget drained by chord steps across a touch).
+void Rod::NewtonStep::touchState(std::vector<char>& out) const {
+    out.clear();
+    for (size_t p = 0; p < rod.m_planes.size(); ++p)
+        for (int i : rod.m_freeNodes) {
+            const size_t k = static_cast<size_t>(i);
+            out.push_back(static_cast<char>(rod.m_planeTouch[p][k] + 4 * rod.m_anchored[p][k]));
+        }
+    if (!rod.m_couplings) return;
+    for (const NodeCoupling& c : *rod.m_couplings) {
+        const bool pushing = c.depth + c.pressure / c.hardness > 0 && cga::dot(c.force, c.normal) > 0;
+        out.push_back(static_cast<char>(pushing + 2 * c.anchored + 4 * c.sliding));
+    }
+}
+
+// The chord step: this iterate's residual with the last fresh solve's matrix. False when there
+// is none (the step's first iteration, or CG solved the last) or the contacts' state changed.
+bool Rod::NewtonStep::solveReused() {
+    if (!factored) return false;
+    touchState(touch);
+    if (touch != heldTouch) return false;
+    solveWithFactors(r, rb);
+    return true;
+}
+
+// This iteration's step (dv, dV): the chord step with the held matrix when `reuse` and it
+// drives no contact in (one that would needs that contact in the matrix), else Newton's with
+// the iterate's matrix, solved again while the contacts it holds change (at most five times).
+// Returns whether it was a chord step.
+bool Rod::NewtonStep::findStep(bool reuse) {
+    if (reuse && solveReused()) {
+        if (!addPenetrating()) return true;
+        clearForced();
+    }
+    for (int round = 0;; ++round) {
+        assemble();
+        solve();
+        if (round == 5) break;
+        const bool dropped = round > 0 && dropPulling();
+        if (!addPenetrating() && !dropped) break;
+    }
+    return false;
 }
 
 // The step's energy's slope along (dv, dV): its gradient is the residual.
@@ -334,6 +385,13 @@ void Rod::setImplicitSettings(const ImplicitSettings& s) {
     m_implicit = s;
 }
 
+namespace {
+// The residual's contraction (norm) below which the next iteration keeps the matrix: Newton's
+// own, quadratic, is far below it; a chord step that does not reach it is followed by a fresh
+// matrix.
+constexpr double kChordContraction = 0.05;
+}  // namespace
+
 void Rod::stepNewton(double dt) {
     LinearSystem& S = *m_system;
     if (!S.patternValid) S.buildPattern(*this, m_elasticModel->pattern());
@@ -373,20 +431,24 @@ void Rod::stepNewton(double dt) {
     N.momentumScale();
     m_newtonIterations = 0;
     m_newtonConverged = N.converged();
-    while (!m_newtonConverged && m_newtonIterations < m_implicit.maxIterations) {
+    // Chord steps (the last iteration contracted fast: its matrix kept) are iterations too, but
+    // the budget of maxIterations counts Newton's fresh ones, each chord step at most one after
+    // a fresh one or a chord step that contracted as fast: they never leave a step with fewer
+    // Newton iterations than without them.
+    bool reuse = false;
+    int fresh = 0;
+    while (!m_newtonConverged && fresh < m_implicit.maxIterations) {
         N.clearForced();
         // With the limit of this iterate's normal forces: the residual changes only where
         // friction slides (the first iterate's evaluation had its own normal forces already).
         if (N.lagFriction() && m_newtonIterations > 0) merit = N.evaluate(N.v, N.V);
-        for (int round = 0;; ++round) {
-            N.assemble();
-            N.solve();
-            if (round == 5) break;
-            const bool dropped = round > 0 && N.dropPulling();
-            if (!N.addPenetrating() && !dropped) break;
-        }
+        const bool reused = N.findStep(reuse && m_newtonIterations < 2 * m_implicit.maxIterations);
         ++m_newtonIterations;
+        if (!reused) ++fresh;
+        const double before = merit;
         const bool ok = N.lineSearch(merit);
+        reuse = ok && merit <= kChordContraction * kChordContraction * before;
+        if (!ok && reused) continue;  // a fresh matrix before the iteration gives up
         if (!ok) break;
         m_newtonConverged = N.converged();
     }

@@ -141,6 +141,19 @@ struct Rod::NewtonStep {
 
     void solve();
 
+    // The last fresh solve's factorisation (S.newtonLdlt) and its Schur complement over the
+    // bodies, held so that an iteration after one where Newton contracted fast takes its step
+    // with the same matrix (a chord step: the residual is the iterate's, so it converges to the
+    // same solution, and any positive definite matrix gives a descent direction of phi).
+    Eigen::MatrixXd X;              // A_rr^-1 A_rb
+    Eigen::LDLT<Eigen::MatrixXd> Sb;  // A_bb - A_rb^T X
+    bool factored = false;          // S.newtonLdlt, X and Sb hold a matrix of this step
+    std::vector<char> heldTouch, touch;  // the contacts' state in the held matrix, and now
+    void touchState(std::vector<char>& out) const;
+    void solveWithFactors(const Eigen::VectorXd& rodR, const std::vector<Vec6>& bodyR);
+    bool solveReused();
+    bool findStep(bool reuse);
+
     double slope() const;
 };
 
