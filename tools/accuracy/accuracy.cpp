@@ -102,6 +102,7 @@ int main(int argc, char** argv) {
         choices.push_back({Integrator::Implicit, w, 0, 16e-3});
         choices.push_back({Integrator::Implicit, w, 0, 4e-3});
         choices.push_back({Integrator::Implicit, w, 0, 1e-3});
+        for (double dt : {16e-3, 4e-3, 1e-3}) choices.push_back({Integrator::Implicit, w, 0, dt, ImplicitScheme::BDF2});
     }
     choices.push_back({Integrator::VerletIC, Warping::PerVertex, 0.9, 0});
     choices.push_back({Integrator::Implicit, Warping::PerVertex, 0, 4e-3});
@@ -132,12 +133,13 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "cgarods_accuracy: cannot write %s\n", csvPath.c_str());
         return 2;
     }
-    csv << "problem,method,mesh,configuration,nodes,dt_s,steps,ok,error,wall_s_per_simulated_s,message\n";
+    csv << "problem,method,mesh,configuration,nodes,dt_s,steps,ok,error,wall_s_per_simulated_s,amplitude_decay_per_period,message\n";
     auto add = [&](Point p) {
         const Outcome& o = p.outcome;
         csv << name(p.problem) << ',' << csvField(p.method) << ',' << csvField(p.mesh) << ',' << csvField(p.config) << ','
-            << o.nodes << ',' << o.dt << ',' << o.steps << ',' << (o.ok ? 1 : 0) << ',' << o.error << ',' << o.wallPerSecond << ','
-            << csvField(o.message) << '\n';
+            << o.nodes << ',' << o.dt << ',' << o.steps << ',' << (o.ok ? 1 : 0) << ',' << o.error << ',' << o.wallPerSecond << ',';
+        if (std::isfinite(o.decay)) csv << o.decay;
+        csv << ',' << csvField(o.message) << '\n';
         csv.flush();
         std::printf("%-9s %-24s %-18s %-42s %s %9.3g s/s  %s\n", name(p.problem), p.method.c_str(), p.mesh.c_str(), p.config.c_str(),
                     o.ok ? "error" : "FAILED", o.wallPerSecond, o.ok ? (std::to_string(100 * o.error) + " %").c_str() : o.message.c_str());
@@ -228,6 +230,16 @@ int main(int argc, char** argv) {
                           cost(ours).c_str(), cell(bullet).c_str(), cost(bullet).c_str(), ratio.c_str());
             md << row;
         }
+    }
+    // The integrators' numerical damping: every frequency run's amplitude lost a period.
+    md << "\n| frequency: method | mesh | configuration | frequency error | amplitude lost a period | s per simulated s |\n"
+          "|---|---|---|---|---|---|\n";
+    for (const Point& p : points) {
+        if (p.problem != Problem::Frequency || !p.outcome.ok || !std::isfinite(p.outcome.decay)) continue;
+        char row[512];
+        std::snprintf(row, sizeof row, "| %s | %s | %s | %.2f%% | %.1f%% | %.4g |\n", p.method.c_str(), p.mesh.c_str(), p.config.c_str(),
+                      100 * p.outcome.error, 100 * p.outcome.decay, p.outcome.wallPerSecond);
+        md << row;
     }
     md.close();
     std::printf("\nwrote %s, %s/accuracy_*.png, %s/accuracy.md\n\n", csvPath.c_str(), out.c_str(), out.c_str());

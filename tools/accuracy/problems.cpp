@@ -88,6 +88,34 @@ struct Reader {
         tipZ.push_back(meanPosition(x, setup.tip).z);
     }
 
+    // Frequency: the amplitude lost a period, 1 - A2 / A1, A1 and A2 the first mode's amplitude
+    // in the first and the second period: the tip's deviation from its period's mean projected
+    // on cos and sin of omega_1 t over the period. (Troughs read higher modes too: 1.5-2% "lost"
+    // by the undamped explicit integrators.)
+    double decay() const {
+        if (problem != Problem::Frequency) return NAN;
+        const double omega = firstOmega(), period = 2 * M_PI / omega;
+        double amplitude[2] = {0, 0};
+        for (int p = 0; p < 2; ++p) {
+            // The samples' intervals inside period p, midpoint rule.
+            auto each = [&](const auto& f) {
+                for (size_t k = 1; k < times.size(); ++k)
+                    if (times[k - 1] >= p * period && times[k] <= (p + 1) * period)
+                        f(0.5 * (times[k - 1] + times[k]), 0.5 * (tipZ[k - 1] + tipZ[k]), times[k] - times[k - 1]);
+            };
+            double sum = 0, span = 0, c = 0, s = 0;
+            each([&](double, double z, double dt) { sum += z * dt, span += dt; });
+            if (!(span > 0.9 * period)) return NAN;
+            const double mean = sum / span;
+            each([&](double t, double z, double dt) {
+                c += (z - mean) * std::cos(omega * t) * dt;
+                s += (z - mean) * std::sin(omega * t) * dt;
+            });
+            amplitude[p] = std::hypot(c, s);
+        }
+        return amplitude[0] > 0 ? 1 - amplitude[1] / amplitude[0] : NAN;
+    }
+
     // Relative error, or NaN when it cannot be read (then the message says why).
     double error(const std::vector<cga::Vec3>& x, std::string& why) const {
         const Beam& b = beam();
@@ -165,7 +193,8 @@ std::string describe(const RodChoice& c) {
     const char* warping = c.warping == Warping::None ? "none" : c.warping == Warping::PerVertex ? "per vertex" : "per element";
     char s[96];
     if (c.integrator == Integrator::Implicit)
-        std::snprintf(s, sizeof s, "%s dt %.3g ms, warping %s", integrator, 1e3 * c.dt, warping);
+        std::snprintf(s, sizeof s, "%s%s dt %.3g ms, warping %s", integrator, c.scheme == ImplicitScheme::BDF2 ? " BDF2" : "",
+                      1e3 * c.dt, warping);
     else
         std::snprintf(s, sizeof s, "%s %.2g dt_crit, warping %s", integrator, c.dtFactor, warping);
     return s;
@@ -187,6 +216,9 @@ Outcome runRod(Problem p, const MeshChoice& m, const RodChoice& choice) {
     material.setYoungsModulus(beam().E).setPoissonRatio(beam().nu).setDensity(beam().rho).setRayleighDamping(s.alpha, 0);
     auto settings = std::make_shared<RodSettings>(s.mesh, material, choice.integrator, choice.warping);
     Rod rod(settings);
+    ImplicitSettings implicit = rod.implicitSettings();
+    implicit.scheme = choice.scheme;
+    rod.setImplicitSettings(implicit);
     if (!s.root.empty()) rod.pin(s.root);
     rod.setGravity(s.gravity);
     for (const auto& [node, F] : s.loads) rod.setExternalWrench(node, cga::wrench({0, 0, 0}, F));
@@ -214,6 +246,7 @@ Outcome runRod(Problem p, const MeshChoice& m, const RodChoice& choice) {
     if (o.ok) {
         o.error = reader.error(rod.positions(), o.message);
         o.ok = std::isfinite(o.error);
+        o.decay = reader.decay();
     }
     return o;
 }
@@ -255,6 +288,7 @@ Outcome runPeer(Problem p, const MeshChoice& m, peers::PeerModel model, double d
     }
     o.error = reader.error(r.finalPositions, o.message);
     o.ok = std::isfinite(o.error);
+    o.decay = reader.decay();
     return o;
 }
 

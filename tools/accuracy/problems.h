@@ -11,7 +11,8 @@
 //   frequency  a uniform load (a weak gravity, 1% of L Timoshenko sag) switched on at t = 0
 //              (from rest, undamped), 2.25 first periods; error:
 //              the first angular frequency from the tip's crossings of its mid-level against
-//              Timoshenko's (shear and rotary inertia).
+//              Timoshenko's (shear and rotary inertia); also the amplitude lost a period, from
+//              the tip's first two troughs below its static sag (the integrator's damping).
 //   elastica   dead vertical tip load with k = P L^2 / (E I) = 10, alpha = 2 omega_1, 4 s;
 //              error: |tip displacement - elastica's| / |elastica's| (the linear model cannot).
 //   rest       the same beam lying free on the plane z = 0 under gravity, 1 s; error: the drift
@@ -19,6 +20,7 @@
 //              over its thickness h.
 #pragma once
 
+#include <cmath>
 #include <string>
 
 #include "bullet_peers.h"
@@ -46,6 +48,7 @@ struct RodChoice {
     Warping warping;
     double dtFactor = 0.9;
     double dt = 0;
+    ImplicitScheme scheme = ImplicitScheme::BackwardEuler;  // the implicit one's
 };
 std::string describe(const RodChoice& c);
 
@@ -56,6 +59,7 @@ struct Outcome {
     double error = 0;        // relative, >= 0
     double wallPerSecond = 0;  // wall seconds per simulated second (stepping only)
     double dt = 0;           // the step used, s
+    double decay = NAN;      // frequency: the amplitude lost a period (its first two troughs)
     long steps = 0;
     int nodes = 0;
 };
