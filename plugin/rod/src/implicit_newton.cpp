@@ -301,10 +301,8 @@ void Rod::NewtonStep::touchState(std::vector<char>& out) const {
             out.push_back(static_cast<char>(rod.m_planeTouch[p][k] + 4 * rod.m_anchored[p][k]));
         }
     if (!rod.m_couplings) return;
-    for (const NodeCoupling& c : *rod.m_couplings) {
-        const bool pushing = c.depth + c.pressure / c.hardness > 0 && cga::dot(c.force, c.normal) > 0;
-        out.push_back(static_cast<char>(pushing + 2 * c.anchored + 4 * c.sliding));
-    }
+    for (const NodeCoupling& c : *rod.m_couplings)
+        out.push_back(static_cast<char>(pushing(c) + 2 * c.anchored + 4 * c.sliding));
 }
 
 // The chord step: this iterate's residual with the last fresh solve's matrix. False when there
@@ -431,10 +429,9 @@ void Rod::stepNewton(double dt) {
     N.momentumScale();
     m_newtonIterations = 0;
     m_newtonConverged = N.converged();
-    // Chord steps (the last iteration contracted fast: its matrix kept) are iterations too, but
-    // the budget of maxIterations counts Newton's fresh ones, each chord step at most one after
-    // a fresh one or a chord step that contracted as fast: they never leave a step with fewer
-    // Newton iterations than without them.
+    // A chord step follows an iteration (fresh or chord) that contracted the residual 20-fold.
+    // Chord steps are iterations too, but the budget of maxIterations counts the fresh ones (and
+    // every iteration stops at twice it), so they never leave a step fewer Newton iterations.
     bool reuse = false;
     int fresh = 0;
     while (!m_newtonConverged && fresh < m_implicit.maxIterations) {

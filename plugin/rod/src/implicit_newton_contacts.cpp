@@ -192,10 +192,7 @@ void Rod::NewtonStep::clearForced() {
 
 void Rod::NewtonStep::addCoupling(const NodeCoupling& c, bool forced) {
     const bool attachment = c.kind == NodeCoupling::Kind::Attachment;
-    // Apart at the iterate, or pulling free faster than its spring pushes (the normal force
-    // clamped at zero: no spring, no damper acts).
-    const bool pushing = c.depth + c.pressure / c.hardness > 0 && cga::dot(c.force, c.normal) > 0;
-    if (!attachment && !forced && !pushing) return;
+    if (!attachment && !forced && !pushing(c)) return;
     const Mat3 hP = attachment ? Mat3((dt * dt * c.hardness + dt * c.damping) * Mat3::Identity())
                                : contactBlock(c.normal, c.hardness, c.damping, dt, c.anchored, c.sliding ? &c.slide : nullptr, c.friction > 0);
     const int single[1] = {c.node};

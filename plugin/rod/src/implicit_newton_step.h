@@ -89,6 +89,12 @@ struct Rod::NewtonStep {
 
     void momentumScale();
 
+    // A contact A holds: touching at the iterate and pushing (not pulling free faster than its
+    // spring pushes: the normal force clamped at zero, no spring or damper acting).
+    static bool pushing(const NodeCoupling& c) {
+        return c.depth + c.pressure / c.hardness > 0 && cga::dot(c.force, c.normal) > 0;
+    }
+
     void addRodBlock(const int* nodesA, const double* wA, int nA, const int* nodesB, const double* wB, int nB,
                      const Mat3& hP) {
         for (int a = 0; a < nA; ++a) {
