@@ -76,14 +76,15 @@ enum class WarpedSolver {
     Automatic,
 };
 
-/// How an implicit rod solves each step: backward Euler, M (v+ - v) = dt f(x + dt v+, v+), with
-/// elasticity, damping, contacts, friction, attachments and the coupled bodies' velocities all
-/// in f, by Newton iterations with a backtracking line search, warm-started from v.
 /// The implicit step's time discretisation. Backward Euler (first order) damps every mode by
 /// about (omega dt)^2 / 2 a step; BDF2 (second order, the previous step's state in it) damps by
 /// (omega dt)^4-order terms only, so a rod at a game's 1/60 s keeps its low modes swinging.
 enum class ImplicitScheme { BackwardEuler, BDF2 };
 
+/// How an implicit rod solves each step: backward Euler, M (v+ - v) = dt f(x + dt v+, v+) (or
+/// BDF2's form of it), with elasticity, damping, contacts, friction, attachments and the coupled
+/// bodies' velocities all in f, by Newton iterations with a backtracking line search,
+/// warm-started from v.
 struct ImplicitSettings {
     /// Newton iterations per step, >= 1. One is the linearised step (the cheapest; exact for the
     /// linear model away from contact); the iterations stop once converged, which most steps are
