@@ -177,19 +177,18 @@ private:
             m_dw[3 * a + 1] = d.y + beta * dv.y;
             m_dw[3 * a + 2] = d.z + beta * dv.z;
         }
+        // Ke u and Ke w by Eigen's vectorised products with the 30 x 30 Ke (k = 10: quadratic,
+        // row-major); without stiffness damping w = u, one product.
         const double* Ke = m_settings.elementStiffness().data() + static_cast<size_t>(e) * static_cast<size_t>(k3 * k3);
-        double eu = 0;
-        for (int r = 0; r < k3; ++r) {
-            const double* row = Ke + r * k3;
-            double sw = 0, su = 0;
-            for (int c = 0; c < k3; ++c) {
-                sw += row[c] * m_dw[c];
-                su += row[c] * m_du[c];
-            }
-            m_y[r] = sw;
-            m_yu[r] = su;
-            eu += m_du[r] * su;
-        }
+        const Eigen::Map<const Eigen::Matrix<double, 30, 30, Eigen::RowMajor>> KeMap(Ke);
+        Eigen::Map<Eigen::Matrix<double, 30, 1>> yu(m_yu), y(m_y);
+        const Eigen::Map<const Eigen::Matrix<double, 30, 1>> du(m_du), dw(m_dw);
+        yu.noalias() = KeMap * du;
+        if (beta > 0)
+            y.noalias() = KeMap * dw;
+        else
+            y = yu;
+        const double eu = du.dot(yu);
         const cga::Vec3 q = rotationShare(F, Rm, k);
         const double* G = gradients(e);
         for (int a = 0; a < k; ++a) {
