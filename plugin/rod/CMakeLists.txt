@@ -21,6 +21,7 @@ cgarods_add_library(rod
     src/implicit_integrator.cpp
     src/implicit_newton.cpp
     src/implicit_newton_contacts.cpp
+    src/implicit_newton_reuse.cpp
     src/static_solver.cpp
     src/rod_step.cpp
     src/rod_diagnostics.cpp)

@@ -16,9 +16,11 @@ void Rod::LinearSystem::invalidate() {
     factorised = false;
     patternValid = false;
     newtonAnalysed = false;
+    held.valid = false;
 }
 
 bool Rod::LinearSystem::factoriseNewton() {
+    held.valid = false;  // until the Newton step holds this one
     if (!newtonAnalysed) {
         newtonLdlt.analyzePattern(matrix);
         newtonAnalysed = true;
@@ -147,6 +149,7 @@ void Rod::stepImplicit(double dt) {
     }
     S.vNext = S.ldlt.solve(S.rhs);
     m_newtonIterations = 0;
+    m_newtonFactorisations = 0;
     m_newtonConverged = true;
 
     // eq. (11) with T(t + dt): the free nodes move with their new twists.

@@ -184,12 +184,16 @@ void Rod::NewtonStep::momentumScale() {
                           dt * cga::norm(masses[k] * rod.m_gravity + rod.m_externalForces[k])});
     }
     for (size_t s = 0; s < bodies.size(); ++s) scale = std::max(scale, (bodyMass[s] * V0[s]).norm());
-    double stiffest = rod.m_contact.hardness, size = 0;
-    for (double k : rod.m_elasticModel->pattern().values()) stiffest = std::max(stiffest, std::abs(k));
+    if (!(S.stiffestK >= 0)) {  // K's and the rest shape's part, once (a pass over K's entries)
+        S.stiffestK = 0;
+        for (double k : rod.m_elasticModel->pattern().values()) S.stiffestK = std::max(S.stiffestK, std::abs(k));
+        S.restSize = 0;
+        for (const cga::Vec3& x : rod.m_restPositions) S.restSize = std::max(S.restSize, cga::norm(x - rod.m_restPositions[0]));
+    }
+    double stiffest = std::max(rod.m_contact.hardness, S.stiffestK);
     if (rod.m_couplings)
         for (const NodeCoupling& c : *rod.m_couplings) stiffest = std::max(stiffest, c.hardness);
-    for (const cga::Vec3& x : rod.m_restPositions) size = std::max(size, cga::norm(x - rod.m_restPositions[0]));
-    scale = std::max(scale, dt * 1e-14 * stiffest * size / rod.m_implicit.tolerance);
+    scale = std::max(scale, dt * 1e-14 * stiffest * S.restSize / rod.m_implicit.tolerance);
 }
 
 // Backtracking from the full step, or from just past the first touch (firstTouch); `merit`
@@ -246,7 +250,7 @@ void Rod::NewtonStep::moveNodes() {
 void Rod::NewtonStep::solve() {
     // A rod on its own may solve by CG (rod.h, WarpedSolver), from a zero step; a CG that
     // falls short, as a step long against the rod's fastest modes makes it, is factorised.
-    factored = false;
+    S.held.valid = false;
     const WarpedSolver solver = rod.m_warpedSolver;
     Eigen::VectorXd rr = r;
     std::vector<Vec6> rrb = rb;
@@ -264,55 +268,11 @@ void Rod::NewtonStep::solve() {
         }
     }
     if (!S.factoriseNewton()) throw std::domain_error("the implicit system could not be factorised");
-    if (!bodies.empty()) {
-        X = S.newtonLdlt.solve(Arb);
-        Sb.compute(Abb - Arb.transpose() * X);
-    }
-    factored = true;
-    touchState(heldTouch);
+    holdMatrix();
     solveWithFactors(rr, rrb);
     // The forced contacts' step need not lower the step's energy (its pulls are not in it):
     // then the plain Newton step.
     if (forced && !(slope() < 0)) solveWithFactors(r, rb);
-}
-
-// [dv; dV] = -A^-1 [rodR; bodyR] with the held factors, the bodies through their Schur
-// complement.
-void Rod::NewtonStep::solveWithFactors(const Eigen::VectorXd& rodR, const std::vector<Vec6>& bodyR) {
-    dv = S.newtonLdlt.solve(-rodR);
-    if (bodies.empty()) return;
-    Eigen::VectorXd rhs(Abb.rows());
-    for (size_t s = 0; s < bodies.size(); ++s) rhs.segment<6>(static_cast<Eigen::Index>(6 * s)) = -bodyR[s];
-    rhs -= Arb.transpose() * dv;
-    const Eigen::VectorXd y = Sb.solve(rhs);
-    dv -= X * y;
-    for (size_t s = 0; s < bodies.size(); ++s) dV[s] = y.segment<6>(static_cast<Eigen::Index>(6 * s));
-}
-
-// Which contacts A holds and how (assemble: a plane contact's touch, a coupling's push, each
-// one's friction anchor and slide): a chord step is taken only with the same set, since a
-// contact that starts or stops touching changes A by a stiff spring (a 0.1 kg box on a steel
-// bar stopped the bar in float Bullet, its budget drained by chord steps across a touch).
-void Rod::NewtonStep::touchState(std::vector<char>& out) const {
-    out.clear();
-    for (size_t p = 0; p < rod.m_planes.size(); ++p)
-        for (int i : rod.m_freeNodes) {
-            const size_t k = static_cast<size_t>(i);
-            out.push_back(static_cast<char>(rod.m_planeTouch[p][k] + 4 * rod.m_anchored[p][k]));
-        }
-    if (!rod.m_couplings) return;
-    for (const NodeCoupling& c : *rod.m_couplings)
-        out.push_back(static_cast<char>(pushing(c) + 2 * c.anchored + 4 * c.sliding));
-}
-
-// The chord step: this iterate's residual with the last fresh solve's matrix. False when there
-// is none (the step's first iteration, or CG solved the last) or the contacts' state changed.
-bool Rod::NewtonStep::solveReused() {
-    if (!factored) return false;
-    touchState(touch);
-    if (touch != heldTouch) return false;
-    solveWithFactors(r, rb);
-    return true;
 }
 
 // This iteration's step (dv, dV): the chord step with the held matrix when `reuse` and it
@@ -388,6 +348,12 @@ namespace {
 // own, quadratic, is far below it; a chord step that does not reach it is followed by a fresh
 // matrix.
 constexpr double kChordContraction = 0.05;
+// The same after a quasi-Newton iteration (implicit_newton_reuse.cpp), whose cost is a residual
+// and a solve with held factors, a fraction of a fresh one's (tangent, factorisation): it goes
+// on while it contracts by this. Measured on the 32 cables (one thread, 0.5 s, alternated
+// runs): 0.5 took 6.0 iterations a step in 0.94 s, 0.25 took 5.3 in 1.05 s, 0.7 took 7.0 in
+// 0.92 s, against Newton's 3.9 in 1.63 s.
+constexpr double kQuasiContraction = 0.5;
 }  // namespace
 
 void Rod::stepNewton(double dt) {
@@ -428,25 +394,31 @@ void Rod::stepNewton(double dt) {
     double merit = N.evaluate(N.v, N.V);
     N.momentumScale();
     m_newtonIterations = 0;
+    m_newtonFactorisations = 0;
     m_newtonConverged = N.converged();
-    // A chord step follows an iteration (fresh or chord) that contracted the residual 20-fold.
-    // Chord steps are iterations too, but the budget of maxIterations counts the fresh ones (and
-    // every iteration stops at twice it), so they never leave a step fewer Newton iterations.
-    bool reuse = false;
-    int fresh = 0;
-    while (!m_newtonConverged && fresh < m_implicit.maxIterations) {
+    // The held matrix serves (a quasi-Newton step, implicit_newton_reuse.cpp) at the step's start
+    // when quasiNewton is set, and after an iteration that contracted the residual 20-fold (a
+    // fresh one) or 2-fold (a quasi-Newton one). Without quasiNewton it serves only after a
+    // 20-fold contraction, as a chord step (no pairs). Those are iterations too, but the budget of
+    // maxIterations counts the fresh ones (and every iteration stops at twice it), so they never
+    // leave a step fewer Newton iterations.
+    bool reuse = m_implicit.quasiNewton;
+    while (!m_newtonConverged && m_newtonFactorisations < m_implicit.maxIterations) {
         N.clearForced();
         // With the limit of this iterate's normal forces: the residual changes only where
         // friction slides (the first iterate's evaluation had its own normal forces already).
         if (N.lagFriction() && m_newtonIterations > 0) merit = N.evaluate(N.v, N.V);
+        const Eigen::VectorXd z0 = N.pack(N.v, N.V), g0 = N.pack(N.r, N.rb);
         const bool reused = N.findStep(reuse && m_newtonIterations < 2 * m_implicit.maxIterations);
         ++m_newtonIterations;
-        if (!reused) ++fresh;
+        if (!reused) ++m_newtonFactorisations;
         const double before = merit;
         const bool ok = N.lineSearch(merit);
-        reuse = ok && merit <= kChordContraction * kChordContraction * before;
+        const double contraction = reused && m_implicit.quasiNewton ? kQuasiContraction : kChordContraction;
+        reuse = ok && merit <= contraction * contraction * before;
         if (!ok && reused) continue;  // a fresh matrix before the iteration gives up
         if (!ok) break;
+        if (m_implicit.quasiNewton) N.rememberPair(z0, g0);
         m_newtonConverged = N.converged();
     }
 

@@ -40,10 +40,6 @@ void Rod::NewtonStep::assemble() {
     const double* values = rod.m_elasticModel->tangent({rod.m_screws, xs, vs}, rod.m_implicit.exactTangent);
     if (!values) values = worldStiffness();
     S.fill(rod, K, values, 1.0 + dt * alpha, dt * dt + dt * beta);
-    const Eigen::Index nb = static_cast<Eigen::Index>(6 * bodies.size());
-    Arb.setZero(S.matrix.rows(), nb);
-    Abb.setZero(nb, nb);
-    for (size_t s = 0; s < bodies.size(); ++s) Abb.block<6, 6>(6 * s, 6 * s) = bodyMass[s];
     // Plane contacts: a node alone; a contact where it touches at the iterate, or where
     // addPenetrating put it.
     for (size_t p = 0; p < rod.m_planes.size(); ++p) {
@@ -61,6 +57,18 @@ void Rod::NewtonStep::assemble() {
     }
     if (rod.m_couplings)
         for (size_t j = 0; j < rod.m_couplings->size(); ++j) addCoupling((*rod.m_couplings)[j], couplingForced[j] != 0);
+    assembleBodies();
+}
+
+// A's rod-body and body-body blocks (Arb, Abb) at the iterate: the bodies' masses and their
+// couplings' springs and dampers through J_b.
+void Rod::NewtonStep::assembleBodies() {
+    const Eigen::Index nb = static_cast<Eigen::Index>(6 * bodies.size());
+    Arb.setZero(S.matrix.rows(), nb);
+    Abb.setZero(nb, nb);
+    for (size_t s = 0; s < bodies.size(); ++s) Abb.block<6, 6>(6 * s, 6 * s) = bodyMass[s];
+    if (rod.m_couplings && !bodies.empty())
+        for (size_t j = 0; j < rod.m_couplings->size(); ++j) addCouplingBody((*rod.m_couplings)[j], couplingForced[j] != 0);
 }
 
 // A contact's depth eps at the iterate (> 0: touching) and as Newton's step (dv, dV) would
@@ -190,20 +198,41 @@ void Rod::NewtonStep::clearForced() {
     couplingForced.assign(rod.m_couplings ? rod.m_couplings->size() : 0, 0);
 }
 
-void Rod::NewtonStep::addCoupling(const NodeCoupling& c, bool forced) {
+// A coupling's spring and damper hP (3 x 3) as A holds it; false where A holds none (a contact
+// that neither pushes nor is forced).
+bool Rod::NewtonStep::couplingBlock(const NodeCoupling& c, bool forced, Mat3& hP) const {
     const bool attachment = c.kind == NodeCoupling::Kind::Attachment;
-    if (!attachment && !forced && !pushing(c)) return;
-    const Mat3 hP = attachment ? Mat3((dt * dt * c.hardness + dt * c.damping) * Mat3::Identity())
-                               : contactBlock(c.normal, c.hardness, c.damping, dt, c.anchored, c.sliding ? &c.slide : nullptr, c.friction > 0);
-    const int single[1] = {c.node};
-    const double one[1] = {1.0};
-    const int* nodes = c.onTriangle() ? c.nodes.data() : single;
-    const double* weights = c.onTriangle() ? c.weights.data() : one;
-    const int count = c.onTriangle() ? 3 : 1;
+    if (!attachment && !forced && !pushing(c)) return false;
+    hP = attachment ? Mat3((dt * dt * c.hardness + dt * c.damping) * Mat3::Identity())
+                    : contactBlock(c.normal, c.hardness, c.damping, dt, c.anchored, c.sliding ? &c.slide : nullptr, c.friction > 0);
+    return true;
+}
+
+// The coupling's rod-side nodes: its triangle's, by weight, or its node.
+int Rod::NewtonStep::couplingNodes(const NodeCoupling& c, const int*& nodes, const double*& weights) {
+    static const double one[1] = {1.0};
+    nodes = c.onTriangle() ? c.nodes.data() : &c.node;
+    weights = c.onTriangle() ? c.weights.data() : one;
+    return c.onTriangle() ? 3 : 1;
+}
+
+void Rod::NewtonStep::addCoupling(const NodeCoupling& c, bool forced) {
+    Mat3 hP;
+    if (!couplingBlock(c, forced, hP)) return;
+    const int* nodes = nullptr;
+    const double* weights = nullptr;
+    const int count = couplingNodes(c, nodes, weights);
     addRodBlock(nodes, weights, count, nodes, weights, count, hP);
-    if (c.body < 0 || slotOf[static_cast<size_t>(c.body)] < 0) return;
+}
+
+void Rod::NewtonStep::addCouplingBody(const NodeCoupling& c, bool forced) {
+    Mat3 hP;
+    if (slot(c) < 0 || !couplingBlock(c, forced, hP)) return;
+    const int* nodes = nullptr;
+    const double* weights = nullptr;
+    const int count = couplingNodes(c, nodes, weights);
     // The body's point moves by J_b V = v + w x arm: J_b = [I, -[arm]x].
-    const size_t s = static_cast<size_t>(slotOf[static_cast<size_t>(c.body)]);
+    const size_t s = static_cast<size_t>(slot(c));
     Eigen::Matrix<double, 3, 6> Jb;
     Jb << Mat3::Identity(), -crossMatrix(c.point - body(s).centre);
     const Eigen::Matrix<double, 3, 6> hPJ = hP * Jb;

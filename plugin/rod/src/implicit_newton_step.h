@@ -135,7 +135,11 @@ struct Rod::NewtonStep {
 
     void clearForced();
 
+    bool couplingBlock(const NodeCoupling& c, bool forced, Mat3& hP) const;
+    static int couplingNodes(const NodeCoupling& c, const int*& nodes, const double*& weights);
     void addCoupling(const NodeCoupling& c, bool forced);
+    void addCouplingBody(const NodeCoupling& c, bool forced);
+    void assembleBodies();
 
     const double* worldStiffness();
 
@@ -147,16 +151,20 @@ struct Rod::NewtonStep {
 
     void solve();
 
-    // The last fresh solve's factorisation (S.newtonLdlt) and its Schur complement over the
-    // bodies, held so that an iteration after one where Newton contracted fast takes its step
-    // with the same matrix (a chord step: the residual is the iterate's, so it converges to the
-    // same solution, and any positive definite matrix gives a descent direction of phi).
-    Eigen::MatrixXd X;              // A_rr^-1 A_rb
-    Eigen::LDLT<Eigen::MatrixXd> Sb;  // A_bb - A_rb^T X
-    bool factored = false;          // S.newtonLdlt, X and Sb hold a matrix of this step
-    std::vector<char> heldTouch, touch;  // the contacts' state in the held matrix, and now
-    void touchState(std::vector<char>& out) const;
+    // The held matrix (implicit_newton_reuse.cpp: S.held, the last fresh factorisation) and the
+    // quasi-Newton steps taken with it: their curvature pairs of this step (s the iterate's
+    // change, y the residual's, both over [v; V]).
+    std::vector<Eigen::VectorXd> pairS, pairY;
+    std::vector<int> touch;  // the contacts' state now
+    std::vector<double> turns;  // the contacts' directions now
+    bool bodiesHeld = false;  // S.held's body blocks are this step's
+    void holdMatrix();
+    void holdBodies();
+    void contactDirections(std::vector<double>& out) const;
+    void touchState(std::vector<int>& out) const;
     void solveWithFactors(const Eigen::VectorXd& rodR, const std::vector<Vec6>& bodyR);
+    Eigen::VectorXd pack(const Eigen::VectorXd& rodPart, const std::vector<Vec6>& bodyPart) const;
+    void rememberPair(const Eigen::VectorXd& z0, const Eigen::VectorXd& g0);
     bool solveReused();
     bool findStep(bool reuse);
 

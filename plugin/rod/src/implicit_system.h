@@ -4,6 +4,7 @@
 // mass diagonal, its LDL^T and CG solvers, and the implicit step's work vectors.
 #pragma once
 
+#include <Eigen/Dense>
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCholesky>
 #include <vector>
@@ -44,7 +45,21 @@ struct Rod::LinearSystem {
     /// newtonLdlt of the present A (its pattern analysed the first time); whether it succeeded.
     bool factoriseNewton();
     bool newtonAnalysed = false;
+    // The Newton step's last fresh matrix, held across its iterations and steps as the
+    // quasi-Newton iteration's initial inverse (implicit_newton_reuse.cpp): newtonLdlt factorises
+    // its rod block; its rod-body block, A_rr^-1 A_rb and the bodies' Schur complement, and
+    // what it was made for. Any other factorisation of newtonLdlt drops it.
+    struct HeldMatrix {
+        bool valid = false;
+        double dt = 0;
+        std::vector<int> bodies;  // the batch's moving bodies, in the step's slot order
+        std::vector<int> touch;   // the couplings and contacts' state in it (NewtonStep::touchState)
+        std::vector<double> turns;  // their normals and sliding directions in it
+        Eigen::MatrixXd Arb, X;
+        Eigen::LDLT<Eigen::MatrixXd> Sb;  // A_bb - A_rb^T X
+    } held;
     std::vector<double> worldK;
+    double stiffestK = -1, restSize = -1;  // the largest |K| entry, the rest shape's size: once
 
     // The implicit step's work vectors, kept so that the step itself does not allocate (Eigen's
     // solvers may still allocate their own temporaries).

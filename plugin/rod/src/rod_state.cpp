@@ -70,6 +70,7 @@ void Rod::reset() {
     m_diagnostics.time = m_time;
     m_drivePower = m_loadPower = m_fixedKinetic = 0;
     m_newtonIterations = 0;
+    m_newtonFactorisations = 0;
     m_newtonConverged = true;
     refreshPositions();
     markConstraintsChanged();  // forces, accelerations and the energy budget from this state

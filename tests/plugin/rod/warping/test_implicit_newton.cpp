@@ -11,7 +11,9 @@ namespace {
 
 // A clamped 1 m x 5 cm cantilever, E = 1e8 Pa, at Bullet's default 1/60 s: the explicit rod
 // would need about 1,300 steps a substep. The implicit one takes one and settles at the static
-// sag (both corotational, the same mesh).
+// sag (both corotational, the same mesh), with Newton's iterations (a fresh matrix each) and with
+// the quasi-Newton ones (the held matrix first, ImplicitSettings::quasiNewton, the default):
+// the same sag, from fewer factorisations.
 TEST(ImplicitNewton, StiffBeamAtASixtiethOfASecondSettlesAtItsStaticSag) {
     Beam beam;
     beam.width = beam.height = 0.05;
@@ -19,27 +21,41 @@ TEST(ImplicitNewton, StiffBeamAtASixtiethOfASecondSettlesAtItsStaticSag) {
     Material m = beam.material();
     m.setRayleighDamping(2.0, 0.0);
     auto s = std::make_shared<RodSettings>(beam.mesh(ElementOrder::Quadratic, 10, 1), m, Integrator::Implicit, Warping::PerElement);
-    Rod rod(s), reference(s);
-    for (Rod* r : {&rod, &reference}) {
-        r->pin(nodesWhere(s->mesh(), atRoot()));
-        r->setGravity({0, 0, -9.81});
-    }
+    Rod reference(s);
+    reference.pin(nodesWhere(s->mesh(), atRoot()));
+    reference.setGravity({0, 0, -9.81});
     ASSERT_TRUE(reference.solveStatic().converged);
     const double dt = 1.0 / 60;
     // The explicit rod's stable step on this mesh (an implicit rod's own has no limit).
     const Rod verlet(std::make_shared<RodSettings>(s->mesh(), m, Integrator::VerletIC, Warping::PerElement));
     ASSERT_GT(dt, 100 * verlet.criticalTimeStep());
-    int worstIterations = 0;
-    for (int n = 0; n < 300; ++n) {
-        ASSERT_TRUE(rod.step(dt).ok) << rod.error();
-        EXPECT_TRUE(rod.lastStepConverged()) << "step " << n;
-        worstIterations = std::max(worstIterations, rod.lastNewtonIterations());
+    int factorisations[2] = {0, 0};
+    for (bool quasi : {false, true}) {
+        Rod rod(s);
+        rod.pin(nodesWhere(s->mesh(), atRoot()));
+        rod.setGravity({0, 0, -9.81});
+        ImplicitSettings settings = rod.implicitSettings();
+        settings.quasiNewton = quasi;
+        rod.setImplicitSettings(settings);
+        int worstIterations = 0, worstFactorisations = 0;
+        for (int n = 0; n < 300; ++n) {
+            ASSERT_TRUE(rod.step(dt).ok) << rod.error();
+            EXPECT_TRUE(rod.lastStepConverged()) << "step " << n;
+            worstIterations = std::max(worstIterations, rod.lastNewtonIterations());
+            worstFactorisations = std::max(worstFactorisations, rod.lastNewtonFactorisations());
+            factorisations[quasi] += rod.lastNewtonFactorisations();
+        }
+        const int tip = rod.nodeCount() - 1;
+        std::printf("  %s: tip z %.6f m, static %.6f m; at most %d iterations (%d factorisations) a step, %d factorisations\n",
+                    quasi ? "quasi-Newton" : "Newton", rod.position(tip).z, reference.position(tip).z, worstIterations,
+                    worstFactorisations, factorisations[quasi]);
+        EXPECT_NEAR(rod.position(tip).z, reference.position(tip).z, 1e-3 * std::abs(reference.position(tip).z));
+        // Newton: the first steps from rest; 1 to 2 once it swings. Quasi-Newton: each step ends
+        // by the same tolerance and budget of fresh matrices.
+        EXPECT_LE(quasi ? worstFactorisations : worstIterations, 6);
+        EXPECT_LE(worstIterations, 2 * settings.maxIterations);
     }
-    const int tip = rod.nodeCount() - 1;
-    std::printf("  tip z %.6f m, static %.6f m; at most %d Newton iterations a step\n", rod.position(tip).z,
-                reference.position(tip).z, worstIterations);
-    EXPECT_NEAR(rod.position(tip).z, reference.position(tip).z, 1e-3 * std::abs(reference.position(tip).z));
-    EXPECT_LE(worstIterations, 6);  // the first steps from rest; 1 to 2 once it swings
+    EXPECT_LT(factorisations[1], factorisations[0] / 2);
 }
 
 // A rod dropped tilted onto a plane, undamped and frictionless: the total energy (kinetic,

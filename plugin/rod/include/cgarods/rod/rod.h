@@ -101,6 +101,12 @@ struct ImplicitSettings {
     /// coupled this step (whose Bullet step is first order); backward Euler for the step otherwise
     /// (the first step, after any change from outside, with a coupled dynamic body).
     ImplicitScheme scheme = ImplicitScheme::BackwardEuler;
+    /// Quasi-Newton iterations (L-BFGS) with the last factorised matrix, held across steps,
+    /// while they contract the residual 2-fold, before a fresh one: the same tolerance at a
+    /// fraction of the factorisations (a stiff beam at 1/60 s: 58 against 324 in 300 steps).
+    /// False: Newton, a fresh matrix each iteration (but a chord step with the last one after an
+    /// iteration that contracted the residual 20-fold).
+    bool quasiNewton = true;
 };
 
 /// What many rods can share: rest mesh, material, integrator, warping, and what is computed
@@ -400,9 +406,11 @@ public:
     /// naming a bad field.
     void setImplicitSettings(const ImplicitSettings& settings);
     const ImplicitSettings& implicitSettings() const { return m_implicit; }
-    /// Newton iterations of the last implicit step (0 for the prefactorised linear step) and
-    /// whether it converged to ImplicitSettings::tolerance.
+    /// Newton iterations of the last implicit step (0 for the prefactorised linear step; the
+    /// quasi-Newton ones included) and whether it converged to ImplicitSettings::tolerance.
     int lastNewtonIterations() const { return m_newtonIterations; }
+    /// Of those, the iterations that assembled and factorised a fresh matrix (the costly ones).
+    int lastNewtonFactorisations() const { return m_newtonFactorisations; }
     bool lastStepConverged() const { return m_newtonConverged; }
     /// Whether the last implicit step was BDF2 (ImplicitSettings::scheme).
     bool lastStepBdf2() const { return m_lastStepBdf2; }
@@ -564,6 +572,7 @@ private:
     WarpedSolver m_warpedSolver = WarpedSolver::Automatic;
     ImplicitSettings m_implicit;
     int m_newtonIterations = 0;
+    int m_newtonFactorisations = 0;
     bool m_newtonIterating = false;  // within a Newton step's iterations (rod_contact.cpp)
     double m_loadScale = 1.0;        // the static solver's load stage: gravity and wrenches scaled
     // Within them, per coupling, the normal force that sets its Coulomb limit (lagged by one
