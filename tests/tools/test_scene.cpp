@@ -42,6 +42,10 @@ TEST(Scene, MalformedScenesNameTheBadPath) {
         {"{\"bodies\": [{\"shape\": {\"type\": \"sphere\", \"radius\": 0.1}, \"mass\": -2}]}", "bodies[0].mass: must be in [0, 1e+09], got -2"},
         {"{\"bodies\": [{\"shape\": {\"type\": \"sphere\", \"radius\": 0.1}, \"velocity\": [1, 0, 0]}]}",
          "bodies[0]: a static body (mass 0, not kinematic) cannot move"},
+        {"{\"rods\": [{\"mesh\": {}, \"material\": {\"E\": 1e6}, \"implicit\": {\"tolerance\": 0}}]}",
+         "rods[0].implicit.tolerance: must be in (0, 1], got 0"},
+        {"{\"rods\": [{\"mesh\": {}, \"material\": {\"E\": 1e6}, \"implicit\": {\"scheme\": \"rk4\"}}]}",
+         "rods[0].implicit.scheme: unknown 'rk4' (backward_euler, bdf2)"},
         {"{\"camera\": {\"follow\": \"rod7\"}}", "camera.follow: no rod named 'rod7'"},
         {"{\"recording\": {\"fps\": 0}}", "recording.fps: must be in (0, 1000], got 0"},
         {"{\"rods\": [{\"mesh\": {\"type\": \"tetgen\", \"node\": \"none.node\", \"ele\": \"none.ele\"}, \"material\": {\"E\": 1e6}}]}",
@@ -63,7 +67,8 @@ TEST(Scene, AGoodSceneBuildsWhatItSays) {
         "bodies": [{"name": "ground", "shape": {"type": "plane"}},
                    {"name": "crate", "shape": {"type": "box", "half_extents": [0.1, 0.1, 0.1]}, "mass": 2, "position": [0, 0, 1]}],
         "rods": [{"name": "r", "mesh": {"length": 0.5, "width": 0.04, "cells_along": 4}, "material": {"E": 1e6, "alpha": 2},
-                  "position": [0, 0, 0.5], "pins": [{"max": [0, 1, 1]}], "attachments": [{"body": "crate", "nodes": {"min": [0.5, -1, -1]}}]}],
+                  "position": [0, 0, 0.5], "pins": [{"max": [0, 1, 1]}], "attachments": [{"body": "crate", "nodes": {"min": [0.5, -1, -1]}}],
+                  "integrator": "implicit", "implicit": {"tolerance": 1e-4, "max_iterations": 8, "scheme": "bdf2", "quasi_newton": false}}],
         "camera": {"position": [1, 2, 3], "target": [0, 0, 0.5], "fov": 60, "follow": "r"},
         "recording": {"file": "out.mp4", "width": 320, "height": 240, "fps": 25}
     })", ".", "good.json");
@@ -75,6 +80,12 @@ TEST(Scene, AGoodSceneBuildsWhatItSays) {
     EXPECT_DOUBLE_EQ(double(s->bodies()[1]->getInvMass()), 0.5);
     ASSERT_EQ(s->rods().size(), 1u);
     EXPECT_EQ(s->rods()[0]->attachments().size(), 1u);
+    const ImplicitSettings& implicit = s->rods()[0]->rod().implicitSettings();
+    EXPECT_DOUBLE_EQ(implicit.tolerance, 1e-4);
+    EXPECT_EQ(implicit.maxIterations, 8);
+    EXPECT_EQ(implicit.scheme, ImplicitScheme::BDF2);
+    EXPECT_FALSE(implicit.quasiNewton);
+    EXPECT_TRUE(implicit.exactTangent);
     EXPECT_EQ(s->camera().followRod, 0);
     EXPECT_EQ(s->recording().width, 320);
     EXPECT_DOUBLE_EQ(double(s->world().getGravity().z()), -1.0);

@@ -372,6 +372,19 @@ struct Scene::Impl {
             auto rod = std::make_unique<RodBody>(settings, placement);
             if (r.has("contact_radius")) rod->setContactRadius(r.at("contact_radius").number(0, 1, true));
             rod->setFriction(btScalar(r.number("friction", 0.5, 0, 10)));
+            if (r.has("implicit")) {
+                // The implicit step's Newton settings (ImplicitSettings): what a game trades.
+                const Node im = r.at("implicit");
+                ImplicitSettings is = rod->rod().implicitSettings();
+                is.tolerance = im.number("tolerance", is.tolerance, 0, 1, true);
+                is.maxIterations = im.integer("max_iterations", is.maxIterations, 1, 1000);
+                is.scheme = im.choice("scheme", "backward_euler", {"backward_euler", "bdf2"}) == "bdf2" ? ImplicitScheme::BDF2
+                                                                                                  : ImplicitScheme::BackwardEuler;
+                is.quasiNewton = im.boolean("quasi_newton", is.quasiNewton);
+                is.exactTangent = im.boolean("exact_tangent", is.exactTangent);
+                im.finish();
+                rod->rod().setImplicitSettings(is);
+            }
             if (!r.boolean("sleeping", true)) rod->setActivationState(DISABLE_DEACTIVATION);
             for (const Node& p : r.array("pins")) rod->rod().pin(selectNodes(p, mesh));
             for (const Node& a : r.array("attachments")) {
