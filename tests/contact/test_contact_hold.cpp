@@ -78,6 +78,37 @@ TEST(ContactHold, DefaultDemoRodStaysOutOfTheDynamicBoxes) {
     expectHolds("rod_on_boxes (dynamic stack)", run(*s, 6.0));
 }
 
+// The default demo with its rod implicit and corotational: the rod on the dynamic stack, with
+// friction (the rod's 1.0), whose Newton steps converge. A contact whose normal force parting
+// clamped to zero kept friction's round-off as its normal part, and the matrix held its spring
+// k: 105 of 240 steps ended unconverged at 12 iterations (13 with that fixed).
+TEST(ContactHold, ImplicitDemoRodOnTheDynamicStackConverges) {
+    std::string text;
+    {
+        std::ifstream in(std::filesystem::path(CGAROD_DEMO_DIR) / "rod_on_boxes.json");
+        text.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    const std::string rodStart = "\"name\": \"rod\",";
+    ASSERT_NE(text.find(rodStart), std::string::npos);
+    text.replace(text.find(rodStart), rodStart.size(), rodStart + " \"integrator\": \"implicit\", \"warping\": \"element\",");
+    auto s = Scene::parse(text, CGAROD_DEMO_DIR, "rod_on_boxes_implicit.json");
+    struct Count {
+        const Rod* rod;
+        int steps = 0, unconverged = 0;
+    } count{&s->rods()[0]->rod()};
+    s->world().setInternalTickCallback(
+        [](btDynamicsWorld* w, btScalar) {
+            Count& c = *static_cast<Count*>(w->getWorldUserInfo());
+            ++c.steps;
+            if (!c.rod->lastStepConverged()) ++c.unconverged;
+        },
+        &count, false);
+    expectHolds("rod_on_boxes, implicit rod", run(*s, 1.0));
+    std::printf("  %d of %d steps unconverged\n", count.unconverged, count.steps);
+    EXPECT_EQ(count.steps, 240);
+    EXPECT_LE(10 * count.unconverged, count.steps);
+}
+
 TEST(ContactHold, PileOfRodsOnADynamicBox) {
     std::string rods;
     for (int k = 0; k < 6; ++k) {
@@ -188,8 +219,7 @@ TEST(ContactHold, RodAcrossARodBetweenTheirNodes) {
 
 // Every bundled demo, its first simulated second (the sanitizer pass runs it too): its true
 // penetration within the bound (2 mm, or 5% of the section for sections over 4 cm), measured
-// every frame. `cables` (32 implicit rods, about 35 s of wall time a simulated second) runs its
-// first quarter second: its boxes swing clear of everything, so only its start can overlap.
+// every frame.
 class DemoContact : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(DemoContact, TruePenetrationWithinItsBound) {
@@ -206,7 +236,7 @@ TEST_P(DemoContact, TruePenetrationWithinItsBound) {
     double section = INFINITY;
     for (const auto& rod : s->rods()) section = std::min(section, rod->section());
     const double bound = section > 0.04 ? 0.05 * section : 0.002;
-    expectHolds(GetParam().c_str(), run(*s, GetParam() == "cables" ? 0.25 : 1.0), bound);
+    expectHolds(GetParam().c_str(), run(*s, 1.0), bound);
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryDemo, DemoContact,
