@@ -23,14 +23,16 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # (label, changes to the rod, the world's fixed_step)
 VARIANTS = [
-    ("implicit, corotational, 1/240 s (the `cables` demo)", {}, 1 / 240),
-    ("implicit, corotational, 1/60 s", {}, 1 / 60),
-    ("implicit, no warping, 1/240 s", {"warping": "none"}, 1 / 240),
-    ("implicit, corotational, 5 cells along", {"mesh.cells_along": 5}, 1 / 240),
-    ("implicit, corotational, 20 cells along", {"mesh.cells_along": 20}, 1 / 240),
-    ("implicit, corotational, linear elements", {"mesh.order": "linear"}, 1 / 240),
-    ("implicit, corotational, 5 cells along, 1/60 s", {"mesh.cells_along": 5}, 1 / 60),
-    ("Verlet (the paper's), no warping, 1/240 s", {"integrator": "verlet", "warping": "none"}, 1 / 240),
+    ("implicit, corotational, 5 cells, 1/60 s (the `cables` demo)", {}, 1 / 60),
+    ("the same, tolerance 1e-4 (`implicit.tolerance`)", {"implicit.tolerance": 1e-4}, 1 / 60),
+    ("the same, Newton without quasi-Newton (`implicit.quasi_newton` false)", {"implicit.quasi_newton": False}, 1 / 60),
+    ("implicit, corotational, 5 cells, 1/240 s", {}, 1 / 240),
+    ("implicit, corotational, 10 cells, 1/60 s", {"mesh.cells_along": 10}, 1 / 60),
+    ("implicit, corotational, 10 cells, 1/240 s (issue 15's cable)", {"mesh.cells_along": 10}, 1 / 240),
+    ("implicit, corotational, 20 cells, 1/240 s", {"mesh.cells_along": 20}, 1 / 240),
+    ("implicit, no warping, 5 cells, 1/60 s", {"warping": "none"}, 1 / 60),
+    ("implicit, corotational, linear elements, 5 cells, 1/60 s", {"mesh.order": "linear"}, 1 / 60),
+    ("Verlet (the paper's), no warping, 5 cells, 1/240 s", {"integrator": "verlet", "warping": "none"}, 1 / 240),
 ]
 
 
@@ -41,7 +43,7 @@ def scene_of(demo, changes, fixed_step):
         target = rod
         *path, last = key.split(".")
         for part in path:
-            target = target[part]
+            target = target.setdefault(part, {})
         target[last] = value
     return {"bodies": [demo["bodies"][0], box], "rods": [rod], "world": {"fixed_step": fixed_step}}
 
