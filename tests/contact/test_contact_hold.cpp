@@ -9,7 +9,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "cgarods/bullet/penetration.h"
 #include "scene.h"
@@ -78,35 +81,57 @@ TEST(ContactHold, DefaultDemoRodStaysOutOfTheDynamicBoxes) {
     expectHolds("rod_on_boxes (dynamic stack)", run(*s, 6.0));
 }
 
-// The default demo with its rod implicit and corotational: the rod on the dynamic stack, with
-// friction (the rod's 1.0), whose Newton steps converge. A contact whose normal force parting
-// clamped to zero kept friction's round-off as its normal part, and the matrix held its spring
-// k: 105 of 240 steps ended unconverged at 12 iterations (13 with that fixed).
-TEST(ContactHold, ImplicitDemoRodOnTheDynamicStackConverges) {
-    std::string text;
-    {
-        std::ifstream in(std::filesystem::path(CGAROD_DEMO_DIR) / "rod_on_boxes.json");
-        text.assign(std::istreambuf_iterator<char>(in), {});
+// A demo with every rod implicit and corotational.
+std::unique_ptr<Scene> implicitCopy(const std::string& demo) {
+    std::ifstream in(std::filesystem::path(CGAROD_DEMO_DIR) / (demo + ".json"));
+    nlohmann::json scene = nlohmann::json::parse(in);
+    for (auto& rod : scene["rods"]) {
+        rod["integrator"] = "implicit";
+        rod["warping"] = "element";
     }
-    const std::string rodStart = "\"name\": \"rod\",";
-    ASSERT_NE(text.find(rodStart), std::string::npos);
-    text.replace(text.find(rodStart), rodStart.size(), rodStart + " \"integrator\": \"implicit\", \"warping\": \"element\",");
-    auto s = Scene::parse(text, CGAROD_DEMO_DIR, "rod_on_boxes_implicit.json");
-    struct Count {
-        const Rod* rod;
-        int steps = 0, unconverged = 0;
-    } count{&s->rods()[0]->rod()};
-    s->world().setInternalTickCallback(
-        [](btDynamicsWorld* w, btScalar) {
-            Count& c = *static_cast<Count*>(w->getWorldUserInfo());
-            ++c.steps;
-            if (!c.rod->lastStepConverged()) ++c.unconverged;
-        },
-        &count, false);
+    return Scene::parse(scene.dump(), CGAROD_DEMO_DIR, demo + "_implicit.json");
+}
+
+// Counts a scene's rod steps that ended unconverged, every substep.
+struct Convergence {
+    std::vector<const Rod*> rods;
+    int steps = 0, unconverged = 0;
+    explicit Convergence(Scene& s) {
+        for (const auto& r : s.rods()) rods.push_back(&r->rod());
+        s.world().setInternalTickCallback(
+            [](btDynamicsWorld* w, btScalar) {
+                Convergence& c = *static_cast<Convergence*>(w->getWorldUserInfo());
+                for (const Rod* rod : c.rods) {
+                    ++c.steps;
+                    if (!rod->lastStepConverged()) ++c.unconverged;
+                }
+            },
+            this, false);
+    }
+};
+
+// The default demo with its rod implicit: the rod on the dynamic stack, with friction (the
+// rod's 1.0), whose Newton steps converge. A contact whose normal force parting clamped to zero
+// kept friction's round-off as its normal part, and the matrix held its spring k: 105 of 240
+// steps ended unconverged at 12 iterations (18 with that fixed).
+TEST(ContactHold, ImplicitDemoRodOnTheDynamicStackConverges) {
+    auto s = implicitCopy("rod_on_boxes");
+    Convergence count(*s);
     expectHolds("rod_on_boxes, implicit rod", run(*s, 1.0));
     std::printf("  %d of %d steps unconverged\n", count.unconverged, count.steps);
     EXPECT_EQ(count.steps, 240);
     EXPECT_LE(10 * count.unconverged, count.steps);
+}
+
+// The clamped field with every rod implicit, two balls falling across pairs of rods: quasi-
+// Newton iterations in steps with contacts (before they were kept to steps without) lost a rod to
+// the energy check at 0.3-0.4 s.
+TEST(ContactHold, ImplicitRodFieldUnderFallingBalls) {
+    auto s = implicitCopy("rod_field");
+    Convergence count(*s);
+    expectHolds("rod_field, implicit rods", run(*s, 1.0));
+    std::printf("  %d of %d rod steps unconverged\n", count.unconverged, count.steps);
+    EXPECT_LE(20 * count.unconverged, count.steps);
 }
 
 TEST(ContactHold, PileOfRodsOnADynamicBox) {

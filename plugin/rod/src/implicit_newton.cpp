@@ -402,7 +402,11 @@ void Rod::stepNewton(double dt) {
     // 20-fold contraction, as a chord step (no pairs). Those are iterations too, but the budget of
     // maxIterations counts the fresh ones (and every iteration stops at twice it), so they never
     // leave a step fewer Newton iterations.
-    bool reuse = m_implicit.quasiNewton;
+    // Quasi-Newton only for a step without contacts: with them its held matrix seldom serves
+    // (their state changes) and gained nothing, and it lost a rod of a clamped field under
+    // falling balls to the energy check at 0.4 s (rod_field, every rod implicit).
+    const bool quasi = m_implicit.quasiNewton && !N.contactsInBatch();
+    bool reuse = quasi;
     while (!m_newtonConverged && m_newtonFactorisations < m_implicit.maxIterations) {
         N.clearForced();
         // With the limit of this iterate's normal forces: the residual changes only where
@@ -414,11 +418,11 @@ void Rod::stepNewton(double dt) {
         if (!reused) ++m_newtonFactorisations;
         const double before = merit;
         const bool ok = N.lineSearch(merit);
-        const double contraction = reused && m_implicit.quasiNewton ? kQuasiContraction : kChordContraction;
+        const double contraction = reused && quasi ? kQuasiContraction : kChordContraction;
         reuse = ok && merit <= contraction * contraction * before;
         if (!ok && reused) continue;  // a fresh matrix before the iteration gives up
         if (!ok) break;
-        if (m_implicit.quasiNewton) N.rememberPair(z0, g0);
+        if (quasi) N.rememberPair(z0, g0);
         m_newtonConverged = N.converged();
     }
 

@@ -105,6 +105,18 @@ void Rod::NewtonStep::touchState(std::vector<int>& out) const {
     }
 }
 
+// Whether the step has a contact to reckon with: a coupling contact of the batch (touching or
+// not) or a node touching a plane.
+bool Rod::NewtonStep::contactsInBatch() const {
+    if (rod.m_couplings)
+        for (const NodeCoupling& c : *rod.m_couplings)
+            if (c.kind == NodeCoupling::Kind::Contact) return true;
+    for (const auto& touches : rod.m_planeTouch)
+        for (char t : touches)
+            if (t) return true;
+    return false;
+}
+
 Eigen::VectorXd Rod::NewtonStep::pack(const Eigen::VectorXd& rodPart, const std::vector<Vec6>& bodyPart) const {
     Eigen::VectorXd out(rodPart.size() + static_cast<Eigen::Index>(6 * bodyPart.size()));
     out.head(rodPart.size()) = rodPart;

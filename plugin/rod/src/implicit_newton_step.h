@@ -170,6 +170,7 @@ struct Rod::NewtonStep {
     Eigen::VectorXd pack(const Eigen::VectorXd& rodPart, const std::vector<Vec6>& bodyPart) const;
     void rememberPair(const Eigen::VectorXd& z0, const Eigen::VectorXd& g0);
     bool solveReused();
+    bool contactsInBatch() const;
     bool findStep(bool reuse);
 
     double slope() const;
