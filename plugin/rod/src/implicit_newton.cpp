@@ -356,6 +356,40 @@ constexpr double kChordContraction = 0.05;
 constexpr double kQuasiContraction = 0.5;
 }  // namespace
 
+// The step's iterations from the warm start (whose squared residual is `merit`) until the
+// residual is below the tolerance or the budget is spent.
+void Rod::NewtonStep::iterate(double merit) {
+    // The held matrix serves (a quasi-Newton step, implicit_newton_reuse.cpp) at the step's start
+    // when quasiNewton is set, and after an iteration that contracted the residual 20-fold (a
+    // fresh one) or 2-fold (a quasi-Newton one). Without quasiNewton it serves only after a
+    // 20-fold contraction, as a chord step (no pairs). Those are iterations too, but the budget of
+    // maxIterations counts the fresh ones (and every iteration stops at twice it), so they never
+    // leave a step fewer Newton iterations. Quasi-Newton only for a step without contacts: with
+    // them its held matrix seldom serves
+    // (their state changes) and gained nothing, and it lost a rod of a clamped field under
+    // falling balls to the energy check at 0.4 s (rod_field, every rod implicit).
+    const bool quasi = rod.m_implicit.quasiNewton && !contactsInBatch();
+    bool reuse = quasi;
+    while (!rod.m_newtonConverged && rod.m_newtonFactorisations < rod.m_implicit.maxIterations) {
+        clearForced();
+        // With the limit of this iterate's normal forces: the residual changes only where
+        // friction slides (the first iterate's evaluation had its own normal forces already).
+        if (lagFriction() && rod.m_newtonIterations > 0) merit = evaluate(v, V);
+        const Eigen::VectorXd z0 = pack(v, V), g0 = pack(r, rb);
+        const bool reused = findStep(reuse && rod.m_newtonIterations < 2 * rod.m_implicit.maxIterations);
+        ++rod.m_newtonIterations;
+        if (!reused) ++rod.m_newtonFactorisations;
+        const double before = merit;
+        const bool ok = lineSearch(merit);
+        const double contraction = reused && quasi ? kQuasiContraction : kChordContraction;
+        reuse = ok && merit <= contraction * contraction * before;
+        if (!ok && reused) continue;  // a fresh matrix before the iteration gives up
+        if (!ok) break;
+        if (quasi) rememberPair(z0, g0);
+        rod.m_newtonConverged = converged();
+    }
+}
+
 void Rod::stepNewton(double dt) {
     LinearSystem& S = *m_system;
     if (!S.patternValid) S.buildPattern(*this, m_elasticModel->pattern());
@@ -396,35 +430,7 @@ void Rod::stepNewton(double dt) {
     m_newtonIterations = 0;
     m_newtonFactorisations = 0;
     m_newtonConverged = N.converged();
-    // The held matrix serves (a quasi-Newton step, implicit_newton_reuse.cpp) at the step's start
-    // when quasiNewton is set, and after an iteration that contracted the residual 20-fold (a
-    // fresh one) or 2-fold (a quasi-Newton one). Without quasiNewton it serves only after a
-    // 20-fold contraction, as a chord step (no pairs). Those are iterations too, but the budget of
-    // maxIterations counts the fresh ones (and every iteration stops at twice it), so they never
-    // leave a step fewer Newton iterations.
-    // Quasi-Newton only for a step without contacts: with them its held matrix seldom serves
-    // (their state changes) and gained nothing, and it lost a rod of a clamped field under
-    // falling balls to the energy check at 0.4 s (rod_field, every rod implicit).
-    const bool quasi = m_implicit.quasiNewton && !N.contactsInBatch();
-    bool reuse = quasi;
-    while (!m_newtonConverged && m_newtonFactorisations < m_implicit.maxIterations) {
-        N.clearForced();
-        // With the limit of this iterate's normal forces: the residual changes only where
-        // friction slides (the first iterate's evaluation had its own normal forces already).
-        if (N.lagFriction() && m_newtonIterations > 0) merit = N.evaluate(N.v, N.V);
-        const Eigen::VectorXd z0 = N.pack(N.v, N.V), g0 = N.pack(N.r, N.rb);
-        const bool reused = N.findStep(reuse && m_newtonIterations < 2 * m_implicit.maxIterations);
-        ++m_newtonIterations;
-        if (!reused) ++m_newtonFactorisations;
-        const double before = merit;
-        const bool ok = N.lineSearch(merit);
-        const double contraction = reused && quasi ? kQuasiContraction : kChordContraction;
-        reuse = ok && merit <= contraction * contraction * before;
-        if (!ok && reused) continue;  // a fresh matrix before the iteration gives up
-        if (!ok) break;
-        if (quasi) N.rememberPair(z0, g0);
-        m_newtonConverged = N.converged();
-    }
+    N.iterate(merit);
 
     N.moveNodes();
     m_newtonIterating = false;

@@ -171,6 +171,7 @@ struct Rod::NewtonStep {
     void rememberPair(const Eigen::VectorXd& z0, const Eigen::VectorXd& g0);
     bool solveReused();
     bool contactsInBatch() const;
+    void iterate(double merit);
     bool findStep(bool reuse);
 
     double slope() const;
