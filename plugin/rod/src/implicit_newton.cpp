@@ -365,9 +365,8 @@ void Rod::NewtonStep::iterate(double merit) {
     // 20-fold contraction, as a chord step (no pairs). Those are iterations too, but the budget of
     // maxIterations counts the fresh ones (and every iteration stops at twice it), so they never
     // leave a step fewer Newton iterations. Quasi-Newton only for a step without contacts: with
-    // them its held matrix seldom serves
-    // (their state changes) and gained nothing, and it lost a rod of a clamped field under
-    // falling balls to the energy check at 0.4 s (rod_field, every rod implicit).
+    // them its held matrix seldom serves (their state changes) and gained nothing (rod_on_boxes,
+    // many_rods: the same time).
     const bool quasi = rod.m_implicit.quasiNewton && !contactsInBatch();
     bool reuse = quasi;
     while (!rod.m_newtonConverged && rod.m_newtonFactorisations < rod.m_implicit.maxIterations) {

@@ -90,13 +90,9 @@ struct Rod::NewtonStep {
     void momentumScale();
 
     // A contact A holds: touching at the iterate and pushing (not pulling free faster than its
-    // spring pushes: the normal force clamped at zero, no spring or damper acting). The normal
-    // force is the force's normal part: clamped, it is the round-off of the friction force (its
-    // lagged Coulomb limit may outlast the normal force within a step), which a bare "> 0" took
-    // for a push: A then held a spring k the residual had not, Newton converged linearly (a rod
-    // on boxes: 105 of 240 steps unconverged at 12 iterations).
+    // spring pushes: the normal force clamped at zero, no spring or damper acting).
     static bool pushing(const NodeCoupling& c) {
-        return c.depth + c.pressure / c.hardness > 0 && cga::dot(c.force, c.normal) > 1e-9 * cga::norm(c.force);
+        return c.depth + c.pressure / c.hardness > 0 && cga::dot(c.force, c.normal) > 0;
     }
 
     void addRodBlock(const int* nodesA, const double* wA, int nA, const int* nodesB, const double* wB, int nB,

@@ -101,10 +101,9 @@ void Rod::addPlaneContact(size_t i, const cga::Vec3& x, const cga::Vec3& v, cga:
         const cga::Vec3 fc = penaltyForce(eps, n, x, v, m_anchors[p][i], anchored, m_contact.hardness, m_contact.damping,
                                           m_contact.friction, updateAnchors, m_contactEnergy, sliding, m_planeSlide[p][i]);
         f = f + fc;
-        // Pushing (its normal force not clamped at zero by a fast parting; clamped, the normal
-        // part is friction's round-off: NewtonStep::pushing): the Newton step's tangent counts
-        // only these.
-        m_planeTouch[p][i] = !(cga::dot(fc, n) > 1e-9 * cga::norm(fc)) ? 0 : sliding ? 2 : 1;
+        // Pushing (its normal force not clamped at zero by a fast parting): the Newton step's
+        // tangent counts only these.
+        m_planeTouch[p][i] = !(cga::dot(fc, n) > 0) ? 0 : sliding ? 2 : 1;
         m_anchored[p][i] = anchored ? 1 : 0;
         m_maxPenetration = std::max(m_maxPenetration, eps);
         ++m_contactCount;
