@@ -2,10 +2,10 @@
 // steps, and the quasi-Newton iteration that takes its steps with it (implicit_newton.cpp has
 // the iteration that chooses between this and a fresh matrix).
 //
-// A step that starts with the matrix of the step before takes quasi-Newton iterations: L-BFGS
-// (Liu, Bouaziz, Kavan 2017, "Quasi-Newton Methods for Real-Time Simulation of Hyperelastic
-// Materials") with the held A^-1 as its initial inverse, from the curvature pairs of this step's
-// iterates. Its residual is the iterate's, so it converges to the same solution as Newton; the
+// A step without contacts starts with the matrix of the step before and takes quasi-Newton
+// iterations with it: L-BFGS (Liu, Bouaziz, Kavan 2017, "Quasi-Newton Methods for Real-Time
+// Simulation of Hyperelastic Materials") with the held A^-1 as its initial inverse, from the
+// curvature pairs of this step's iterates. Its residual is the iterate's, so it converges to the same solution as Newton; the
 // held A is positive definite and each pair kept has s^T y > 0, so every step is a descent
 // direction of the step's energy phi. The matrix changes little between steps (the rod turns
 // by a small angle in one), which is what makes a factorisation per step the cost to avoid:
@@ -20,8 +20,6 @@ namespace cgarods {
 namespace {
 // Curvature pairs kept (L-BFGS's memory): the steps of one Newton step are few.
 constexpr size_t kPairs = 5;
-// The largest turn (rad, about) of a contact's direction for which the held matrix serves.
-constexpr double kTurn = 1e-3;
 }  // namespace
 
 // After a fresh factorisation: what it was made for, and its Schur complement over the bodies.
@@ -30,7 +28,6 @@ void Rod::NewtonStep::holdMatrix() {
     H.dt = dt;
     H.bodies = bodies;
     touchState(H.touch);
-    contactDirections(H.turns);
     H.valid = true;
     holdBodies();
     pairS.clear();  // pairs are corrections of the matrix they were taken with
@@ -63,24 +60,6 @@ void Rod::NewtonStep::solveWithFactors(const Eigen::VectorXd& rodR, const std::v
     const Eigen::VectorXd y = H.Sb.solve(rhs);
     dv -= H.X * y;
     for (size_t s = 0; s < bodies.size(); ++s) dV[s] = y.segment<6>(static_cast<Eigen::Index>(6 * s));
-}
-
-// The directions in A's contact blocks (contactBlock): each coupling contact's normal, and each
-// sliding contact's direction (a plane's normal is its own). A turn of a stiff spring's
-// direction changes A by k dt^2 times the angle, so the held matrix serves only where none
-// turned by more than kTurn.
-void Rod::NewtonStep::contactDirections(std::vector<double>& out) const {
-    out.clear();
-    const auto add = [&](const cga::Vec3& d) { out.insert(out.end(), {d.x, d.y, d.z}); };
-    for (size_t p = 0; p < rod.m_planes.size(); ++p)
-        for (int i : rod.m_freeNodes)
-            if (rod.m_planeTouch[p][static_cast<size_t>(i)] == 2) add(rod.m_planeSlide[p][static_cast<size_t>(i)].direction);
-    if (!rod.m_couplings) return;
-    for (const NodeCoupling& c : *rod.m_couplings) {
-        if (c.kind != NodeCoupling::Kind::Contact) continue;
-        add(c.normal);
-        if (c.sliding) add(c.slide.direction);
-    }
 }
 
 // Which contacts A holds and how (assemble: a plane contact's touch, a coupling's push, each
@@ -146,9 +125,6 @@ bool Rod::NewtonStep::solveReused() {
     if (!H.valid || H.dt != dt || H.bodies != bodies) return false;
     touchState(touch);
     if (touch != H.touch) return false;
-    contactDirections(turns);
-    for (size_t i = 0; i < turns.size(); ++i)
-        if (!(std::abs(turns[i] - H.turns[i]) <= kTurn)) return false;
     if (!bodiesHeld) {
         assembleBodies();
         holdBodies();

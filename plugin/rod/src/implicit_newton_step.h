@@ -156,11 +156,9 @@ struct Rod::NewtonStep {
     // change, y the residual's, both over [v; V]).
     std::vector<Eigen::VectorXd> pairS, pairY;
     std::vector<int> touch;  // the contacts' state now
-    std::vector<double> turns;  // the contacts' directions now
     bool bodiesHeld = false;  // S.held's body blocks are this step's
     void holdMatrix();
     void holdBodies();
-    void contactDirections(std::vector<double>& out) const;
     void touchState(std::vector<int>& out) const;
     void solveWithFactors(const Eigen::VectorXd& rodR, const std::vector<Vec6>& bodyR);
     Eigen::VectorXd pack(const Eigen::VectorXd& rodPart, const std::vector<Vec6>& bodyPart) const;

@@ -54,7 +54,6 @@ struct Rod::LinearSystem {
         double dt = 0;
         std::vector<int> bodies;  // the batch's moving bodies, in the step's slot order
         std::vector<int> touch;   // the couplings and contacts' state in it (NewtonStep::touchState)
-        std::vector<double> turns;  // their normals and sliding directions in it
         Eigen::MatrixXd Arb, X;
         Eigen::LDLT<Eigen::MatrixXd> Sb;  // A_bb - A_rb^T X
     } held;
