@@ -374,7 +374,10 @@ void Rod::NewtonStep::iterate(double merit) {
         // With the limit of this iterate's normal forces: the residual changes only where
         // friction slides (the first iterate's evaluation had its own normal forces already).
         if (lagFriction() && rod.m_newtonIterations > 0) merit = evaluate(v, V);
-        const Eigen::VectorXd z0 = pack(v, V), g0 = pack(r, rb);
+        // The iterate and residual before it, for the quasi-Newton pair (only then: they are
+        // two allocations an iteration).
+        Eigen::VectorXd z0, g0;
+        if (quasi) z0 = pack(v, V), g0 = pack(r, rb);
         const bool reused = findStep(reuse && rod.m_newtonIterations < 2 * rod.m_implicit.maxIterations);
         ++rod.m_newtonIterations;
         if (!reused) ++rod.m_newtonFactorisations;
