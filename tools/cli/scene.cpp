@@ -382,6 +382,7 @@ struct Scene::Impl {
                                                                                                   : ImplicitScheme::BackwardEuler;
                 is.quasiNewton = im.boolean("quasi_newton", is.quasiNewton);
                 is.exactTangent = im.boolean("exact_tangent", is.exactTangent);
+                is.contactDampingDepth = im.number("contact_damping_depth", is.contactDampingDepth, 0, 1);
                 im.finish();
                 rod->rod().setImplicitSettings(is);
             }

@@ -1,7 +1,7 @@
 // The Newton implicit step's matrix and its contact active set (implicit_newton.cpp has the
 // iteration): A at the iterate, with the contacts that touch and those the step would drive in
-// (a primal active set, with the forces those hold in the linear model, and the dual half that
-// lets them go again), and where along Newton's step the first contact apart would touch.
+// (a primal active set, with the forces those hold in the linear model), and where along
+// Newton's step the first contact apart would touch.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -11,19 +11,23 @@
 
 namespace cgarods {
 
-// A contact's spring and damper in A, (dt^2 k) P_k + (dt c) P_c: along the normal, and in the
-// tangent plane where friction acts as they do. Sticking to its anchor, friction is a spring and
+// A contact's spring and damper in A, (dt^2 k) P_k + (dt c) P_c: along the normal (with the
+// normal damper as it has grown since first touch, and the spring its growth adds: `normal`,
+// detail::normalDamper), and in the tangent plane where friction acts as they do (the full c
+// there: friction's cap, not the ramp, keeps it continuous). Sticking to its anchor, friction is a spring and
 // a damper; not yet anchored (touching first in this step) a damper only; sliding, the Coulomb
 // limit, which does not grow with the motion but turns with it: the cap's derivative
 // scale (P_t - d d^T) (P_t the tangent plane, d the force's direction; FrictionSlide) times the
 // spring and damper it caps. Without that term a sliding contact's Newton iterations converge
 // linearly (a box set on a steel bar: 12 iterations, unconverged, against 4).
-Rod::NewtonStep::Mat3 Rod::NewtonStep::contactBlock(const cga::Vec3& n, double k, double c, double dt, bool anchored,
-                                                    const FrictionSlide* slide, bool friction) {
+Rod::NewtonStep::Mat3 Rod::NewtonStep::contactBlock(const cga::Vec3& n, double k, double c, const detail::NormalDamper& nd,
+                                                    double dt, bool anchored, const FrictionSlide* slide, bool friction) {
     const Eigen::Vector3d e = toEigen(n);
-    const Mat3 normal = e * e.transpose();
+    const Mat3 normal = e * e.transpose(), tangent = Mat3::Identity() - normal;
     const bool spring = friction && anchored && !slide, damper = friction && !slide;
-    Mat3 A = dt * dt * k * (spring ? Mat3::Identity() : normal) + dt * c * (damper ? Mat3::Identity() : normal);
+    Mat3 A = (dt * dt * (k + nd.stiffening) + dt * nd.damping) * normal;
+    if (spring) A += dt * dt * k * tangent;
+    if (damper) A += dt * c * tangent;
     if (friction && slide && slide->scale > 0) {
         const Eigen::Vector3d d = toEigen(slide->direction);
         const double trial = dt * c + (anchored ? dt * dt * k : 0.0);
@@ -50,8 +54,10 @@ void Rod::NewtonStep::assemble() {
             const char touch = rod.m_planeTouch[p][k];
             if (!touch && !planeForced[p][k]) continue;
             const double one = 1.0;
+            const double eps = cs.threshold - (cga::dot(n, xs[k]) - rod.m_planes[p].einf);  // at the iterate
+            const detail::NormalDamper nd = detail::normalDamper(cs.damping, eps, cga::dot(n, vs[k]), rod.contactDampingDepth());
             addRodBlock(&i, &one, 1, &i, &one, 1,
-                        contactBlock(n, cs.hardness, cs.damping, dt, rod.m_anchored[p][k] != 0,
+                        contactBlock(n, cs.hardness, cs.damping, nd, dt, rod.m_anchored[p][k] != 0,
                                      touch == 2 ? &rod.m_planeSlide[p][k] : nullptr, cs.friction > 0));
         }
     }
@@ -132,8 +138,8 @@ bool Rod::NewtonStep::addPenetrating() {
     return added;
 }
 
-// The forced contacts' spring and damper as A holds them, f = (k eps - c v_n) n at the
-// iterate, added to the residual that Newton's step solves (not to the merit): the step is
+// The forced contacts' spring and damper as A holds them, f = ((k + s) eps - c' v_n) n at the
+// iterate (c' and s the grown damper and its spring: detail::normalDamper), added to the residual that Newton's step solves (not to the merit): the step is
 // then that of the linear model with these contacts held, which lands on their surfaces.
 // Without it A resists the motion towards a surface that r does not know of: a box that had
 // come free of a steel bar crept back to it at 1/1.6 a Newton iteration (22 forced contacts,
@@ -153,7 +159,9 @@ bool Rod::NewtonStep::addForcedForces(Eigen::VectorXd& rr, std::vector<Vec6>& rr
         double eps = 0;
         planeDepthAfterStep(p, k, eps);
         const int node = static_cast<int>(k);
-        addAt(&node, one, 1, (rod.m_contact.hardness * eps - rod.m_contact.damping * cga::dot(n, vs[k])) * n);
+        const double vn = cga::dot(n, vs[k]);
+        const detail::NormalDamper nd = detail::normalDamper(rod.m_contact.damping, eps, vn, rod.contactDampingDepth());
+        addAt(&node, one, 1, ((rod.m_contact.hardness + nd.stiffening) * eps - nd.damping * vn) * n);
     });
     if (!rod.m_couplings) return any;
     const double since = rod.m_time + rod.m_evalAhead - rod.m_couplingStart;
@@ -164,32 +172,14 @@ bool Rod::NewtonStep::addForcedForces(Eigen::VectorXd& rr, std::vector<Vec6>& rr
         cga::Vec3 p, vp;
         rod.couplingTarget(c, since, p, vp);
         if (c.offset > 0 && c.offset - c.recoverySpeed * since > 0) vp = vp + c.recoverySpeed * c.normal;
-        const double eps = c.depth + c.pressure / c.hardness;
-        const cga::Vec3 f = (c.hardness * eps - c.damping * cga::dot(c.normal, onRod(c, vs) - vp)) * c.normal;
+        const double eps = c.depth + c.pressure / c.hardness, vn = cga::dot(c.normal, onRod(c, vs) - vp);
+        const detail::NormalDamper nd = detail::normalDamper(c.damping, eps, vn, rod.contactDampingDepth());
+        const cga::Vec3 f = ((c.hardness + nd.stiffening) * eps - nd.damping * vn) * c.normal;
         const int single[1] = {c.node};
         addAt(c.onTriangle() ? c.nodes.data() : single, c.onTriangle() ? c.weights.data() : one, c.onTriangle() ? 3 : 1, f);
         if (const int s = slot(c); s >= 0) addBodyShare(c, s, f, rrb[static_cast<size_t>(s)]);
     }
     return any;
-}
-
-// The dual half of the active set: a forced contact that the step held leaves again where
-// the step ends apart from its surface (its force would pull): a contact forced in by a step
-// that ignored the others (a box's far corner, as the box turns in the first solve) would
-// otherwise hold the body to a surface it does not reach. Returns whether any left.
-bool Rod::NewtonStep::dropPulling() {
-    bool dropped = false;
-    eachPlaneNode([&](size_t p, size_t k, const cga::Vec3&) {
-        double now = 0;
-        if (planeForced[p][k] && planeDepthAfterStep(p, k, now) <= 0) planeForced[p][k] = 0, dropped = true;
-    });
-    if (rod.m_couplings)
-        for (size_t j = 0; j < rod.m_couplings->size(); ++j) {
-            if (!couplingForced[j]) continue;
-            double now = 0;
-            if (depthAfterStep((*rod.m_couplings)[j], now) <= 0) couplingForced[j] = 0, dropped = true;
-        }
-    return dropped;
 }
 
 // A new Newton iteration starts from the contacts that touch at its iterate.
@@ -203,8 +193,14 @@ void Rod::NewtonStep::clearForced() {
 bool Rod::NewtonStep::couplingBlock(const NodeCoupling& c, bool forced, Mat3& hP) const {
     const bool attachment = c.kind == NodeCoupling::Kind::Attachment;
     if (!attachment && !forced && !pushing(c)) return false;
-    hP = attachment ? Mat3((dt * dt * c.hardness + dt * c.damping) * Mat3::Identity())
-                    : contactBlock(c.normal, c.hardness, c.damping, dt, c.anchored, c.sliding ? &c.slide : nullptr, c.friction > 0);
+    if (attachment) {
+        hP = (dt * dt * c.hardness + dt * c.damping) * Mat3::Identity();
+        return true;
+    }
+    // At the last evaluation's depth and normal speed (couplingForces keeps both).
+    const detail::NormalDamper nd =
+        detail::normalDamper(c.damping, c.depth + c.pressure / c.hardness, c.normalSpeed, rod.contactDampingDepth());
+    hP = contactBlock(c.normal, c.hardness, c.damping, nd, dt, c.anchored, c.sliding ? &c.slide : nullptr, c.friction > 0);
     return true;
 }
 
@@ -258,20 +254,25 @@ const double* Rod::NewtonStep::worldStiffness() {
 
 // The fraction of Newton's step at which the first contact apart at the iterate would touch
 // (linearised), 1 if none: the step's energy has a kink there (a contact's stiffness k dt^2
-// joins, a million times a light body's mass), where halving from the full step stalls.
+// joins, a million times a light body's mass), where halving from the full step stalls. Not a
+// forced contact's: A holds its spring already, and the step is the one that lands on it.
+// Counting those crept along Newton's step from touch to touch (`many_rods` at 1/60 s, 1,800
+// contacts a rod: the residual fell 5% an iteration, 305 of 480 steps unconverged, against 194).
 double Rod::NewtonStep::firstTouch() const {
     double first = 1.0;
     const auto touch = [&](double now, double after) {
         if (now <= 0 && after > 0) first = std::min(first, now / (now - after));
     };
     eachPlaneNode([&](size_t p, size_t k, const cga::Vec3&) {
+        if (planeForced[p][k]) return;
         double now = 0;
         const double after = planeDepthAfterStep(p, k, now);
         touch(now, after);
     });
     if (rod.m_couplings)
-        for (const NodeCoupling& c : *rod.m_couplings) {
-            if (c.kind != NodeCoupling::Kind::Contact) continue;
+        for (size_t j = 0; j < rod.m_couplings->size(); ++j) {
+            const NodeCoupling& c = (*rod.m_couplings)[j];
+            if (c.kind != NodeCoupling::Kind::Contact || couplingForced[j]) continue;
             double now = 0;
             const double after = depthAfterStep(c, now);
             touch(now, after);

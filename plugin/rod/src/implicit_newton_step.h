@@ -23,8 +23,8 @@ struct Rod::NewtonStep {
         m << 0, -v.z, v.y, v.z, 0, -v.x, -v.y, v.x, 0;
         return m;
     }
-    static Mat3 contactBlock(const cga::Vec3& n, double k, double c, double dt, bool anchored, const FrictionSlide* slide,
-                             bool friction);
+    static Mat3 contactBlock(const cga::Vec3& n, double k, double c, const detail::NormalDamper& normal, double dt,
+                             bool anchored, const FrictionSlide* slide, bool friction);
 
     Rod& rod;
     double dt;             // the solve's step: the rod's, or BDF2's 2/3 of it (Rod::implicitStart)
@@ -130,8 +130,6 @@ struct Rod::NewtonStep {
     bool addPenetrating();
 
     bool addForcedForces(Eigen::VectorXd& rr, std::vector<Vec6>& rrb);
-
-    bool dropPulling();
 
     void clearForced();
 

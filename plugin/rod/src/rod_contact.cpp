@@ -23,12 +23,13 @@ namespace {
 // pulling, and friction: a tangential spring to the anchor capped at the Coulomb limit, beyond
 // which the anchor slides along (`sliding` says so). Adds the springs' energy to `energy`.
 // `limitNormal` >= 0 is the normal force that sets the Coulomb limit instead of this one's (a
-// Newton step's lagged normal force: implicit_newton.cpp). `slide` says how it slides.
+// Newton step's lagged normal force: implicit_newton.cpp). `slide` says how it slides. The
+// normal damper grows over `ramp` m from first touch (detail::normalDamper; 0: eq. 20's).
 cga::Vec3 penaltyForce(double eps, const cga::Vec3& n, const cga::Vec3& x, const cga::Vec3& vRel, cga::Vec3& anchor,
-                       bool& anchored, double k, double c, double mu, bool updateAnchors, double& energy, bool& sliding,
-                       FrictionSlide& slide, double limitNormal = -1) {
+                       bool& anchored, double k, double c, double mu, double ramp, bool updateAnchors, double& energy,
+                       bool& sliding, FrictionSlide& slide, double limitNormal = -1) {
     const double vn = cga::dot(vRel, n);
-    const double fn = std::max(0.0, k * eps - c * vn);
+    const double fn = std::max(0.0, k * eps - detail::normalDamper(c, eps, vn, ramp).damping * vn);
     if (!anchored) anchor = x;
     cga::Vec3 slip = x - anchor;
     slip = slip - cga::dot(slip, n) * n;
@@ -84,6 +85,12 @@ void Rod::setContact(const ContactSettings& c) {
     markConstraintsChanged();
 }
 
+// The depth over which this step's contact dampers grow: an implicit step's residual must be
+// continuous for Newton (ImplicitSettings::contactDampingDepth); an explicit step keeps eq. (20).
+double Rod::contactDampingDepth() const {
+    return m_stepIntegrator == Integrator::Implicit ? m_implicit.contactDampingDepth : 0.0;
+}
+
 // The planes' contact on node i at x, v, added to `force` plane by plane.
 void Rod::addPlaneContact(size_t i, const cga::Vec3& x, const cga::Vec3& v, cga::Vec3& f, bool updateAnchors) {
     for (size_t p = 0; p < m_planes.size(); ++p) {
@@ -99,7 +106,8 @@ void Rod::addPlaneContact(size_t i, const cga::Vec3& x, const cga::Vec3& v, cga:
         bool anchored = m_anchored[p][i] != 0, sliding = false;
         const cga::Vec3 n{pl.e1, pl.e2, pl.e3};
         const cga::Vec3 fc = penaltyForce(eps, n, x, v, m_anchors[p][i], anchored, m_contact.hardness, m_contact.damping,
-                                          m_contact.friction, updateAnchors, m_contactEnergy, sliding, m_planeSlide[p][i]);
+                                          m_contact.friction, contactDampingDepth(), updateAnchors, m_contactEnergy, sliding,
+                                          m_planeSlide[p][i]);
         f = f + fc;
         // Pushing (its normal force not clamped at zero by a fast parting): the Newton step's
         // tangent counts only these.
@@ -221,6 +229,7 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
             const double reach = c.pressure / c.hardness;
             c.depth = c.radius - dist;
             const double eps = c.depth + reach;
+            c.normalSpeed = cga::dot(vr - vp, c.normal);
             if (eps <= 0) {
                 // A node that chatters on a hard surface keeps its friction anchor until it is
                 // clearly off (a quarter of its radius, at least 0.1 mm), so that static friction holds.
@@ -230,7 +239,8 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
             }
             cga::Vec3 anchor = c.anchor + shift;
             f = penaltyForce(eps, c.normal, xr, vr - vp, anchor, c.anchored, c.hardness, c.damping, c.friction,
-                             updateAnchors, m_contactEnergy, c.sliding, c.slide, m_frictionNormals ? (*m_frictionNormals)[j] : -1.0);
+                             contactDampingDepth(), updateAnchors, m_contactEnergy, c.sliding, c.slide,
+                             m_frictionNormals ? (*m_frictionNormals)[j] : -1.0);
             if (updateAnchors) c.anchor = anchor - shift;
             c.penetration = std::max(c.penetration, c.depth + left);  // the true depth
             m_maxPenetration = std::max(m_maxPenetration, c.depth);

@@ -1,7 +1,9 @@
 // Small helpers that the rod's source files share (private: not installed). Rotors and 3 x 3
-// matrices as the rod's step loop uses them, and the range check of a node argument.
+// matrices as the rod's step loop uses them, the range check of a node argument, and a
+// contact's normal damper.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <sstream>
 #include <stdexcept>
@@ -40,6 +42,20 @@ inline void requireNode(const Rod& rod, int node, const char* fn) {
         msg << "Rod::" << fn << ": node " << node << " out of range [0, " << rod.nodeCount() - 1 << "]";
         throw std::invalid_argument(msg.str());
     }
+}
+
+// A contact's normal damper at depth eps (> 0: touching) and normal speed vn (< 0: closing),
+// eq. (20)'s c grown over `ramp` m from first touch (ImplicitSettings::contactDampingDepth; 0:
+// eq. 20's c at any depth): the coefficient c min(1, eps / ramp), and the spring that the ramp
+// adds to Newton's matrix below its end, d(-c (eps / ramp) vn) / d eps = -c vn / ramp while
+// closing (none while parting: A stays positive definite).
+struct NormalDamper {
+    double damping = 0;     // N s/m
+    double stiffening = 0;  // N/m
+};
+inline NormalDamper normalDamper(double c, double eps, double vn, double ramp) {
+    if (!(ramp > 0) || eps >= ramp) return {c, 0.0};
+    return {c * std::max(0.0, eps) / ramp, std::max(0.0, -c * vn / ramp)};
 }
 
 }  // namespace cgarods::detail

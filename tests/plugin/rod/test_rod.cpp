@@ -168,6 +168,32 @@ TEST(Integrators, Bdf2KeepsTheFirstModeSwingingWhereBackwardEulerDampsIt) {
     EXPECT_LT(decay[1], 0.2 * decay[0]);
 }
 
+TEST(Integrators, BadImplicitSettingsAreRefusedByName) {
+    auto s = smallCantilever(Integrator::Implicit);
+    Rod rod(s);
+    const auto refused = [&](const ImplicitSettings& bad, const std::string& field) {
+        try {
+            rod.setImplicitSettings(bad);
+        } catch (const std::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+            return;
+        }
+        ADD_FAILURE() << field << " accepted";
+    };
+    ImplicitSettings bad;
+    bad.maxIterations = 0;
+    refused(bad, "maxIterations");
+    bad = ImplicitSettings{};
+    bad.tolerance = std::nan("");
+    refused(bad, "tolerance");
+    bad = ImplicitSettings{};
+    bad.contactDampingDepth = -1e-4;
+    refused(bad, "contactDampingDepth");
+    bad.contactDampingDepth = INFINITY;
+    refused(bad, "contactDampingDepth");
+    EXPECT_DOUBLE_EQ(rod.implicitSettings().contactDampingDepth, ImplicitSettings{}.contactDampingDepth);  // nothing half-done
+}
+
 TEST(Integrators, ExplicitPastTheCriticalStepIsReportedAndStopped) {
     for (Integrator integrator : {Integrator::VerletIC, Integrator::ExplicitIC}) {
         auto s = smallCantilever(integrator);

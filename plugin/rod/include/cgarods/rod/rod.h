@@ -107,6 +107,10 @@ struct ImplicitSettings {
     /// False: Newton, a fresh matrix each iteration (but a chord step with the last one after an
     /// iteration that contracted the residual 20-fold).
     bool quasiNewton = true;
+    /// Depth in m over which a contact's normal damper (eq. 20's -c v_n) grows from zero at touch,
+    /// >= 0; 0: eq. (20)'s, a jump of c |v_n| in the residual at touch that stalls Newton. Explicit
+    /// steps keep eq. (20)'s (`many_rods` implicit at 1/60 s: 197 of 480 steps unconverged with 0, 84).
+    double contactDampingDepth = 1e-4;
 };
 
 /// What many rods can share: rest mesh, material, integrator, warping, and what is computed
@@ -264,6 +268,7 @@ struct NodeCoupling {
     cga::Vec3 force{0, 0, 0};    ///< at the last evaluation, N
     double penetration = 0;      ///< deepest, m (Contact); stretch (Attachment)
     double depth = 0;            ///< Contact: eps at the last evaluation, m (< 0: apart), pressure's reach not in it
+    double normalSpeed = 0;      ///< Contact: the rod point's speed along the normal against its target then, m/s (< 0: closing)
     bool sliding = false;        ///< Contact: friction at its Coulomb limit at the last evaluation
     FrictionSlide slide;         ///< Contact: how, while sliding
 };
@@ -488,6 +493,7 @@ private:
 
     double stableStep(bool elastic, bool contact, double bodyRate2 = 0, double bodyDampingRate = 0) const;
     void addPlaneContact(size_t node, const cga::Vec3& x, const cga::Vec3& v, cga::Vec3& force, bool updateAnchors);
+    double contactDampingDepth() const;  // ImplicitSettings' in an implicit step, else 0
     void couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                         std::vector<cga::Vec3>& force, bool updateAnchors);
     void couplingTarget(const NodeCoupling& c, double since, cga::Vec3& point, cga::Vec3& velocity) const;
