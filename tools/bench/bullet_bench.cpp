@@ -152,7 +152,9 @@ void BM_ParallelRodField(benchmark::State& state) {
     state.counters["groups"] = scene->world().rodSystem().lastGroups();
     if (!scene->rodError().empty()) state.SkipWithError(scene->rodError().c_str());
 }
-BENCHMARK(BM_ParallelRodField)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(2.0)->UseRealTime();
+// The same 30 frames for every thread count: the implicit rods' frames get cheaper as they come
+// to rest, so a time-bound run would compare different frames (2.3x on 2 cores, measured so).
+BENCHMARK(BM_ParallelRodField)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(30)->UseRealTime();
 
 // Prints the table of time per substep and the ratio to the baseline after the usual output.
 class Reporter : public benchmark::ConsoleReporter {
