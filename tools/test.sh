@@ -54,6 +54,7 @@ elif ((sanitize)); then
         'Golden\.RodField$'                                  # Parallel.RodField* (the same scene)
         'BulletCoupling\.BallRestsOnPinnedRodWithTheStaticSag$'  # demo_ball_hits_rod, DemoContact
         'ContactHold\.PileOfRodsOnADynamicBox$'              # DemoContact many_rods, rod_on_boxes
+        'ContactHold\.ImplicitPileConverges.*$'              # ImplicitNewton.*, ContactHold.ImplicitDemo*
         'DemoContact\.TruePenetrationWithinItsBound/"cables"$'  # ImplicitCoupling.*, demo_cables
         'Fcl\.SameScenesAsBulletShapesAgree$'                # Fcl.EveryGeometryStopsAFallingRod
     )

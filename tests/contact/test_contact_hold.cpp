@@ -82,13 +82,16 @@ TEST(ContactHold, DefaultDemoRodStaysOutOfTheDynamicBoxes) {
 }
 
 // A demo with every rod implicit and corotational.
-std::unique_ptr<Scene> implicitCopy(const std::string& demo) {
+// `implicit` (the rods' implicit settings) and `fixedStep` (the world's substep) when given.
+std::unique_ptr<Scene> implicitCopy(const std::string& demo, const nlohmann::json& implicit = nullptr, double fixedStep = 0) {
     std::ifstream in(std::filesystem::path(CGAROD_DEMO_DIR) / (demo + ".json"));
     nlohmann::json scene = nlohmann::json::parse(in);
     for (auto& rod : scene["rods"]) {
         rod["integrator"] = "implicit";
         rod["warping"] = "element";
+        if (!implicit.is_null()) rod["implicit"] = implicit;
     }
+    if (fixedStep > 0) scene["world"]["fixed_step"] = fixedStep;
     return Scene::parse(scene.dump(), CGAROD_DEMO_DIR, demo + "_implicit.json");
 }
 
@@ -122,6 +125,27 @@ TEST(ContactHold, ImplicitDemoRodHoldsOnTheDynamicStack) {
     expectHolds("rod_on_boxes, implicit rod", run(*s, 1.0));
     std::printf("  %d of %d steps unconverged\n", count.unconverged, count.steps);
     EXPECT_EQ(count.steps, 240);
+}
+
+// The pile of rods with every rod implicit, through the rods' landing on the ground and on each
+// other (rod-rod contacts: about 1,800 couplings a rod). With eq. (20)'s damper, which jumps by
+// c |v_n| where a node touches, Newton stalls there; grown over
+// ImplicitSettings::contactDampingDepth it converges in most of those steps. At the demo's own
+// 1/240 s substep: at 1/60 s the rods sink 10-12 mm into each other and the ground (contacts
+// found at the substep's start only: README, "Game-rate stepping"), whichever the damper.
+TEST(ContactHold, ImplicitPileConvergesWhereTheContactDamperGrowsFromTouch) {
+    int unconverged[2] = {0, 0}, steps = 0;
+    for (int grown = 0; grown < 2; ++grown) {
+        auto s = implicitCopy("many_rods", grown ? nlohmann::json::object() : nlohmann::json{{"contact_damping_depth", 0}});
+        Convergence count(*s);
+        expectHolds(grown ? "many_rods implicit" : "many_rods implicit, eq. (20)'s damper", run(*s, 0.5), 0.004);
+        unconverged[grown] = count.unconverged;
+        steps = count.steps;
+    }
+    std::printf("  %d rod steps: %d unconverged with eq. (20)'s damper, %d with it grown\n", steps, unconverged[0], unconverged[1]);
+    EXPECT_EQ(steps, 960);
+    EXPECT_LT(2 * unconverged[1], unconverged[0]);
+    EXPECT_LE(5 * unconverged[1], steps);
 }
 
 TEST(ContactHold, PileOfRodsOnADynamicBox) {

@@ -105,11 +105,7 @@ TEST(Stress, YoungsModulusInABulletWorld) {
     EXPECT_TRUE(capped.exceededCriticalStep);  // its stable steps would exceed the budget
     EXPECT_EQ(capped.outcome, Outcome::Stable);
     const double implicitDrift = get(results, "E/Implicit/2e+11").maxAbsDrift;
-    // 0.16% apart, measured: the implicit rod's stiff contact rests within its damper's growth
-    // depth (ImplicitSettings::contactDampingDepth), the capped rod's softened one (an explicit
-    // rod's, RodSystem::softenLightBodies) deeper, with its whole damper. With eq. (20)'s damper
-    // for both they were 1.2e-7 apart.
-    EXPECT_NEAR(capped.maxAbsDrift, implicitDrift, 0.01 * implicitDrift);
+    EXPECT_NEAR(capped.maxAbsDrift, implicitDrift, 1e-4 * implicitDrift);  // 1.2e-7 apart, measured
 }
 
 TEST(Stress, PoissonRatioUpTo049) {

@@ -277,24 +277,19 @@ void Rod::NewtonStep::solve() {
 
 // This iteration's step (dv, dV): the chord step with the held matrix when `reuse` and it
 // drives no contact in (one that would needs that contact in the matrix), else Newton's with
-// the iterate's matrix, solved again while the step drives more contacts in (at most five
-// times). A contact forced once stays so for the iteration: with the grown contact damper
-// (ImplicitSettings::contactDampingDepth), letting those that the step leaves apart go again
-// (a dual half of the active set, as before) had the steel bar under a box at 1/60 s
-// (`Stress.YoungsModulusInABulletWorld`) gain energy until it was stopped; so did one or two
-// solves an iteration instead of five (cheaper for contact-rich rods: one took `many_rods` at
-// 1/60 s 3.7 s against 4.3 s).
+// the iterate's matrix, solved again while the contacts it holds change (at most five times).
 // Returns whether it was a chord step.
 bool Rod::NewtonStep::findStep(bool reuse) {
     if (reuse && solveReused()) {
         if (!addPenetrating()) return true;
         clearForced();
     }
-    assemble();
-    solve();
-    for (int round = 0; round < 5 && addPenetrating(); ++round) {
+    for (int round = 0;; ++round) {
         assemble();
         solve();
+        if (round == 5) break;
+        const bool dropped = round > 0 && dropPulling();
+        if (!addPenetrating() && !dropped) break;
     }
     return false;
 }

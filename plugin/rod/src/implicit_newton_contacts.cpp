@@ -1,7 +1,7 @@
 // The Newton implicit step's matrix and its contact active set (implicit_newton.cpp has the
 // iteration): A at the iterate, with the contacts that touch and those the step would drive in
-// (a primal active set, with the forces those hold in the linear model), and where along
-// Newton's step the first contact apart would touch.
+// (a primal active set, with the forces those hold in the linear model, and the dual half that
+// lets them go again), and where along Newton's step the first contact apart would touch.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -11,15 +11,15 @@
 
 namespace cgarods {
 
-// A contact's spring and damper in A, (dt^2 k) P_k + (dt c) P_c: along the normal (with the
-// normal damper as it has grown since first touch, and the spring its growth adds: `normal`,
-// detail::normalDamper), and in the tangent plane where friction acts as they do (the full c
-// there: friction's cap, not the ramp, keeps it continuous). Sticking to its anchor, friction is a spring and
-// a damper; not yet anchored (touching first in this step) a damper only; sliding, the Coulomb
-// limit, which does not grow with the motion but turns with it: the cap's derivative
-// scale (P_t - d d^T) (P_t the tangent plane, d the force's direction; FrictionSlide) times the
-// spring and damper it caps. Without that term a sliding contact's Newton iterations converge
-// linearly (a box set on a steel bar: 12 iterations, unconverged, against 4).
+// A contact's spring and damper in A, (dt^2 k) P_k + (dt c) P_c: along the normal (with the normal
+// damper as it has grown since first touch, and the spring its growth adds: `nd`,
+// detail::normalDamper), and in the tangent plane where friction acts as they do (the full c there:
+// friction's cap, not the growth, keeps it continuous). Sticking to its anchor, friction is a
+// spring and a damper; not yet anchored (touching first in this step) a damper only; sliding, the
+// Coulomb limit, which does not grow with the motion but turns with it: the cap's derivative scale
+// (P_t - d d^T) (P_t the tangent plane, d the force's direction; FrictionSlide) times the spring
+// and damper it caps. Without that term a sliding contact's Newton iterations converge linearly (a
+// box set on a steel bar: 12 iterations, unconverged, against 4).
 Rod::NewtonStep::Mat3 Rod::NewtonStep::contactBlock(const cga::Vec3& n, double k, double c, const detail::NormalDamper& nd,
                                                     double dt, bool anchored, const FrictionSlide* slide, bool friction) {
     const Eigen::Vector3d e = toEigen(n);
@@ -139,11 +139,11 @@ bool Rod::NewtonStep::addPenetrating() {
 }
 
 // The forced contacts' spring and damper as A holds them, f = ((k + s) eps - c' v_n) n at the
-// iterate (c' and s the grown damper and its spring: detail::normalDamper), added to the residual that Newton's step solves (not to the merit): the step is
-// then that of the linear model with these contacts held, which lands on their surfaces.
-// Without it A resists the motion towards a surface that r does not know of: a box that had
-// come free of a steel bar crept back to it at 1/1.6 a Newton iteration (22 forced contacts,
-// 12 iterations unconverged).
+// iterate (c' and s the grown damper and its spring: detail::normalDamper), added to the residual
+// that Newton's step solves (not to the merit): the step is then that of the linear model with
+// these contacts held, which lands on their surfaces. Without it A resists the motion towards a
+// surface that r does not know of: a box that had come free of a steel bar crept back to it at
+// 1/1.6 a Newton iteration (22 forced contacts, 12 iterations unconverged).
 bool Rod::NewtonStep::addForcedForces(Eigen::VectorXd& rr, std::vector<Vec6>& rrb) {
     bool any = false;
     const auto addAt = [&](const int* nodes, const double* weights, int count, const cga::Vec3& f) {
@@ -173,13 +173,32 @@ bool Rod::NewtonStep::addForcedForces(Eigen::VectorXd& rr, std::vector<Vec6>& rr
         rod.couplingTarget(c, since, p, vp);
         if (c.offset > 0 && c.offset - c.recoverySpeed * since > 0) vp = vp + c.recoverySpeed * c.normal;
         const double eps = c.depth + c.pressure / c.hardness, vn = cga::dot(c.normal, onRod(c, vs) - vp);
-        const detail::NormalDamper nd = detail::normalDamper(c.damping, eps, vn, rod.contactDampingDepth());
+        const detail::NormalDamper nd = detail::normalDamper(c.damping, eps, vn, rod.contactDampingDepth(c));
         const cga::Vec3 f = ((c.hardness + nd.stiffening) * eps - nd.damping * vn) * c.normal;
         const int single[1] = {c.node};
         addAt(c.onTriangle() ? c.nodes.data() : single, c.onTriangle() ? c.weights.data() : one, c.onTriangle() ? 3 : 1, f);
         if (const int s = slot(c); s >= 0) addBodyShare(c, s, f, rrb[static_cast<size_t>(s)]);
     }
     return any;
+}
+
+// The dual half of the active set: a forced contact that the step held leaves again where
+// the step ends apart from its surface (its force would pull): a contact forced in by a step
+// that ignored the others (a box's far corner, as the box turns in the first solve) would
+// otherwise hold the body to a surface it does not reach. Returns whether any left.
+bool Rod::NewtonStep::dropPulling() {
+    bool dropped = false;
+    eachPlaneNode([&](size_t p, size_t k, const cga::Vec3&) {
+        double now = 0;
+        if (planeForced[p][k] && planeDepthAfterStep(p, k, now) <= 0) planeForced[p][k] = 0, dropped = true;
+    });
+    if (rod.m_couplings)
+        for (size_t j = 0; j < rod.m_couplings->size(); ++j) {
+            if (!couplingForced[j]) continue;
+            double now = 0;
+            if (depthAfterStep((*rod.m_couplings)[j], now) <= 0) couplingForced[j] = 0, dropped = true;
+        }
+    return dropped;
 }
 
 // A new Newton iteration starts from the contacts that touch at its iterate.
@@ -199,7 +218,7 @@ bool Rod::NewtonStep::couplingBlock(const NodeCoupling& c, bool forced, Mat3& hP
     }
     // At the last evaluation's depth and normal speed (couplingForces keeps both).
     const detail::NormalDamper nd =
-        detail::normalDamper(c.damping, c.depth + c.pressure / c.hardness, c.normalSpeed, rod.contactDampingDepth());
+        detail::normalDamper(c.damping, c.depth + c.pressure / c.hardness, c.normalSpeed, rod.contactDampingDepth(c));
     hP = contactBlock(c.normal, c.hardness, c.damping, nd, dt, c.anchored, c.sliding ? &c.slide : nullptr, c.friction > 0);
     return true;
 }
@@ -255,9 +274,12 @@ const double* Rod::NewtonStep::worldStiffness() {
 // The fraction of Newton's step at which the first contact apart at the iterate would touch
 // (linearised), 1 if none: the step's energy has a kink there (a contact's stiffness k dt^2
 // joins, a million times a light body's mass), where halving from the full step stalls. Not a
-// forced contact's: A holds its spring already, and the step is the one that lands on it.
-// Counting those crept along Newton's step from touch to touch (`many_rods` at 1/60 s, 1,800
-// contacts a rod: the residual fell 5% an iteration, 305 of 480 steps unconverged, against 194).
+// forced contact's without a moving body (a surface's, another rod's): A holds its spring
+// already, and the step is the one that lands on it. Counting those crept along Newton's step
+// from touch to touch (`many_rods` at 1/60 s, 1,800 contacts a rod: the residual fell 5% an
+// iteration, 305 of 480 steps unconverged, against 194). A moving body's contact still stops
+// the step at its touch: its model turns the body linearly, and past the touch a 0.1 kg box on
+// the float build's steel bar (ImplicitCoupling.SteelBar...) was spun at 292 rad/s.
 double Rod::NewtonStep::firstTouch() const {
     double first = 1.0;
     const auto touch = [&](double now, double after) {
@@ -272,7 +294,7 @@ double Rod::NewtonStep::firstTouch() const {
     if (rod.m_couplings)
         for (size_t j = 0; j < rod.m_couplings->size(); ++j) {
             const NodeCoupling& c = (*rod.m_couplings)[j];
-            if (c.kind != NodeCoupling::Kind::Contact || couplingForced[j]) continue;
+            if (c.kind != NodeCoupling::Kind::Contact || (couplingForced[j] && slot(c) < 0)) continue;
             double now = 0;
             const double after = depthAfterStep(c, now);
             touch(now, after);

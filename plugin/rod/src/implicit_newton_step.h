@@ -23,7 +23,7 @@ struct Rod::NewtonStep {
         m << 0, -v.z, v.y, v.z, 0, -v.x, -v.y, v.x, 0;
         return m;
     }
-    static Mat3 contactBlock(const cga::Vec3& n, double k, double c, const detail::NormalDamper& normal, double dt,
+    static Mat3 contactBlock(const cga::Vec3& n, double k, double c, const detail::NormalDamper& nd, double dt,
                              bool anchored, const FrictionSlide* slide, bool friction);
 
     Rod& rod;
@@ -130,6 +130,8 @@ struct Rod::NewtonStep {
     bool addPenetrating();
 
     bool addForcedForces(Eigen::VectorXd& rr, std::vector<Vec6>& rrb);
+
+    bool dropPulling();
 
     void clearForced();
 

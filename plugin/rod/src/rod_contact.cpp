@@ -87,8 +87,18 @@ void Rod::setContact(const ContactSettings& c) {
 
 // The depth over which this step's contact dampers grow: an implicit step's residual must be
 // continuous for Newton (ImplicitSettings::contactDampingDepth); an explicit step keeps eq. (20).
+// `many_rods` with every rod implicit, at 1/60 s: 190 of 480 steps unconverged with 0, 72 with
+// the default 1e-4 m.
 double Rod::contactDampingDepth() const {
     return m_stepIntegrator == Integrator::Implicit ? m_implicit.contactDampingDepth : 0.0;
+}
+
+// The same for a coupling: none for a moving body's contact, whose damper stays eq. (20)'s. Grown
+// there as well, the float build's steel bar under a 0.1 kg box at 1/240 s gained energy until
+// it was stopped (ImplicitCoupling.SteelBar...: a budget of -0.27 J at 0.1 s).
+double Rod::contactDampingDepth(const NodeCoupling& c) const {
+    const bool moving = c.body >= 0 && (*m_couplingBodies)[static_cast<size_t>(c.body)].inverseMass > 0;
+    return moving ? 0.0 : contactDampingDepth();
 }
 
 // The planes' contact on node i at x, v, added to `force` plane by plane.
@@ -239,7 +249,7 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
             }
             cga::Vec3 anchor = c.anchor + shift;
             f = penaltyForce(eps, c.normal, xr, vr - vp, anchor, c.anchored, c.hardness, c.damping, c.friction,
-                             contactDampingDepth(), updateAnchors, m_contactEnergy, c.sliding, c.slide,
+                             contactDampingDepth(c), updateAnchors, m_contactEnergy, c.sliding, c.slide,
                              m_frictionNormals ? (*m_frictionNormals)[j] : -1.0);
             if (updateAnchors) c.anchor = anchor - shift;
             c.penetration = std::max(c.penetration, c.depth + left);  // the true depth

@@ -107,9 +107,8 @@ struct ImplicitSettings {
     /// False: Newton, a fresh matrix each iteration (but a chord step with the last one after an
     /// iteration that contracted the residual 20-fold).
     bool quasiNewton = true;
-    /// Depth in m over which a contact's normal damper (eq. 20's -c v_n) grows from zero at touch,
-    /// >= 0; 0: eq. (20)'s, a jump of c |v_n| in the residual at touch that stalls Newton. Explicit
-    /// steps keep eq. (20)'s (`many_rods` implicit at 1/60 s: 197 of 480 steps unconverged with 0, 84).
+    /// Depth in m over which a contact's normal damper grows from zero at touch, >= 0; 0: eq. (20)'s,
+    /// whose jump at touch stalls Newton. Explicit steps, moving bodies' contacts keep eq. (20)'s.
     double contactDampingDepth = 1e-4;
 };
 
@@ -494,6 +493,7 @@ private:
     double stableStep(bool elastic, bool contact, double bodyRate2 = 0, double bodyDampingRate = 0) const;
     void addPlaneContact(size_t node, const cga::Vec3& x, const cga::Vec3& v, cga::Vec3& force, bool updateAnchors);
     double contactDampingDepth() const;  // ImplicitSettings' in an implicit step, else 0
+    double contactDampingDepth(const NodeCoupling& c) const;  // the same, 0 for a moving body's
     void couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                         std::vector<cga::Vec3>& force, bool updateAnchors);
     void couplingTarget(const NodeCoupling& c, double since, cga::Vec3& point, cga::Vec3& velocity) const;
