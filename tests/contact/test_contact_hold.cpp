@@ -82,8 +82,8 @@ TEST(ContactHold, DefaultDemoRodStaysOutOfTheDynamicBoxes) {
 }
 
 // A demo with every rod implicit and corotational.
-// `implicit` (the rods' implicit settings) and `fixedStep` (the world's substep) when given.
-std::unique_ptr<Scene> implicitCopy(const std::string& demo, const nlohmann::json& implicit = nullptr, double fixedStep = 0) {
+// `implicit`, when given, is every rod's "implicit" object (the implicit step's settings).
+std::unique_ptr<Scene> implicitCopy(const std::string& demo, const nlohmann::json& implicit = nullptr) {
     std::ifstream in(std::filesystem::path(CGAROD_DEMO_DIR) / (demo + ".json"));
     nlohmann::json scene = nlohmann::json::parse(in);
     for (auto& rod : scene["rods"]) {
@@ -91,7 +91,6 @@ std::unique_ptr<Scene> implicitCopy(const std::string& demo, const nlohmann::jso
         rod["warping"] = "element";
         if (!implicit.is_null()) rod["implicit"] = implicit;
     }
-    if (fixedStep > 0) scene["world"]["fixed_step"] = fixedStep;
     return Scene::parse(scene.dump(), CGAROD_DEMO_DIR, demo + "_implicit.json");
 }
 

@@ -152,8 +152,8 @@ void BM_ParallelRodField(benchmark::State& state) {
     state.counters["groups"] = scene->world().rodSystem().lastGroups();
     if (!scene->rodError().empty()) state.SkipWithError(scene->rodError().c_str());
 }
-// The same 30 frames for every thread count: the implicit rods' frames get cheaper as they come
-// to rest, so a time-bound run would compare different frames (2.3x on 2 cores, measured so).
+// The same 30 frames for every thread count: frames get cheaper as the rods come to rest, and a
+// time-bound run compares different frames (with the rods implicit: 2.3x on 2 cores, measured).
 BENCHMARK(BM_ParallelRodField)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(30)->UseRealTime();
 
 // Prints the table of time per substep and the ratio to the baseline after the usual output.
