@@ -95,7 +95,7 @@ double Rod::contactDampingDepth() const {
 
 // The same for a coupling: none for a moving body's contact, whose damper stays eq. (20)'s. Grown
 // there as well, the float build's steel bar under a 0.1 kg box at 1/240 s gained energy until
-// it was stopped (ImplicitCoupling.SteelBar...: a budget of -0.27 J at 0.1 s).
+// it was stopped (ImplicitCoupling.SteelBar...: at 0.067 s, a budget of -0.14 J).
 double Rod::contactDampingDepth(const NodeCoupling& c) const {
     const bool moving = c.body >= 0 && (*m_couplingBodies)[static_cast<size_t>(c.body)].inverseMass > 0;
     return moving ? 0.0 : contactDampingDepth();
