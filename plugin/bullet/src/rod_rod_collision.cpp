@@ -14,6 +14,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
+#include <utility>
 
 #include "cgarods/bullet/rod_world.h"
 #include "contact_rules.h"
@@ -138,36 +140,54 @@ struct LeafPass {
         return false;
     }
 
-    void nodes(const SphereTree::Node& nodesLeaf, const SphereTree::Node& trisLeaf, std::vector<NodeHit>& out) const {
-        const SphereTree& nt = nodesRod.sphereTree();
+    // Node i of nodesRod against trisRod's leaf; each (node, leaf) once (nodesAgainstLeaves): a
+    // node is a corner of several triangles and so of several leaves, whose pairs with the leaf
+    // would each find the same hits.
+    void node(int i, const SphereTree::Node& trisLeaf, std::vector<NodeHit>& out) const {
         const SphereTree& tt = trisRod.sphereTree();
         // Skipped without a closest point, exactly where the test below would drop the node: the
         // closest point of a triangle is at least as far as its plane.
         const double reach = ahead + nodesRod.contactRadius(), slack = 1e-9;
-        for (int s = nodesLeaf.first; s < nodesLeaf.first + nodesLeaf.count; ++s)
-            for (int i : nt.triangles()[static_cast<size_t>(s)]) {
-                const cga::Vec3& x = nodesRod.rod().position(i);
-                if (beyondLeaf(x, trisLeaf, std::max(reach, behindLimit) + slack)) continue;
-                for (int t = trisLeaf.first; t < trisLeaf.first + trisLeaf.count; ++t) {
-                    const SurfaceTriangle& tri = tt.triangles()[static_cast<size_t>(t)];
-                    const Face& face = faces[static_cast<size_t>(t)];
-                    if (face.ok) {
-                        const double height = cga::dot(face.n, x - face.q[0]);
-                        if (height > reach + slack || height < -behindLimit - slack) continue;
-                    }
-                    if (excluded(i, tri)) continue;
-                    const SurfacePoint sp = closestOnTriangle(trisRod.rod(), tri, x);
-                    // Behind a triangle a node is inside the other rod or beside it (at an edge
-                    // of a section, which the other faces tell apart): only a node that projects
-                    // into the triangle's interior and is less than a quarter of the other rod's
-                    // section deep counts as inside.
-                    if (sp.distance < 0 &&
-                        (sp.distance < -behindLimit || !(std::min({sp.weights[0], sp.weights[1], sp.weights[2]}) > 1e-9)))
-                        continue;
-                    const double gap = sp.distance - nodesRod.contactRadius();
-                    if (gap < ahead) out.push_back({i, t, gap, sp.normal});
-                }
+        const cga::Vec3& x = nodesRod.rod().position(i);
+        if (beyondLeaf(x, trisLeaf, std::max(reach, behindLimit) + slack)) return;
+        for (int t = trisLeaf.first; t < trisLeaf.first + trisLeaf.count; ++t) {
+            const SurfaceTriangle& tri = tt.triangles()[static_cast<size_t>(t)];
+            const Face& face = faces[static_cast<size_t>(t)];
+            if (face.ok) {
+                const double height = cga::dot(face.n, x - face.q[0]);
+                if (height > reach + slack || height < -behindLimit - slack) continue;
             }
+            if (excluded(i, tri)) continue;
+            const SurfacePoint sp = closestOnTriangle(trisRod.rod(), tri, x);
+            // Behind a triangle a node is inside the other rod or beside it (at an edge of a
+            // section, which the other faces tell apart): only a node that projects into the
+            // triangle's interior and is less than a quarter of the other rod's section deep
+            // counts as inside.
+            if (sp.distance < 0 &&
+                (sp.distance < -behindLimit || !(std::min({sp.weights[0], sp.weights[1], sp.weights[2]}) > 1e-9)))
+                continue;
+            const double gap = sp.distance - nodesRod.contactRadius();
+            if (gap < ahead) out.push_back({i, t, gap, sp.normal});
+        }
+    }
+
+    // Every node of each leaf pair's nodes leaf against its triangles leaf, each (node, leaf)
+    // once: the pairs grouped by triangles leaf, the nodes marked per group.
+    void nodesAgainstLeaves(std::vector<std::pair<const SphereTree::Node*, const SphereTree::Node*>>& pairs,
+                            std::vector<NodeHit>& out) const {
+        std::sort(pairs.begin(), pairs.end(), [](const auto& x, const auto& y) {
+            return std::less<const SphereTree::Node*>()(x.second, y.second) ||
+                   (x.second == y.second && std::less<const SphereTree::Node*>()(x.first, y.first));
+        });
+        const SphereTree& nt = nodesRod.sphereTree();
+        std::vector<const SphereTree::Node*> seenFor(static_cast<size_t>(nodesRod.rod().nodeCount()), nullptr);
+        for (const auto& [nodesLeaf, trisLeaf] : pairs)
+            for (int s = nodesLeaf->first; s < nodesLeaf->first + nodesLeaf->count; ++s)
+                for (int i : nt.triangles()[static_cast<size_t>(s)]) {
+                    if (seenFor[static_cast<size_t>(i)] == trisLeaf) continue;
+                    seenFor[static_cast<size_t>(i)] = trisLeaf;
+                    node(i, *trisLeaf, out);
+                }
     }
 
     // Each surface edge once (from the triangle where it runs from the lower node to the higher:
@@ -176,7 +196,8 @@ struct LeafPass {
         const SphereTree& et = nodesRod.sphereTree();
         // An edge's point counts only over a triangle, within reach above it or behindLimit
         // below: so within that of the leaf's sphere.
-        const double reach = std::max(ahead + nodesRod.contactRadius(), behindLimit) + 1e-9;
+        const double above = ahead + nodesRod.contactRadius();
+        const double reach = std::max(above, behindLimit) + 1e-9;
         for (int s = edgesLeaf.first; s < edgesLeaf.first + edgesLeaf.count; ++s) {
             const SurfaceTriangle& edgeTri = et.triangles()[static_cast<size_t>(s)];
             for (int e = 0; e < 3; ++e) {
@@ -187,9 +208,15 @@ struct LeafPass {
                 for (int t = trisLeaf.first; t < trisLeaf.first + trisLeaf.count; ++t) {
                     const SurfaceTriangle& tri = trisRod.sphereTree().triangles()[static_cast<size_t>(t)];
                     const Face& face = faces[static_cast<size_t>(t)];
-                    if (!face.ok || excluded(i, tri) || excluded(j, tri)) continue;
+                    if (!face.ok) continue;
                     const std::array<cga::Vec3, 3>& q = face.q;
                     const cga::Vec3& n = face.n;
+                    // Both ends beyond reach above the plane, or both too deep below it: so is
+                    // every point between them, which the test below would drop (slack for the
+                    // round-off of the interpolated point).
+                    const double h0 = cga::dot(n, p0 - q[0]), h1 = cga::dot(n, p1 - q[0]);
+                    if (std::min(h0, h1) > above + 1e-9 || std::max(h0, h1) < -behindLimit - 1e-9) continue;
+                    if (excluded(i, tri) || excluded(j, tri)) continue;
                     double t0, t1;
                     if (!clipToPrism(p0, p1, q, n, t0, t1)) continue;
                     for (const double at : {t0, t1}) {
@@ -331,15 +358,18 @@ void RodSystem::collideRodsInto(RodBody& a, RodBody& b, const btDispatcherInfo& 
                               {b, a, facesA, self, ahead, 0.25 * a.section(), exclusion2}};
     std::vector<NodeHit> nodeHits[2];
     std::vector<EdgeHit> edgeHits[2];
+    // Per side, (nodes leaf, triangles leaf) pairs: the nodes after the descent, each once a leaf.
+    std::vector<std::pair<const SphereTree::Node*, const SphereTree::Node*>> leafPairs[2];
     SphereTree::queryPair(a.sphereTree(), b.sphereTree(), ahead, [&](const SphereTree::Node& la, const SphereTree::Node& lb) {
-        pass[0].nodes(la, lb, nodeHits[0]);
+        leafPairs[0].push_back({&la, &lb});
         pass[0].edges(la, lb, edgeHits[0]);
         // On a rod against itself each unordered leaf pair comes once: both ways into side 0.
         const int side = self ? 0 : 1;
         if (self && &la == &lb) return;
-        pass[side].nodes(lb, la, nodeHits[side]);
+        leafPairs[side].push_back({&lb, &la});
         pass[side].edges(lb, la, edgeHits[side]);
     });
+    for (int side = 0; side < (self ? 1 : 2); ++side) pass[side].nodesAgainstLeaves(leafPairs[side], nodeHits[side]);
     RodBody* rods[2] = {&a, &b};
     std::vector<PendingContact>* outs[2] = {&outA, &outB};
     const btVector3 zero(0, 0, 0);
