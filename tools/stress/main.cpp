@@ -1,7 +1,7 @@
 // cgarods_stress: runs the stress suite (stress_cases.h) and prints its table in Markdown, then
 // the measured critical step of each explicit integrator against the prediction.
 //
-//   cgarods_stress [--short] [--family NAME]... [--csv FILE] [--bisect-steps N] [--no-bisect]
+//   cgarods_stress [--short] [--family NAME]... [--case NAME]... [--csv FILE] [--bisect-steps N] [--no-bisect]
 //
 // Exit codes: 0 every case passed, 1 some case broke the invariant or missed its expected
 // outcome, 2 bad input.
@@ -20,11 +20,12 @@ using namespace cgarods::stress;
 int main(int argc, char** argv) {
     CLI::App app{"cgarods stress suite: numerical stability of rods at and past their limits"};
     bool shortRun = false, noBisect = false;
-    std::vector<std::string> families;
+    std::vector<std::string> families, names;
     std::string csv;
     int bisectSteps = 2000;
     app.add_flag("--short", shortRun, "the ctest variant's lengths (seconds, not minutes)");
-    app.add_option("--family", families, "only these families (dt, E, nu, impact, spin, long, inverted)");
+    app.add_option("--family", families, "only these families (dt, E, nu, impact, spin, long, inverted, game)");
+    app.add_option("--case", names, "only these cases (their names, as the table has them)");
     app.add_option("--csv", csv, "also write the table as CSV to this file");
     app.add_option("--bisect-steps", bisectSteps, "steps a factor must run undetected to count as stable")
         ->check(CLI::Range(10, 10000000));
@@ -35,6 +36,7 @@ int main(int argc, char** argv) {
     std::vector<CaseResult> results;
     for (const StressCase& c : stressSuite(shortRun ? SuiteLength::Short : SuiteLength::Full)) {
         if (!families.empty() && std::find(families.begin(), families.end(), familyOf(c)) == families.end()) continue;
+        if (!names.empty() && std::find(names.begin(), names.end(), c.name) == names.end()) continue;
         results.push_back(runCase(c));
         const CaseResult& r = results.back();
         std::fprintf(stderr, "%-36s %-8s %s (%.2f s)\n", r.name.c_str(), toString(r.outcome), r.passed() ? "ok" : "FAIL",

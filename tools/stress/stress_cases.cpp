@@ -276,6 +276,7 @@ void runBullet(bullet_scene::Scene& scene, const Rod& rod, int substeps, double 
         const RodSystem& system = scene.world.rodSystem();
         r.rodSteps += system.lastRodSteps();
         r.maxRodStepsPerSubstep = std::max(r.maxRodStepsPerSubstep, system.lastRodSteps());
+        if (rod.settings().integrator() == Integrator::Implicit && !rod.lastStepConverged()) ++r.unconvergedSteps;
         if (!system.errors().empty()) monitor.reportError(s, system.errors().front());
         monitor.observe(rod, s, s * dt);
     }
@@ -324,7 +325,7 @@ void runStiffness(const StiffnessCase& p, CaseResult& r) {
     spec.dampingRatio = 0.05;
     bullet_scene::Scene scene;
     scene.world.rodSystem().setMaxRodSteps(p.maxRodSteps);
-    auto settings = makeSettings(spec, p.integrator);
+    auto settings = makeSettings(spec, p.integrator, p.warping);
     scene.body(scene.shape<btBoxShape>(btVector3(1, 1, btScalar(0.05))), 0, btVector3(0, 0, btScalar(-0.05)));
     // The rod's section is centred on its axis; its contact skin (the rod body's contact radius)
     // rests on the box.
@@ -333,21 +334,27 @@ void runStiffness(const StiffnessCase& p, CaseResult& r) {
     RodBody* rodBody =
         scene.rod(settings, btTransform(btQuaternion::getIdentity(), btVector3(btScalar(-0.5 * spec.length), 0, btScalar(axisZ))));
     const double half = 0.02;
-    btRigidBody* box = scene.body(scene.shape<btBoxShape>(btVector3(btScalar(half), btScalar(half), btScalar(half))), 0.1,
-                                  btVector3(0, 0, btScalar(axisZ + 0.5 * spec.height + radius + half + 2e-3)));
+    const double resting = axisZ + 0.5 * spec.height + radius + half;  // the box's centre on the skin
+    btRigidBody* box = scene.body(scene.shape<btBoxShape>(btVector3(btScalar(half), btScalar(half), btScalar(half))),
+                                  p.boxMass, btVector3(0, 0, btScalar(resting + 2e-3)));
+    box->setLinearVelocity(btVector3(0, 0, btScalar(-p.dropSpeed)));
     box->setActivationState(DISABLE_DEACTIVATION);
     Rod& rod = rodBody->rod();
     r.criticalStep = rod.criticalTimeStep();
     Monitor monitor(rod);
-    monitor.watchBody(box, 0.0, 9.81);
-    const double dt = 1.0 / 240;
+    monitor.watchBody(box, p.dropSpeed, 9.81);
+    const double dt = p.substep;
     const int needed = static_cast<int>(std::ceil(dt / (0.9 * rod.maxStableTimeStep(true))));
     runBullet(scene, rod, static_cast<int>(std::lround(p.seconds / dt)), dt, monitor, r);
     monitor.finish(rod, r);
-    r.exceededCriticalStep = needed > p.maxRodSteps;
+    r.exceededCriticalStep = p.integrator != Integrator::Implicit && needed > p.maxRodSteps;
     r.notes = format("dt_crit %.3g s; rod steps/substep: %d needed with contact, %d taken (cap %d); box at z %.3g m",
                      r.criticalStep, needed, r.maxRodStepsPerSubstep, p.maxRodSteps,
                      double(box->getCenterOfMassPosition().z()));
+    r.boxSink = resting - double(box->getCenterOfMassPosition().z());
+    if (p.integrator == Integrator::Implicit)
+        r.notes += format(" (%.2f mm below resting on the skin); %d of %d steps unconverged", 1e3 * r.boxSink,
+                          r.unconvergedSteps, r.stepsRun);
 }
 
 // nu: the dt family's cantilever (undamped), released straight under gravity.
@@ -385,7 +392,7 @@ void runImpact(const ImpactCase& p, CaseResult& r) {
     spec.order = ElementOrder::Linear;
     spec.dampingRatio = 0.05;
     bullet_scene::Scene scene;
-    RodBody* rodBody = scene.rod(makeSettings(spec, Integrator::VerletIC),
+    RodBody* rodBody = scene.rod(makeSettings(spec, p.integrator, p.warping),
                                  btTransform(btQuaternion::getIdentity(), btVector3(btScalar(-0.5 * spec.length), 0, 0)));
     Rod& rod = rodBody->rod();
     rod.pin(restNodesWhere(rod, [&](const cga::Vec3& x) { return std::abs(x.x) > 0.5 * spec.length - reference::kFaceTolerance; }));
@@ -407,6 +414,7 @@ void runImpact(const ImpactCase& p, CaseResult& r) {
     r.notes = format("substep %.3g s (thickness/speed %.3g s), %d rod steps/substep; ball %s (z %.3g m, v_z %.3g m/s)",
                      dt, spec.height / p.speed, r.maxRodStepsPerSubstep, r.ballState > 0 ? "held (stopped or bounced back)" : "tunnelled",
                      ballZ, double(ball->getLinearVelocity().z()));
+    if (p.integrator == Integrator::Implicit) r.notes += format("; %d of %d steps unconverged", r.unconvergedSteps, r.stepsRun);
 }
 
 // spin: a free 0.3 x 0.03 x 0.03 m rod (E 1e7 Pa, 6 linear cells, undamped, no gravity) given
@@ -523,8 +531,7 @@ const char* toString(Warping warping) {
 }
 
 std::string familyOf(const StressCase& c) {
-    static const char* names[] = {"dt", "E", "nu", "impact", "spin", "long", "inverted"};
-    return names[c.parameters.index()];
+    return c.name.substr(0, c.name.find('/'));
 }
 
 std::string describe(const CaseParameters& parameters) {
@@ -533,16 +540,22 @@ std::string describe(const CaseParameters& parameters) {
             return format("%s, %.3g dt_crit, zeta %.3g, %d steps", toString(p.integrator), p.factor, p.dampingRatio, p.steps);
         }
         std::string operator()(const StiffnessCase& p) const {
-            return format("E %.3g Pa, %s, cap %d rod steps, %.3g s", p.youngsModulus, toString(p.integrator), p.maxRodSteps,
-                          p.seconds);
+            std::string d = format("E %.3g Pa, %s, cap %d rod steps, %.3g s", p.youngsModulus, toString(p.integrator),
+                                   p.maxRodSteps, p.seconds);
+            if (p.warping != Warping::None) d += format(", %s", toString(p.warping));
+            if (p.substep != 1.0 / 240) d += format(", substep 1/%.0f s", 1.0 / p.substep);
+            if (p.boxMass != 0.1 || p.dropSpeed != 0) d += format(", box %.3g kg at %.3g m/s", p.boxMass, p.dropSpeed);
+            return d;
         }
         std::string operator()(const PoissonCase& p) const {
             return format("nu %.3g, %s, %.3g dt_crit%s, %d steps", p.poissonRatio, toString(p.integrator), p.factor,
                           p.integrator == Integrator::Implicit ? " (of nu 0)" : "", p.steps);
         }
         std::string operator()(const ImpactCase& p) const {
-            return format("%.3g m/s, substep %s, %.3g s", p.speed, p.substepByThickness ? "< thickness/speed" : "1/60 s",
-                          p.seconds);
+            std::string d = format("%.3g m/s, substep %s, %.3g s", p.speed, p.substepByThickness ? "< thickness/speed" : "1/60 s",
+                                   p.seconds);
+            if (p.integrator != Integrator::VerletIC) d += format(", %s, %s", toString(p.integrator), toString(p.warping));
+            return d;
         }
         std::string operator()(const SpinCase& p) const {
             return format("%.3g rad/s, %s, %.3g s", p.omega, toString(p.warping), p.seconds);
@@ -610,6 +623,29 @@ std::vector<StressCase> stressSuite(SuiteLength length) {
         for (double v : {1.0, 5.0, 10.0, 20.0, 50.0})
             add(format("impact/%s/%gm_s", byThickness ? "fine" : "coarse", v), ImpactCase{v, byThickness, impactSeconds},
                 Expect::Either);
+
+    // game: implicit, corotational, Bullet's default 1/60 s substep (no cap: one step a substep)
+    const double gameSeconds = full ? 1.0 : 0.25;
+    auto gameBox = [&](double E, double mass, double speed) {
+        StiffnessCase s{E, Integrator::Implicit, 20000, gameSeconds};
+        s.warping = Warping::PerElement;
+        s.substep = 1.0 / 60;
+        s.boxMass = mass;
+        s.dropSpeed = speed;
+        return s;
+    };
+    // Measured, not yet held (issue 15): the steel bar lying on the static box under a box of
+    // 0.01 .. 1 kg, or one thrown down, ends 58-60 of 60 steps unconverged and is stopped by the
+    // energy check; so are balls from 10 m/s. Their rows say so (either).
+    for (double E : {1e4, 1e6, 1e8, 1e10}) add(format("game/E/%.0e", E), gameBox(E, 0.1, 0), Expect::Stable);
+    add("game/E/2e+11", gameBox(2e11, 0.1, 0), Expect::Either);
+    for (double mass : {0.01, 1.0}) add(format("game/box/%gkg", mass), gameBox(2e11, mass, 0), Expect::Either);
+    add("game/box/10kg", gameBox(2e11, 10.0, 0), Expect::Stable);
+    for (double speed : {1.0, 3.0}) add(format("game/drop/%gm_s", speed), gameBox(2e11, 0.1, speed), Expect::Either);
+    for (double v : {1.0, 5.0, 10.0, 20.0}) {
+        ImpactCase c{v, false, impactSeconds, Integrator::Implicit, Warping::PerElement};
+        add(format("game/impact/%gm_s", v), c, Expect::Either);
+    }
 
     // spin
     const double spinSeconds = full ? 1.0 : 0.3;

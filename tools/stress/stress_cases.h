@@ -21,6 +21,10 @@
 //             under gravity.
 //   inverted  a tip node pushed through the opposite face of its elements, every warping, VerletIC
 //             and the implicit integrator.
+//   game      the E and impact families' scenes as a game steps them: implicit, corotational rods
+//             at Bullet's default 1/60 s substep; E 1e4 .. 2e11 Pa under the box, the steel bar
+//             under boxes of 0.01 .. 10 kg and under the box thrown down at 1 .. 3 m/s, the ball
+//             thrown at 1 .. 20 m/s.
 //
 // Figures of a case (CaseResult):
 //   outcome        stable, or detected: the rod stopped itself (StepReport::ok false, Rod::failed(),
@@ -78,7 +82,11 @@ struct StiffnessCase {
     double youngsModulus = 1e6;  ///< Pa
     Integrator integrator = Integrator::VerletIC;
     int maxRodSteps = 1000;      ///< RodSystem::setMaxRodSteps
-    double seconds = 0.25;       ///< simulated, in substeps of 1/240 s
+    double seconds = 0.25;       ///< simulated, in substeps of `substep`
+    Warping warping = Warping::None;
+    double substep = 1.0 / 240;  ///< s: the world's fixed substep
+    double boxMass = 0.1;        ///< kg: the box dropped on the rod
+    double dropSpeed = 0;        ///< m/s: the box's downward speed 2 mm above the rod
 };
 
 /// Poisson's ratio (family nu).
@@ -94,6 +102,8 @@ struct ImpactCase {
     double speed = 1.0;            ///< m/s
     bool substepByThickness = true;  ///< substep min(1/240, thickness / (2 speed)), else 1/60 s
     double seconds = 0.3;
+    Integrator integrator = Integrator::VerletIC;
+    Warping warping = Warping::None;
 };
 
 /// A free rod given a rigid spin (family spin).
@@ -136,7 +146,8 @@ struct StressCase {
     Expect expect = Expect::Either;
 };
 
-/// The family of a case ("dt", "E", "nu", "impact", "spin", "long", "inverted").
+/// The family of a case: its name up to the first '/' ("dt", "E", "nu", "impact", "spin",
+/// "long", "inverted", "game").
 std::string familyOf(const StressCase& c);
 /// The case's parameters in words ("VerletIC, 1.1 dt_crit, zeta 0").
 std::string describe(const CaseParameters& parameters);
@@ -158,6 +169,8 @@ struct CaseResult {
     double timeStep = 0;        ///< s: the rod's step (Bullet cases: the world's substep)
     long rodSteps = 0;          ///< rod steps taken in all (Bullet cases: sum of lastRodSteps)
     int maxRodStepsPerSubstep = 0;  ///< Bullet cases: the largest RodSystem::lastRodSteps
+    int unconvergedSteps = 0;   ///< Bullet cases, implicit rods: substeps whose Newton solve ended unconverged
+    double boxSink = 0;         ///< E, game: m the box's centre ended below resting on the rod's skin
     int invertedAtStart = 0, invertedAtEnd = 0;  ///< elements with a negative corner volume
     int ballState = 0;          ///< impact: 1 held (ends above the rod), -1 tunnelled, 0 no ball
     std::string notes;          ///< family-specific, in words
