@@ -153,21 +153,24 @@ TEST(Stress, SpinUpTo200RadiansASecond) {
 TEST(Stress, GameRateImplicitRodsAtBulletsDefaultSubstep) {
     const auto results = runFamily("game");
     // Implicit corotational rods at 1/60 s: one rod step a substep at any stiffness, the box held
-    // where it rests on the skin (the soft rod bends under it: 2.1 mm; the others 0.20-0.22 mm).
-    for (const char* name : {"game/E/1e+04", "game/E/1e+06", "game/E/1e+08", "game/E/1e+10", "game/box/10kg"}) {
+    // where it rests on the skin (the soft rod bends under it: 2.1 mm; the others 0.20-0.22 mm),
+    // the steel bar lying on the static box under boxes of 0.01 to 10 kg and one thrown down at
+    // 1 m/s too (these were stopped, 58-60 of 60 steps unconverged, while static friction held
+    // with the contacts' k and c: ImplicitSettings::frictionStretch).
+    for (const char* name : {"game/E/1e+04", "game/E/1e+06", "game/E/1e+08", "game/E/1e+10", "game/E/2e+11", "game/box/0.01kg",
+                             "game/box/1kg", "game/box/10kg", "game/drop/1m_s"}) {
         const CaseResult& r = get(results, name);
         EXPECT_EQ(r.maxRodStepsPerSubstep, 1) << name;
         EXPECT_GT(r.boxSink, 0.0) << name;
         EXPECT_LT(r.boxSink, std::string(name) == "game/E/1e+04" ? 3e-3 : 1e-3) << name;
+        // Newton converges in most steps (0-2 of 15 unconverged, measured).
+        EXPECT_LE(5 * r.unconvergedSteps, r.stepsRun) << name;
     }
-    // Newton converges in the rods that are not stiff against the box (0 of 15 steps
-    // unconverged, measured; 2 at 1e10 and 3 under the 10 kg box).
-    for (const char* name : {"game/E/1e+04", "game/E/1e+06", "game/E/1e+08"})
-        EXPECT_EQ(get(results, name).unconvergedSteps, 0) << name;
     // A 1 m/s ball is held by the implicit rod at 1/60 s, as by the Verlet one.
     EXPECT_EQ(get(results, "game/impact/1m_s").ballState, 1);
-    // Not yet held, measured (the table's rows): the steel bar on the static box under a box of
-    // 0.01-1 kg or one thrown down, and balls from 10 m/s, are stopped by the energy check.
+    // Not yet held, measured (the table's rows): the box thrown down at 3 m/s and balls from
+    // 10 m/s are stopped by the energy check, and the 5 m/s ball goes through the rod after the
+    // short run's 0.08 s (the Verlet rod at 1/60 s holds it).
 }
 
 TEST(Stress, TenThousandVerletStepsAt09OfTheCriticalStep) {

@@ -383,6 +383,7 @@ struct Scene::Impl {
                 is.quasiNewton = im.boolean("quasi_newton", is.quasiNewton);
                 is.exactTangent = im.boolean("exact_tangent", is.exactTangent);
                 is.contactDampingDepth = im.number("contact_damping_depth", is.contactDampingDepth, 0, 1);
+                is.frictionStretch = im.number("friction_stretch", is.frictionStretch, 0, 1);
                 im.finish();
                 rod->rod().setImplicitSettings(is);
             }

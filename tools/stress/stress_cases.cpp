@@ -634,14 +634,12 @@ std::vector<StressCase> stressSuite(SuiteLength length) {
         s.dropSpeed = speed;
         return s;
     };
-    // Measured, not yet held (issue 15): the steel bar lying on the static box under a box of
-    // 0.01 .. 1 kg, or one thrown down, ends 58-60 of 60 steps unconverged and is stopped by the
-    // energy check; so are balls from 10 m/s. Their rows say so (either).
-    for (double E : {1e4, 1e6, 1e8, 1e10}) add(format("game/E/%.0e", E), gameBox(E, 0.1, 0), Expect::Stable);
-    add("game/E/2e+11", gameBox(2e11, 0.1, 0), Expect::Either);
-    for (double mass : {0.01, 1.0}) add(format("game/box/%gkg", mass), gameBox(2e11, mass, 0), Expect::Either);
-    add("game/box/10kg", gameBox(2e11, 10.0, 0), Expect::Stable);
-    for (double speed : {1.0, 3.0}) add(format("game/drop/%gm_s", speed), gameBox(2e11, 0.1, speed), Expect::Either);
+    // Measured, not yet held (issue 15): the box thrown down at 3 m/s and balls from 10 m/s stop
+    // the rod (the energy check). Their rows say so (either).
+    for (double E : {1e4, 1e6, 1e8, 1e10, 2e11}) add(format("game/E/%.0e", E), gameBox(E, 0.1, 0), Expect::Stable);
+    for (double mass : {0.01, 1.0, 10.0}) add(format("game/box/%gkg", mass), gameBox(2e11, mass, 0), Expect::Stable);
+    add("game/drop/1m_s", gameBox(2e11, 0.1, 1.0), Expect::Stable);
+    add("game/drop/3m_s", gameBox(2e11, 0.1, 3.0), Expect::Either);
     for (double v : {1.0, 5.0, 10.0, 20.0}) {
         ImpactCase c{v, false, impactSeconds, Integrator::Implicit, Warping::PerElement};
         add(format("game/impact/%gm_s", v), c, Expect::Either);

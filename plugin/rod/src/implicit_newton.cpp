@@ -340,11 +340,14 @@ void Rod::setImplicitSettings(const ImplicitSettings& s) {
         msg << "ImplicitSettings.tolerance must be finite and > 0, got " << s.tolerance;
         throw std::invalid_argument(msg.str());
     }
-    if (!std::isfinite(s.contactDampingDepth) || !(s.contactDampingDepth >= 0)) {
+    const auto depth = [](double value, const char* field) {
+        if (std::isfinite(value) && value >= 0) return;
         std::ostringstream msg;
-        msg << "ImplicitSettings.contactDampingDepth must be finite and >= 0, got " << s.contactDampingDepth;
+        msg << "ImplicitSettings." << field << " must be finite and >= 0, got " << value;
         throw std::invalid_argument(msg.str());
-    }
+    };
+    depth(s.contactDampingDepth, "contactDampingDepth");
+    depth(s.frictionStretch, "frictionStretch");
     m_implicit = s;
 }
 

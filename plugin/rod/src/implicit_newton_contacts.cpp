@@ -21,17 +21,19 @@ namespace cgarods {
 // and damper it caps. Without that term a sliding contact's Newton iterations converge linearly (a
 // box set on a steel bar: 12 iterations, unconverged, against 4).
 Rod::NewtonStep::Mat3 Rod::NewtonStep::contactBlock(const cga::Vec3& n, double k, double c, const detail::NormalDamper& nd,
-                                                    double dt, bool anchored, const FrictionSlide* slide, bool friction) {
+                                                    double dt, bool anchored, const FrictionSlide& state, bool sliding,
+                                                    bool friction) {
     const Eigen::Vector3d e = toEigen(n);
     const Mat3 normal = e * e.transpose(), tangent = Mat3::Identity() - normal;
-    const bool spring = friction && anchored && !slide, damper = friction && !slide;
+    const bool spring = friction && anchored && !sliding, damper = friction && !sliding;
+    const double kt = state.share * k, ct = state.share * c;  // friction's (penaltyForce)
     Mat3 A = (dt * dt * (k + nd.stiffening) + dt * nd.damping) * normal;
-    if (spring) A += dt * dt * k * tangent;
-    if (damper) A += dt * c * tangent;
-    if (friction && slide && slide->scale > 0) {
-        const Eigen::Vector3d d = toEigen(slide->direction);
-        const double trial = dt * c + (anchored ? dt * dt * k : 0.0);
-        A += slide->scale * trial * (Mat3::Identity() - normal - d * d.transpose());
+    if (spring) A += dt * dt * kt * tangent;
+    if (damper) A += dt * ct * tangent;
+    if (friction && sliding && state.scale > 0) {
+        const Eigen::Vector3d d = toEigen(state.direction);
+        const double trial = dt * ct + (anchored ? dt * dt * kt : 0.0);
+        A += state.scale * trial * (Mat3::Identity() - normal - d * d.transpose());
     }
     return A;
 }
@@ -57,8 +59,8 @@ void Rod::NewtonStep::assemble() {
             const double eps = cs.threshold - (cga::dot(n, xs[k]) - rod.m_planes[p].einf);  // at the iterate
             const detail::NormalDamper nd = detail::normalDamper(cs.damping, eps, cga::dot(n, vs[k]), rod.contactDampingDepth());
             addRodBlock(&i, &one, 1, &i, &one, 1,
-                        contactBlock(n, cs.hardness, cs.damping, nd, dt, rod.m_anchored[p][k] != 0,
-                                     touch == 2 ? &rod.m_planeSlide[p][k] : nullptr, cs.friction > 0));
+                        contactBlock(n, cs.hardness, cs.damping, nd, dt, rod.m_anchored[p][k] != 0, rod.m_planeSlide[p][k],
+                                     touch == 2, cs.friction > 0));
         }
     }
     if (rod.m_couplings)
@@ -219,7 +221,7 @@ bool Rod::NewtonStep::couplingBlock(const NodeCoupling& c, bool forced, Mat3& hP
     // At the last evaluation's depth and normal speed (couplingForces keeps both).
     const detail::NormalDamper nd =
         detail::normalDamper(c.damping, c.depth + c.pressure / c.hardness, c.normalSpeed, rod.contactDampingDepth(c));
-    hP = contactBlock(c.normal, c.hardness, c.damping, nd, dt, c.anchored, c.sliding ? &c.slide : nullptr, c.friction > 0);
+    hP = contactBlock(c.normal, c.hardness, c.damping, nd, dt, c.anchored, c.slide, c.sliding, c.friction > 0);
     return true;
 }
 

@@ -24,7 +24,7 @@ struct Rod::NewtonStep {
         return m;
     }
     static Mat3 contactBlock(const cga::Vec3& n, double k, double c, const detail::NormalDamper& nd, double dt,
-                             bool anchored, const FrictionSlide* slide, bool friction);
+                             bool anchored, const FrictionSlide& state, bool sliding, bool friction);
 
     Rod& rod;
     double dt;             // the solve's step: the rod's, or BDF2's 2/3 of it (Rod::implicitStart)

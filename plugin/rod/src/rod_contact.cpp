@@ -25,32 +25,41 @@ namespace {
 // `limitNormal` >= 0 is the normal force that sets the Coulomb limit instead of this one's (a
 // Newton step's lagged normal force: implicit_newton.cpp). `slide` says how it slides. The
 // normal damper grows over `ramp` m from first touch (detail::normalDamper; 0: eq. 20's).
+// `stretch` > 0 (an implicit step's, ImplicitSettings::frictionStretch, with its step dt): the
+// friction spring and damper are k t, c t with the share t = min(1, limit / ((k + c / dt)
+// stretch)), so that sticking holds over at least `stretch` of slip before the cap. Only for
+// couplings, whose Newton iterations lag the limit's normal force (so t holds still in them);
+// a plane's limit follows its depth, which would make t's derivative a term the matrix lacks.
 cga::Vec3 penaltyForce(double eps, const cga::Vec3& n, const cga::Vec3& x, const cga::Vec3& vRel, cga::Vec3& anchor,
                        bool& anchored, double k, double c, double mu, double ramp, bool updateAnchors, double& energy,
-                       bool& sliding, FrictionSlide& slide, double limitNormal = -1) {
+                       bool& sliding, FrictionSlide& slide, double limitNormal, double stretch, double dt) {
     const double vn = cga::dot(vRel, n);
     const double fn = std::max(0.0, k * eps - detail::normalDamper(c, eps, vn, ramp).damping * vn);
+    const double limit = mu * (limitNormal >= 0 ? limitNormal : fn);
+    const double share = stretch > 0 && limit > 0 ? std::min(1.0, limit / ((k + c / dt) * stretch)) : 1.0;
+    const double kt = share * k;
     if (!anchored) anchor = x;
     cga::Vec3 slip = x - anchor;
     slip = slip - cga::dot(slip, n) * n;
-    cga::Vec3 ft = -k * slip - c * (vRel - vn * n);
-    const double ftMag = cga::norm(ft), limit = mu * (limitNormal >= 0 ? limitNormal : fn);
+    cga::Vec3 ft = -kt * slip - share * c * (vRel - vn * n);
+    const double ftMag = cga::norm(ft);
     double spring2 = cga::dot(slip, slip);  // the friction spring's squared stretch
     sliding = ftMag > limit;
     slide = FrictionSlide{};
     if (sliding && ftMag > 0) slide = FrictionSlide{(1.0 / ftMag) * ft, limit / ftMag};
+    slide.share = share;
     if (sliding) {
-        spring2 = std::min(spring2, (limit / k) * (limit / k));  // sliding: it holds the limit only
+        spring2 = std::min(spring2, (limit / kt) * (limit / kt));  // sliding: it holds the limit only
         ft = (ftMag > 0 ? limit / ftMag : 0.0) * ft;
         if (updateAnchors) {
             // Slide: move the anchor so that the spring alone carries the limit.
             const double slipMag = cga::norm(slip);
-            const double keep = limit / k;
+            const double keep = limit / kt;
             if (slipMag > keep) anchor = anchor + ((slipMag - keep) / slipMag) * slip;
         }
     }
     if (updateAnchors) anchored = true;
-    energy += 0.5 * k * (eps * eps + spring2);
+    energy += share == 1.0 ? 0.5 * k * (eps * eps + spring2) : 0.5 * (k * eps * eps + kt * spring2);
     return fn * n + ft;
 }
 
@@ -93,6 +102,20 @@ double Rod::contactDampingDepth() const {
     return m_stepIntegrator == Integrator::Implicit ? m_implicit.contactDampingDepth : 0.0;
 }
 
+// The slip over which this step's static friction holds before its cap: an implicit step's
+// (ImplicitSettings::frictionStretch), else 0 (k and c themselves, eq. 20's).
+double Rod::frictionStretch() const {
+    return m_stepIntegrator == Integrator::Implicit && m_evalAhead > 0 ? m_implicit.frictionStretch : 0.0;
+}
+
+// The same for a coupling: none for a moving body's contact (whose friction keeps k and c: with
+// the stretch the float build's steel bar under a 0.1 kg box at 1/240 s was stopped by the
+// energy check at 0.57 s, ImplicitCoupling.SteelBar...).
+double Rod::frictionStretch(const NodeCoupling& c) const {
+    const bool moving = c.body >= 0 && (*m_couplingBodies)[static_cast<size_t>(c.body)].inverseMass > 0;
+    return moving ? 0.0 : frictionStretch();
+}
+
 // The same for a coupling: none for a moving body's contact, whose damper stays eq. (20)'s. Grown
 // there as well, the float build's steel bar under a 0.1 kg box at 1/240 s gained energy until
 // it was stopped (ImplicitCoupling.SteelBar...: at 0.067 s, a budget of -0.14 J).
@@ -117,7 +140,7 @@ void Rod::addPlaneContact(size_t i, const cga::Vec3& x, const cga::Vec3& v, cga:
         const cga::Vec3 n{pl.e1, pl.e2, pl.e3};
         const cga::Vec3 fc = penaltyForce(eps, n, x, v, m_anchors[p][i], anchored, m_contact.hardness, m_contact.damping,
                                           m_contact.friction, contactDampingDepth(), updateAnchors, m_contactEnergy, sliding,
-                                          m_planeSlide[p][i]);
+                                          m_planeSlide[p][i], -1.0, 0.0, m_evalAhead);
         f = f + fc;
         // Pushing (its normal force not clamped at zero by a fast parting): the Newton step's
         // tangent counts only these.
@@ -250,7 +273,7 @@ void Rod::couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga:
             cga::Vec3 anchor = c.anchor + shift;
             f = penaltyForce(eps, c.normal, xr, vr - vp, anchor, c.anchored, c.hardness, c.damping, c.friction,
                              contactDampingDepth(c), updateAnchors, m_contactEnergy, c.sliding, c.slide,
-                             m_frictionNormals ? (*m_frictionNormals)[j] : -1.0);
+                             m_frictionNormals ? (*m_frictionNormals)[j] : -1.0, frictionStretch(c), m_evalAhead);
             if (updateAnchors) c.anchor = anchor - shift;
             c.penetration = std::max(c.penetration, c.depth + left);  // the true depth
             m_maxPenetration = std::max(m_maxPenetration, c.depth);

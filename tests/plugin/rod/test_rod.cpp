@@ -191,6 +191,11 @@ TEST(Integrators, BadImplicitSettingsAreRefusedByName) {
     refused(bad, "contactDampingDepth");
     bad.contactDampingDepth = INFINITY;
     refused(bad, "contactDampingDepth");
+    bad = ImplicitSettings{};
+    bad.frictionStretch = -1e-5;
+    refused(bad, "frictionStretch");
+    bad.frictionStretch = std::nan("");
+    refused(bad, "frictionStretch");
     EXPECT_DOUBLE_EQ(rod.implicitSettings().contactDampingDepth, ImplicitSettings{}.contactDampingDepth);  // nothing half-done
 }
 
