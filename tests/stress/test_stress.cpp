@@ -170,7 +170,12 @@ TEST(Stress, GameRateImplicitRodsAtBulletsDefaultSubstep) {
     EXPECT_EQ(get(results, "game/impact/1m_s").ballState, 1);
     // Not yet held, measured (the table's rows): the box thrown down at 3 m/s and balls from
     // 10 m/s are stopped by the energy check, and the 5 m/s ball goes through the rod after the
-    // short run's 0.08 s (the Verlet rod at 1/60 s holds it).
+    // short run's 0.08 s (the Verlet rod at 1/60 s holds it). The step that stops the rod leaves
+    // the box as it found it: its impulses threw the box 0.40 m up (a sink of -396 mm) before
+    // Rod::step restored the coupled bodies.
+    const CaseResult& thrown = get(results, "game/drop/3m_s");
+    EXPECT_EQ(thrown.outcome, Outcome::Detected);
+    EXPECT_GT(thrown.boxSink, 0.0);
 }
 
 TEST(Stress, TenThousandVerletStepsAt09OfTheCriticalStep) {

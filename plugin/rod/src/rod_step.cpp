@@ -4,12 +4,34 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include "rod_internal.h"
 
 namespace cgarods {
 
 StepReport Rod::step(double dt) { return step(dt, m_settings->integrator()); }
+
+namespace {
+
+// The coupled bodies a rod's couplings act on, as they are before its step: a step that fails
+// must not leave its impulses on them (the state it refused made them: the steel bar of the
+// stress suite's game/drop/3m_s threw its 0.1 kg box 0.4 m up as it was stopped).
+std::vector<std::pair<int, CouplingBody>> bodiesBefore(const std::vector<NodeCoupling>* couplings,
+                                                       const std::vector<CouplingBody>* bodies) {
+    std::vector<std::pair<int, CouplingBody>> saved;
+    if (!couplings || !bodies) return saved;
+    std::vector<char> seen(bodies->size(), 0);
+    for (const NodeCoupling& c : *couplings)
+        if (c.body >= 0 && !seen[static_cast<size_t>(c.body)]) {
+            seen[static_cast<size_t>(c.body)] = 1;
+            saved.emplace_back(c.body, (*bodies)[static_cast<size_t>(c.body)]);
+        }
+    return saved;
+}
+
+}  // namespace
 
 StepReport Rod::step(double dt, Integrator integrator) {
     StepReport report;
@@ -35,6 +57,7 @@ StepReport Rod::step(double dt, Integrator integrator) {
 
     m_savedScrews = m_screws;
     m_savedTwists = m_twists;
+    const std::vector<std::pair<int, CouplingBody>> savedBodies = bodiesBefore(m_couplings, m_couplingBodies);
     std::string why;
     try {
         if (integrator == Integrator::Implicit && needsNewton())
@@ -56,6 +79,7 @@ StepReport Rod::step(double dt, Integrator integrator) {
         // Keep the last finite state; nothing non-finite reaches the outputs.
         m_screws = m_savedScrews;
         m_twists = m_savedTwists;
+        for (const auto& [index, body] : savedBodies) (*m_couplingBodies)[static_cast<size_t>(index)] = body;
         refreshPositions();
         m_accelerationsValid = false;
         std::ostringstream msg;
