@@ -156,9 +156,11 @@ TEST(Stress, GameRateImplicitRodsAtBulletsDefaultSubstep) {
     // where it rests on the skin (the soft rod bends under it: 2.1 mm; the others 0.20-0.22 mm),
     // the steel bar lying on the static box under boxes of 0.01 to 10 kg and one thrown down at
     // 1 m/s too (these were stopped, 58-60 of 60 steps unconverged, while static friction held
-    // with the contacts' k and c: ImplicitSettings::frictionStretch).
+    // with the contacts' k and c: ImplicitSettings::frictionStretch), and the box thrown at 3 m/s,
+    // whose first contact step fails and is taken again in two pieces (ImplicitSettings::
+    // maxHalvings; it was stopped).
     for (const char* name : {"game/E/1e+04", "game/E/1e+06", "game/E/1e+08", "game/E/1e+10", "game/E/2e+11", "game/box/0.01kg",
-                             "game/box/1kg", "game/box/10kg", "game/drop/1m_s"}) {
+                             "game/box/1kg", "game/box/10kg", "game/drop/1m_s", "game/drop/3m_s"}) {
         const CaseResult& r = get(results, name);
         EXPECT_EQ(r.maxRodStepsPerSubstep, 1) << name;
         EXPECT_GT(r.boxSink, 0.0) << name;
@@ -166,16 +168,16 @@ TEST(Stress, GameRateImplicitRodsAtBulletsDefaultSubstep) {
         // Newton converges in most steps (0-2 of 15 unconverged, measured).
         EXPECT_LE(5 * r.unconvergedSteps, r.stepsRun) << name;
     }
-    // A 1 m/s ball is held by the implicit rod at 1/60 s, as by the Verlet one.
-    EXPECT_EQ(get(results, "game/impact/1m_s").ballState, 1);
-    // Not yet held, measured (the table's rows): the box thrown down at 3 m/s and balls from
-    // 10 m/s are stopped by the energy check, and the 5 m/s ball goes through the rod after the
-    // short run's 0.08 s (the Verlet rod at 1/60 s holds it). The step that stops the rod leaves
-    // the box as it found it: its impulses threw the box 0.40 m up (a sink of -396 mm) before
-    // Rod::step restored the coupled bodies.
-    const CaseResult& thrown = get(results, "game/drop/3m_s");
-    EXPECT_EQ(thrown.outcome, Outcome::Detected);
-    EXPECT_GT(thrown.boxSink, 0.0);
+    EXPECT_GE(get(results, "game/drop/3m_s").maxStepPieces, 2);
+    EXPECT_EQ(get(results, "game/drop/1m_s").maxStepPieces, 1);
+    // Balls at 1 and 10 m/s are held by the implicit rod at 1/60 s, as by the Verlet one (the
+    // 10 m/s one's first contact step in pieces: it stopped the rod before).
+    for (const char* v : {"1m_s", "10m_s"}) EXPECT_EQ(get(results, std::string("game/impact/") + v).ballState, 1) << v;
+    EXPECT_GE(get(results, "game/impact/10m_s").maxStepPieces, 2);
+    // Not yet held, measured (the table's rows): the 20 m/s ball stops the rod even in 8 pieces,
+    // and the 5 m/s ball goes through it after the short run's 0.08 s (the Verlet rod at 1/60 s
+    // holds it). A refused step leaves the bodies as it found them
+    // (ImplicitCoupling.AnImpactTheStepCannotFollowIsTakenAgainInPieces).
 }
 
 TEST(Stress, TenThousandVerletStepsAt09OfTheCriticalStep) {

@@ -69,7 +69,8 @@ TEST(Scene, AGoodSceneBuildsWhatItSays) {
         "rods": [{"name": "r", "mesh": {"length": 0.5, "width": 0.04, "cells_along": 4}, "material": {"E": 1e6, "alpha": 2},
                   "position": [0, 0, 0.5], "pins": [{"max": [0, 1, 1]}], "attachments": [{"body": "crate", "nodes": {"min": [0.5, -1, -1]}}],
                   "integrator": "implicit", "implicit": {"tolerance": 1e-4, "max_iterations": 8, "scheme": "bdf2", "quasi_newton": false,
-                               "contact_damping_depth": 0.001, "friction_stretch": 2e-5}}],
+                               "contact_damping_depth": 0.001, "friction_stretch": 2e-5,
+                               "max_halvings": 2}}],
         "camera": {"position": [1, 2, 3], "target": [0, 0, 0.5], "fov": 60, "follow": "r"},
         "recording": {"file": "out.mp4", "width": 320, "height": 240, "fps": 25}
     })", ".", "good.json");
@@ -89,6 +90,7 @@ TEST(Scene, AGoodSceneBuildsWhatItSays) {
     EXPECT_TRUE(implicit.exactTangent);
     EXPECT_DOUBLE_EQ(implicit.contactDampingDepth, 0.001);
     EXPECT_DOUBLE_EQ(implicit.frictionStretch, 2e-5);
+    EXPECT_EQ(implicit.maxHalvings, 2);
     EXPECT_EQ(s->camera().followRod, 0);
     EXPECT_EQ(s->recording().width, 320);
     EXPECT_DOUBLE_EQ(double(s->world().getGravity().z()), -1.0);

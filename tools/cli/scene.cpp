@@ -384,6 +384,7 @@ struct Scene::Impl {
                 is.exactTangent = im.boolean("exact_tangent", is.exactTangent);
                 is.contactDampingDepth = im.number("contact_damping_depth", is.contactDampingDepth, 0, 1);
                 is.frictionStretch = im.number("friction_stretch", is.frictionStretch, 0, 1);
+                is.maxHalvings = im.integer("max_halvings", is.maxHalvings, 0, 10);
                 im.finish();
                 rod->rod().setImplicitSettings(is);
             }

@@ -276,7 +276,10 @@ void runBullet(bullet_scene::Scene& scene, const Rod& rod, int substeps, double 
         const RodSystem& system = scene.world.rodSystem();
         r.rodSteps += system.lastRodSteps();
         r.maxRodStepsPerSubstep = std::max(r.maxRodStepsPerSubstep, system.lastRodSteps());
-        if (rod.settings().integrator() == Integrator::Implicit && !rod.lastStepConverged()) ++r.unconvergedSteps;
+        if (rod.settings().integrator() == Integrator::Implicit) {
+            if (!rod.lastStepConverged()) ++r.unconvergedSteps;
+            r.maxStepPieces = std::max(r.maxStepPieces, rod.lastStepPieces());
+        }
         if (!system.errors().empty()) monitor.reportError(s, system.errors().front());
         monitor.observe(rod, s, s * dt);
     }
@@ -353,8 +356,8 @@ void runStiffness(const StiffnessCase& p, CaseResult& r) {
                      double(box->getCenterOfMassPosition().z()));
     r.boxSink = resting - double(box->getCenterOfMassPosition().z());
     if (p.integrator == Integrator::Implicit)
-        r.notes += format(" (%.2f mm below resting on the skin); %d of %d steps unconverged", 1e3 * r.boxSink,
-                          r.unconvergedSteps, r.stepsRun);
+        r.notes += format(" (%.2f mm below resting on the skin); %d of %d steps unconverged; %d piece(s) a step at most",
+                          1e3 * r.boxSink, r.unconvergedSteps, r.stepsRun, r.maxStepPieces);
 }
 
 // nu: the dt family's cantilever (undamped), released straight under gravity.
@@ -414,7 +417,8 @@ void runImpact(const ImpactCase& p, CaseResult& r) {
     r.notes = format("substep %.3g s (thickness/speed %.3g s), %d rod steps/substep; ball %s (z %.3g m, v_z %.3g m/s)",
                      dt, spec.height / p.speed, r.maxRodStepsPerSubstep, r.ballState > 0 ? "held (stopped or bounced back)" : "tunnelled",
                      ballZ, double(ball->getLinearVelocity().z()));
-    if (p.integrator == Integrator::Implicit) r.notes += format("; %d of %d steps unconverged", r.unconvergedSteps, r.stepsRun);
+    if (p.integrator == Integrator::Implicit)
+        r.notes += format("; %d of %d steps unconverged; %d piece(s) a step at most", r.unconvergedSteps, r.stepsRun, r.maxStepPieces);
 }
 
 // spin: a free 0.3 x 0.03 x 0.03 m rod (E 1e7 Pa, 6 linear cells, undamped, no gravity) given
@@ -634,15 +638,14 @@ std::vector<StressCase> stressSuite(SuiteLength length) {
         s.dropSpeed = speed;
         return s;
     };
-    // Measured, not yet held (issue 15): the box thrown down at 3 m/s and balls from 10 m/s stop
-    // the rod (the energy check). Their rows say so (either).
+    // Measured, not yet held (issue 15): the 20 m/s ball stops the rod (the energy check), the
+    // 5 m/s one goes through it. Their rows say so (either).
     for (double E : {1e4, 1e6, 1e8, 1e10, 2e11}) add(format("game/E/%.0e", E), gameBox(E, 0.1, 0), Expect::Stable);
     for (double mass : {0.01, 1.0, 10.0}) add(format("game/box/%gkg", mass), gameBox(2e11, mass, 0), Expect::Stable);
-    add("game/drop/1m_s", gameBox(2e11, 0.1, 1.0), Expect::Stable);
-    add("game/drop/3m_s", gameBox(2e11, 0.1, 3.0), Expect::Either);
+    for (double speed : {1.0, 3.0}) add(format("game/drop/%gm_s", speed), gameBox(2e11, 0.1, speed), Expect::Stable);
     for (double v : {1.0, 5.0, 10.0, 20.0}) {
         ImpactCase c{v, false, impactSeconds, Integrator::Implicit, Warping::PerElement};
-        add(format("game/impact/%gm_s", v), c, Expect::Either);
+        add(format("game/impact/%gm_s", v), c, v == 1.0 || v == 10.0 ? Expect::Stable : Expect::Either);
     }
 
     // spin

@@ -170,6 +170,7 @@ struct CaseResult {
     long rodSteps = 0;          ///< rod steps taken in all (Bullet cases: sum of lastRodSteps)
     int maxRodStepsPerSubstep = 0;  ///< Bullet cases: the largest RodSystem::lastRodSteps
     int unconvergedSteps = 0;   ///< Bullet cases, implicit rods: substeps whose Newton solve ended unconverged
+    int maxStepPieces = 0;      ///< Bullet cases, implicit rods: the most pieces a substep's step took (Rod::lastStepPieces)
     double boxSink = 0;         ///< E, game: m the box's centre ended below resting on the rod's skin
     int invertedAtStart = 0, invertedAtEnd = 0;  ///< elements with a negative corner volume
     int ballState = 0;          ///< impact: 1 held (ends above the rod), -1 tunnelled, 0 no ball

@@ -335,6 +335,8 @@ double Rod::implicitStart(double dt) {
 void Rod::setImplicitSettings(const ImplicitSettings& s) {
     if (s.maxIterations < 1)
         throw std::invalid_argument("ImplicitSettings.maxIterations must be >= 1, got " + std::to_string(s.maxIterations));
+    if (s.maxHalvings < 0 || s.maxHalvings > 10)
+        throw std::invalid_argument("ImplicitSettings.maxHalvings must be in [0, 10], got " + std::to_string(s.maxHalvings));
     if (!std::isfinite(s.tolerance) || !(s.tolerance > 0)) {
         std::ostringstream msg;
         msg << "ImplicitSettings.tolerance must be finite and > 0, got " << s.tolerance;

@@ -55,6 +55,46 @@ TEST(ImplicitCoupling, SteelBarHoldsALightBoxSetOnItAtASixtiethOfASecond) {
     }
 }
 
+// An impact a step cannot follow: the box thrown down at 8 m/s onto the bar at 1/60 s. The
+// first contact step fails (the energy check); taken again in pieces (ImplicitSettings::
+// maxHalvings) it holds the box. Without the pieces the rod is stopped, and the step it refused
+// leaves the box as it found it: still falling, not thrown by that step's impulses. Which
+// speeds fail in one piece is round-off's choice (measured: double at 3, 4 and 8 m/s, float at
+// 2, 4, 5 and 8; at 4 m/s double is stopped at 0.24 s even in 8 pieces): 8 m/s fails in both.
+TEST(ImplicitCoupling, AnImpactTheStepCannotFollowIsTakenAgainInPieces) {
+    const double speed = 8.0;
+    for (const int halvings : {3, 0}) {
+        SteelBarUnderABox s(speed);
+        ImplicitSettings is = s.bar->rod().implicitSettings();
+        is.maxHalvings = halvings;
+        s.bar->rod().setImplicitSettings(is);
+        int mostPieces = 0;
+        double fastestUp = 0;
+        s.scene.run(0.5, 1.0 / 60, [&] {
+            mostPieces = std::max(mostPieces, s.bar->rod().lastStepPieces());
+            fastestUp = std::max(fastestUp, double(s.box->getLinearVelocity().z()));
+        });
+        const double bottom = double(s.box->getCenterOfMassPosition().z()) - 0.02;
+        std::printf("  max halvings %d: %s; %d pieces at most; box bottom %.3f mm above the bar's skin, fastest up %.3f m/s\n",
+                    halvings, s.bar->rod().failed() ? s.bar->rod().error().c_str() : "running", mostPieces, 1e3 * (bottom - s.top),
+                    fastestUp);
+        if (halvings > 0) {
+            EXPECT_FALSE(s.bar->rod().failed()) << s.bar->rod().error();
+            EXPECT_GE(mostPieces, 2);
+            EXPECT_GT(bottom - s.top, -2e-3);  // held on the bar
+            EXPECT_LT(bottom - s.top, 1e-3);   // and resting on it
+        } else {
+            EXPECT_TRUE(s.bar->rod().failed());
+            // The refused step's impulses did not reach the box: it falls as it would without
+            // the rod (Bullet's 30 substeps of v += g dt, x += v dt from 2 mm above; with those
+            // impulses it was 1.29 m below the skin, not 5.27).
+            const double dt = 1.0 / 60, fall = 0.002 - speed * 0.5 - 9.81 * dt * dt * 30 * 31 / 2;
+            EXPECT_NEAR(bottom - s.top, fall, 1e-3);
+            EXPECT_LT(fastestUp, 1e-9);
+        }
+    }
+}
+
 // The budget degrades, not stops: issue 15's clamped 1 m x 5 cm beam (E = 1e8 Pa, Rayleigh beta
 // 1e-4 s, Verlet, no warping) at Bullet's default 1/60 s substep needs more rod steps a substep
 // than the default budget of 1,000 (501 without beta), and was stopped as unstable at the first

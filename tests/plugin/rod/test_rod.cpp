@@ -196,6 +196,11 @@ TEST(Integrators, BadImplicitSettingsAreRefusedByName) {
     refused(bad, "frictionStretch");
     bad.frictionStretch = std::nan("");
     refused(bad, "frictionStretch");
+    bad = ImplicitSettings{};
+    bad.maxHalvings = -1;
+    refused(bad, "maxHalvings");
+    bad.maxHalvings = 11;
+    refused(bad, "maxHalvings");
     EXPECT_DOUBLE_EQ(rod.implicitSettings().contactDampingDepth, ImplicitSettings{}.contactDampingDepth);  // nothing half-done
 }
 

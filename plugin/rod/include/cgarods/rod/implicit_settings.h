@@ -60,6 +60,11 @@ struct ImplicitSettings {
     /// contact makes picometres, which no Newton step resolves. For contacts with static
     /// surfaces and other rods; explicit steps, moving bodies' contacts and planes keep k and c.
     double frictionStretch = 3e-5;
+    /// A step that fails (the energy check, a non-finite state, a failed factorisation) is taken
+    /// again from its start in 2, 4, ... up to 2^maxHalvings pieces before the rod is stopped,
+    /// in [0, 10]; 0: stopped at once. The steel bar under a box thrown at 3 m/s fails at 1/60 s
+    /// and is held in two pieces.
+    int maxHalvings = 3;
 };
 
 }  // namespace cgarods

@@ -366,6 +366,9 @@ public:
     /// Of those, the iterations that assembled and factorised a fresh matrix (the costly ones).
     int lastNewtonFactorisations() const { return m_newtonFactorisations; }
     bool lastStepConverged() const { return m_newtonConverged; }
+    /// The pieces the last implicit step was taken in: 1, or 2, 4, ... after a failed attempt
+    /// (ImplicitSettings::maxHalvings).
+    int lastStepPieces() const { return m_lastStepPieces; }
     /// Whether the last implicit step was BDF2 (ImplicitSettings::scheme).
     bool lastStepBdf2() const { return m_lastStepBdf2; }
     /// Advances the batch's bodies by their velocities over dt (once per step, after every rod
@@ -520,9 +523,14 @@ private:
     std::vector<cga::Vec3> m_forces;
     std::uint64_t m_forceEvaluations = 0;
 
-    // The step's saved state (to restore a failed step) and the powers of the energy budget.
-    std::vector<cga::Motor> m_savedScrews;
-    std::vector<cga::Twist> m_savedTwists;
+    // A step's state at its start, to take a failed step again or undo it (rod_step.cpp), and
+    // the powers of the energy budget.
+    struct StepState;
+    void saveStepState(StepState& s) const;
+    void restoreStepState(const StepState& s);
+    std::string attemptStep(double dt, Integrator integrator);
+    std::string retryInPieces(double dt, const StepState& start, std::string why);
+    int m_lastStepPieces = 1;
     double m_drivePower = 0, m_loadPower = 0, m_fixedKinetic = 0;
 
     // Implicit and static solves.
