@@ -175,9 +175,9 @@ TEST(Stress, GameRateImplicitRodsAtBulletsDefaultSubstep) {
     for (const char* v : {"1m_s", "10m_s"}) EXPECT_EQ(get(results, std::string("game/impact/") + v).ballState, 1) << v;
     EXPECT_GE(get(results, "game/impact/10m_s").maxStepPieces, 2);
     // Not yet held, measured (the table's rows): the 20 m/s ball stops the rod even in 8 pieces,
-    // and the 5 m/s ball goes through it after the short run's 0.08 s (the Verlet rod at 1/60 s
-    // holds it). A refused step leaves the bodies as it found them
-    // (ImplicitCoupling.AnImpactTheStepCannotFollowIsTakenAgainInPieces).
+    // and the 5 m/s ball, knocked sideways by its unconverged first contact step, falls past it
+    // after the short run's 0.08 s (the Verlet rod at 1/60 s holds it). A refused step leaves the
+    // bodies as it found them (ImplicitCoupling.AnImpactTheStepCannotFollowIsTakenAgainInPieces).
 }
 
 TEST(Stress, TenThousandVerletStepsAt09OfTheCriticalStep) {

@@ -639,7 +639,7 @@ std::vector<StressCase> stressSuite(SuiteLength length) {
         return s;
     };
     // Measured, not yet held (issue 15): the 20 m/s ball stops the rod (the energy check), the
-    // 5 m/s one goes through it. Their rows say so (either).
+    // 5 m/s one is knocked sideways off it by an unconverged step. Their rows say so (either).
     for (double E : {1e4, 1e6, 1e8, 1e10, 2e11}) add(format("game/E/%.0e", E), gameBox(E, 0.1, 0), Expect::Stable);
     for (double mass : {0.01, 1.0, 10.0}) add(format("game/box/%gkg", mass), gameBox(2e11, mass, 0), Expect::Stable);
     for (double speed : {1.0, 3.0}) add(format("game/drop/%gm_s", speed), gameBox(2e11, 0.1, speed), Expect::Stable);
