@@ -316,7 +316,7 @@ double Rod::implicitStart(double dt) {
     bool movingBody = false;
     if (m_couplings)
         for (const NodeCoupling& c : *m_couplings)
-            movingBody = movingBody || (c.body >= 0 && (*m_couplingBodies)[static_cast<size_t>(c.body)].inverseMass > 0);
+            movingBody = movingBody || couplesMovingBody(c);
     m_lastStepBdf2 = m_implicit.scheme == ImplicitScheme::BDF2 && m_bdfValid && std::abs(m_bdfDt - dt) <= 1e-12 * dt && !movingBody;
     S.x0 = m_positions;
     S.v0 = m_velocities;

@@ -111,17 +111,17 @@ double Rod::frictionStretch() const {
 // The same for a coupling: none for a moving body's contact (whose friction keeps k and c: with
 // the stretch the float build's steel bar under a 0.1 kg box at 1/240 s was stopped by the
 // energy check at 0.57 s, ImplicitCoupling.SteelBar...).
-double Rod::frictionStretch(const NodeCoupling& c) const {
-    const bool moving = c.body >= 0 && (*m_couplingBodies)[static_cast<size_t>(c.body)].inverseMass > 0;
-    return moving ? 0.0 : frictionStretch();
+double Rod::frictionStretch(const NodeCoupling& c) const { return couplesMovingBody(c) ? 0.0 : frictionStretch(); }
+
+bool Rod::couplesMovingBody(const NodeCoupling& c) const {
+    return c.body >= 0 && (*m_couplingBodies)[static_cast<size_t>(c.body)].inverseMass > 0;
 }
 
 // The same for a coupling: none for a moving body's contact, whose damper stays eq. (20)'s. Grown
 // there as well, the float build's steel bar under a 0.1 kg box at 1/240 s gained energy until
 // it was stopped (ImplicitCoupling.SteelBar...: at 0.067 s, a budget of -0.14 J).
 double Rod::contactDampingDepth(const NodeCoupling& c) const {
-    const bool moving = c.body >= 0 && (*m_couplingBodies)[static_cast<size_t>(c.body)].inverseMass > 0;
-    return moving ? 0.0 : contactDampingDepth();
+    return couplesMovingBody(c) ? 0.0 : contactDampingDepth();
 }
 
 // The planes' contact on node i at x, v, added to `force` plane by plane.

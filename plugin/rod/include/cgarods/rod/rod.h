@@ -449,6 +449,7 @@ private:
     double contactDampingDepth(const NodeCoupling& c) const;  // the same, 0 for a moving body's
     double frictionStretch() const;  // ImplicitSettings' in an implicit step, else 0
     double frictionStretch(const NodeCoupling& c) const;  // the same, 0 for a moving body's
+    bool couplesMovingBody(const NodeCoupling& c) const;  // its body is dynamic (inverse mass > 0)
     void couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                         std::vector<cga::Vec3>& force, bool updateAnchors);
     void couplingTarget(const NodeCoupling& c, double since, cga::Vec3& point, cga::Vec3& velocity) const;
