@@ -113,17 +113,20 @@ struct Convergence {
 };
 
 // The default demo with its rod implicit: the rod on the dynamic stack, with friction (the
-// rod's 1.0), held. Many of its Newton steps end unconverged (105-116 of 240, double and float
-// Bullet): a contact that parting clamped to zero keeps friction's round-off as its normal
-// part, and the matrix holds its spring k, so Newton converges linearly. Taking such contacts
-// out of the matrix left 13-26 unconverged, but stopped the steel bar in float Bullet (README,
-// "Game-rate stepping"), so the count is printed, not bound.
+// rod's 1.0), held, and Newton converged in most steps. A contact whose normal force parting
+// clamps to zero is out of Newton's matrix but for its friction, which the lagged Coulomb limit
+// keeps acting (Rod::NewtonStep::pushing, clampedFriction): measured 9 of 240 steps unconverged
+// in double Bullet and 4 in float. When friction's round-off off the tangent plane decided
+// (a 1e-32 N normal part put the contact's spring k in the matrix half the time) it was 105-116,
+// Newton converging linearly; out of the matrix with its friction too, the float steel bar under
+// a box stalled (ImplicitCoupling.SteelBar...).
 TEST(ContactHold, ImplicitDemoRodHoldsOnTheDynamicStack) {
     auto s = implicitCopy("rod_on_boxes");
     Convergence count(*s);
     expectHolds("rod_on_boxes, implicit rod", run(*s, 1.0));
     std::printf("  %d of %d steps unconverged\n", count.unconverged, count.steps);
     EXPECT_EQ(count.steps, 240);
+    EXPECT_LE(10 * count.unconverged, count.steps);
 }
 
 // The pile of rods with every rod implicit, through the rods' landing on the ground and on each

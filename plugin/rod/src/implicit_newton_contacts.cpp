@@ -19,15 +19,17 @@ namespace cgarods {
 // Coulomb limit, which does not grow with the motion but turns with it: the cap's derivative scale
 // (P_t - d d^T) (P_t the tangent plane, d the force's direction; FrictionSlide) times the spring
 // and damper it caps. Without that term a sliding contact's Newton iterations converge linearly (a
-// box set on a steel bar: 12 iterations, unconverged, against 4).
+// box set on a steel bar: 12 iterations, unconverged, against 4). `normalPart` false: friction's
+// part only (a contact whose normal force is clamped: clampedFriction).
 Rod::NewtonStep::Mat3 Rod::NewtonStep::contactBlock(const cga::Vec3& n, double k, double c, const detail::NormalDamper& nd,
                                                     double dt, bool anchored, const FrictionSlide& state, bool sliding,
-                                                    bool friction) {
+                                                    bool friction, bool normalPart) {
     const Eigen::Vector3d e = toEigen(n);
     const Mat3 normal = e * e.transpose(), tangent = Mat3::Identity() - normal;
     const bool spring = friction && anchored && !sliding, damper = friction && !sliding;
     const double kt = state.share * k, ct = state.share * c;  // friction's (penaltyForce)
-    Mat3 A = (dt * dt * (k + nd.stiffening) + dt * nd.damping) * normal;
+    Mat3 A = Mat3::Zero();
+    if (normalPart) A += (dt * dt * (k + nd.stiffening) + dt * nd.damping) * normal;
     if (spring) A += dt * dt * kt * tangent;
     if (damper) A += dt * ct * tangent;
     if (friction && sliding && state.scale > 0) {
@@ -210,10 +212,12 @@ void Rod::NewtonStep::clearForced() {
 }
 
 // A coupling's spring and damper hP (3 x 3) as A holds it; false where A holds none (a contact
-// that neither pushes nor is forced).
+// that neither pushes nor is forced, and has no friction acting while its normal force is
+// clamped).
 bool Rod::NewtonStep::couplingBlock(const NodeCoupling& c, bool forced, Mat3& hP) const {
     const bool attachment = c.kind == NodeCoupling::Kind::Attachment;
-    if (!attachment && !forced && !pushing(c)) return false;
+    const bool clamped = !attachment && !forced && !pushing(c);
+    if (clamped && !clampedFriction(c)) return false;
     if (attachment) {
         hP = (dt * dt * c.hardness + dt * c.damping) * Mat3::Identity();
         return true;
@@ -221,8 +225,19 @@ bool Rod::NewtonStep::couplingBlock(const NodeCoupling& c, bool forced, Mat3& hP
     // At the last evaluation's depth and normal speed (couplingForces keeps both).
     const detail::NormalDamper nd =
         detail::normalDamper(c.damping, c.depth + c.pressure / c.hardness, c.normalSpeed, rod.contactDampingDepth(c));
-    hP = contactBlock(c.normal, c.hardness, c.damping, nd, dt, c.anchored, c.slide, c.sliding, c.friction > 0);
+    hP = contactBlock(c.normal, c.hardness, c.damping, nd, dt, c.anchored, c.slide, c.sliding, c.friction > 0, !clamped);
     return true;
+}
+
+// Whether a touching contact whose normal force is clamped at zero (pushing() false) still has
+// friction: its Coulomb limit is the lagged normal force's (lagFriction), not its own zero, so
+// its friction spring (sticking) or capped force (sliding) acts on, and A holds that part
+// without the normal one. Without it A had none of such a contact's friction (up to 200 N on
+// the float build's steel bar under a box, whose iterations then stalled).
+bool Rod::NewtonStep::clampedFriction(const NodeCoupling& c) const {
+    if (!(c.friction > 0) || !(c.depth + c.pressure / c.hardness > 0) || !rod.m_frictionNormals) return false;
+    const size_t j = static_cast<size_t>(&c - rod.m_couplings->data());
+    return (*rod.m_frictionNormals)[j] > 0;
 }
 
 // The coupling's rod-side nodes: its triangle's, by weight, or its node.

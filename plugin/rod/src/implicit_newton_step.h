@@ -24,7 +24,7 @@ struct Rod::NewtonStep {
         return m;
     }
     static Mat3 contactBlock(const cga::Vec3& n, double k, double c, const detail::NormalDamper& nd, double dt,
-                             bool anchored, const FrictionSlide& state, bool sliding, bool friction);
+                             bool anchored, const FrictionSlide& state, bool sliding, bool friction, bool normalPart = true);
 
     Rod& rod;
     double dt;             // the solve's step: the rod's, or BDF2's 2/3 of it (Rod::implicitStart)
@@ -90,9 +90,17 @@ struct Rod::NewtonStep {
     void momentumScale();
 
     // A contact A holds: touching at the iterate and pushing (not pulling free faster than its
-    // spring pushes: the normal force clamped at zero, no spring or damper acting).
-    static bool pushing(const NodeCoupling& c) {
-        return c.depth + c.pressure / c.hardness > 0 && cga::dot(c.force, c.normal) > 0;
+    // spring pushes: the normal force clamped at zero, no spring or damper acting). Its normal
+    // force as penaltyForce has it, not the force's normal component: a lagged friction limit
+    // acts on a contact whose normal force is clamped, and its round-off off the tangent plane
+    // (1e-32 N) made such a contact count, its spring in A with no force behind it (Newton
+    // linear, 0.6 a step, on `rod_on_boxes`: A's normal row of the box 60% off the residual's
+    // derivative).
+    bool pushing(const NodeCoupling& c) const {
+        const double eps = c.depth + c.pressure / c.hardness;
+        if (!(eps > 0)) return false;
+        const double damping = detail::normalDamper(c.damping, eps, c.normalSpeed, rod.contactDampingDepth(c)).damping;
+        return c.hardness * eps - damping * c.normalSpeed > 0;
     }
 
     void addRodBlock(const int* nodesA, const double* wA, int nA, const int* nodesB, const double* wB, int nB,
@@ -136,6 +144,7 @@ struct Rod::NewtonStep {
     void clearForced();
 
     bool couplingBlock(const NodeCoupling& c, bool forced, Mat3& hP) const;
+    bool clampedFriction(const NodeCoupling& c) const;
     static int couplingNodes(const NodeCoupling& c, const int*& nodes, const double*& weights);
     void addCoupling(const NodeCoupling& c, bool forced);
     void addCouplingBody(const NodeCoupling& c, bool forced);

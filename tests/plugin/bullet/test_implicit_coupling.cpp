@@ -49,8 +49,9 @@ TEST(ImplicitCoupling, SteelBarHoldsALightBoxSetOnItAtASixtiethOfASecond) {
         EXPECT_LT(deepest, 2e-3) << speed;          // held
         EXPECT_GT(lowest - s.top, -2e-3) << speed;
         EXPECT_LT(v, 0.05) << speed;                // and resting on it
-        // Newton converges (2 of 60 and 2 of 240 steps measured unconverged; 59 of 60 before its
-        // line search took the step's energy and the first touch)
+        // Newton converges (measured unconverged: 0 of 60 and 2 of 240 steps in double Bullet, 1
+        // and 13 in float; 59 of 60 before its line search took the step's energy and the first
+        // touch)
         EXPECT_LE(10 * unconverged, steps) << speed;
     }
 }
