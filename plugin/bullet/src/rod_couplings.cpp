@@ -101,6 +101,23 @@ void onObstacle(const RodBody& rod, const RodContactState& state, const PendingC
 
 }  // namespace
 
+// The hardest contact a moving body's position resolves: Bullet keeps the body's pose in
+// btScalar, so its position is known to about eps |x| (eps btScalar's epsilon), and a contact
+// of hardness k meets a force of k eps |x| from that alone, every substep. Bounded to resolve
+// 1% of the body's weight (a rest depth of at least 100 eps |x|, 0.4 um at 5 cm in float):
+// the rod's own hardness, 0.5 m_min omega_max^2, is 3.4e9 N/m on the stress suite's steel bar,
+// 20 times the 0.1 kg box's weight from one float epsilon of its height, and the float build's
+// Newton steps there were a lottery of round-off (a change of the solve's summation order
+// stopped the bar or let the box through it); bounded: 1.8e6 N/m. Double Bullet: 9e14 here,
+// no bound in practice. None without gravity, or at the origin.
+double RodSystem::precisionHardness(const btCollisionObject* object) const {
+    const btRigidBody* body = btRigidBody::upcast(object);
+    if (!body || !(body->getInvMass() > 0)) return INFINITY;
+    const double weight = double(body->getGravity().length()) / double(body->getInvMass());
+    const double resolution = double(SIMD_EPSILON) * double(body->getCenterOfMassPosition().length());
+    return weight > 0 && resolution > 0 ? 0.01 * weight / resolution : INFINITY;
+}
+
 int RodSystem::couplingBody(const btCollisionObject* object) {
     btRigidBody* body = btRigidBody::upcast(const_cast<btCollisionObject*>(object));
     if (!body || isFixed(body)) return -1;
@@ -136,10 +153,14 @@ bool RodSystem::contactCoupling(RodBody& rod, const RodContactState& state, cons
     if (p.triangle >= 0) {  // a point of a surface triangle, its force shared by the weights
         c.nodes = rod.sphereTree().triangles()[static_cast<size_t>(p.triangle)];
         c.weights = p.weights;
+    }
+    const auto setDamping = [&] {
+        if (!c.onTriangle()) return;
         double mass = 0;
         for (size_t k = 0; k < 3; ++k) mass += c.weights[k] * r.settings().masses()[static_cast<size_t>(c.nodes[k])];
         c.damping = 2.0 * rod.contactDampingRatio() * std::sqrt(c.hardness * mass);
-    }
+    };
+    setDamping();
     if (p.edgeCrossing) {
         edgeAgainstFace(rod, p, c);
     } else if (p.otherRod && p.otherNode < 0) {
@@ -153,6 +174,11 @@ bool RodSystem::contactCoupling(RodBody& rod, const RodContactState& state, cons
         c.point = toVec3(T * p.localPoint);
         c.normal = toVec3((T.getBasis() * p.localNormal).normalized());
         c.body = couplingBody(p.object);
+        if (const double k = precisionHardness(p.object); k < c.hardness) {
+            c.hardness = k;
+            c.damping = criticalDamping(rod, p.node, c.hardness, rod.contactDampingRatio());
+            setDamping();
+        }
         auto anchor = state.anchors.find({p.object, memoryKey(rod, p)});
         if (anchor != state.anchors.end()) {
             c.anchor = toVec3(T * anchor->second);

@@ -47,15 +47,15 @@ struct Rod::LinearSystem {
     bool newtonAnalysed = false;
     // The Newton step's last fresh matrix, held across its iterations and steps as the
     // quasi-Newton iteration's initial inverse (implicit_newton_reuse.cpp): newtonLdlt factorises
-    // its rod block; its rod-body block, A_rr^-1 A_rb and the bodies' Schur complement, and
+    // its rod block; its rod-body block, L^-1 P A_rb and the bodies' Schur complement, and
     // what it was made for. Any other factorisation of newtonLdlt drops it.
     struct HeldMatrix {
         bool valid = false;
         double dt = 0;
         std::vector<int> bodies;  // the batch's moving bodies, in the step's slot order
         std::vector<int> touch;   // the couplings and contacts' state in it (NewtonStep::touchState)
-        Eigen::MatrixXd Arb, X;
-        Eigen::LDLT<Eigen::MatrixXd> Sb;  // A_bb - A_rb^T X
+        Eigen::MatrixXd Arb, Y;           // A_rb, L^-1 P A_rb (implicit_newton_reuse.cpp)
+        Eigen::LDLT<Eigen::MatrixXd> Sb;  // A_bb - Y^T D^-1 Y
     } held;
     std::vector<double> worldK;
     double stiffestK = -1, restSize = -1;  // the largest |K| entry, the rest shape's size: once

@@ -60,10 +60,15 @@ TEST(ImplicitCoupling, SteelBarHoldsALightBoxSetOnItAtASixtiethOfASecond) {
 // first contact step fails (the energy check); taken again in pieces (ImplicitSettings::
 // maxHalvings) it holds the box. Without the pieces the rod is stopped, and the step it refused
 // leaves the box as it found it: still falling, not thrown by that step's impulses. Which
-// speeds fail in one piece is round-off's choice (measured: double at 3, 4 and 8 m/s, float at
-// 2, 4, 5 and 8; at 4 m/s double is stopped at 0.24 s even in 8 pieces): 8 m/s fails in both.
+// speeds fail in one piece is round-off's choice (measured in double: 3, 4 and 8 m/s; at 4 m/s
+// stopped at 0.24 s even in 8 pieces). In float Bullet none does: the contact's hardness is
+// bounded by what the box's float position resolves (RodSystem::precisionHardness, 1.8e6 N/m
+// here against the rod's own 3.4e9), and that contact holds the box in one step (measured at 8,
+// 10, 15, 20, 25 and 30 m/s; at 12 the box passed through the bar between the contacts found
+// at the substep's start). There the test checks that, with no pieces.
 TEST(ImplicitCoupling, AnImpactTheStepCannotFollowIsTakenAgainInPieces) {
     const double speed = 8.0;
+    const bool floatBullet = sizeof(btScalar) == sizeof(float);
     for (const int halvings : {3, 0}) {
         SteelBarUnderABox s(speed);
         ImplicitSettings is = s.bar->rod().implicitSettings();
@@ -79,7 +84,12 @@ TEST(ImplicitCoupling, AnImpactTheStepCannotFollowIsTakenAgainInPieces) {
         std::printf("  max halvings %d: %s; %d pieces at most; box bottom %.3f mm above the bar's skin, fastest up %.3f m/s\n",
                     halvings, s.bar->rod().failed() ? s.bar->rod().error().c_str() : "running", mostPieces, 1e3 * (bottom - s.top),
                     fastestUp);
-        if (halvings > 0) {
+        if (floatBullet) {
+            EXPECT_FALSE(s.bar->rod().failed()) << s.bar->rod().error();
+            EXPECT_EQ(mostPieces, 1);
+            EXPECT_GT(bottom - s.top, -2e-3);  // held on the bar
+            EXPECT_LT(bottom - s.top, 1e-3);   // and resting on it
+        } else if (halvings > 0) {
             EXPECT_FALSE(s.bar->rod().failed()) << s.bar->rod().error();
             EXPECT_GE(mostPieces, 2);
             EXPECT_GT(bottom - s.top, -2e-3);  // held on the bar

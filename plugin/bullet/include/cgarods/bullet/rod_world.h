@@ -154,6 +154,7 @@ private:
     void reportContacts();
     // Parts of the stages.
     int couplingBody(const btCollisionObject* object);
+    double precisionHardness(const btCollisionObject* object) const;
     bool contactCoupling(RodBody& rod, const detail::RodContactState& state, const detail::PendingContact& p,
                          NodeCoupling& c);
     void attachmentCouplings(RodBody& rod, std::vector<NodeCoupling>& couplings);
