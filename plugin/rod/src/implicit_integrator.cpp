@@ -19,6 +19,33 @@ void Rod::LinearSystem::invalidate() {
     held.valid = false;
 }
 
+const std::vector<int>& Rod::LinearSystem::freeNodeOrder(const BlockMatrix3& K, const std::vector<char>& fixed) {
+    if (nodeOrderValid && nodeOrderFixed == fixed) return nodeOrder;
+    const std::vector<int>& start = K.rowStart();
+    const std::vector<int>& cols = K.columns();
+    std::vector<int> rank(fixed.size(), -1), node;
+    for (size_t i = 0; i < fixed.size(); ++i)
+        if (!fixed[i]) rank[i] = static_cast<int>(node.size()), node.push_back(static_cast<int>(i));
+    std::vector<Eigen::Triplet<double>> t;
+    for (size_t i = 0; i + 1 < start.size(); ++i) {
+        if (rank[i] < 0) continue;
+        for (int b = start[i]; b < start[i + 1]; ++b) {
+            const int j = rank[static_cast<size_t>(cols[static_cast<size_t>(b)])];
+            if (j >= 0) t.emplace_back(rank[i], j, 1.0);
+        }
+    }
+    const Eigen::Index n = static_cast<Eigen::Index>(node.size());
+    Eigen::SparseMatrix<double> graph(n, n);
+    graph.setFromTriplets(t.begin(), t.end());
+    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;  // new position -> old
+    Eigen::AMDOrdering<int>()(graph, order);
+    nodeOrder.resize(node.size());
+    for (Eigen::Index k = 0; k < n; ++k) nodeOrder[static_cast<size_t>(k)] = node[static_cast<size_t>(order.indices()[k])];
+    nodeOrderFixed = fixed;
+    nodeOrderValid = true;
+    return nodeOrder;
+}
+
 bool Rod::LinearSystem::factoriseNewton() {
     held.valid = false;  // until the Newton step holds this one
     if (!newtonAnalysed) {

@@ -34,9 +34,9 @@ void Rod::NewtonStep::holdMatrix() {
     pairY.clear();
 }
 
-// The held matrix's body blocks from Arb and Abb: with A_rr = P^T L D L^T P (the LDL^T's
-// factors), Y = L^-1 P A_rb and the Schur complement A_bb - A_rb^T A_rr^-1 A_rb = A_bb -
-// Y^T D^-1 Y: the forward halves of A_rb's solves only (a column for each body DOF; the full
+// The held matrix's body blocks from Arb and Abb: with A_rr = L D L^T (the LDL^T's factors, in
+// the free DOFs' own fill-reducing order: LinearSystem::freeNodeOrder), Y = L^-1 A_rb and the
+// Schur complement A_bb - A_rb^T A_rr^-1 A_rb = A_bb - Y^T D^-1 Y: the forward halves of A_rb's solves only (a column for each body DOF; the full
 // solves and their product were 30% of `rod_on_boxes` at 1/60 s), the backward half left for
 // the one vector that needs it (solveWithFactors). A later step assembles its own
 // (assembleBodies) before it takes a step with the held rod block: a stiff attachment's lever
@@ -48,7 +48,7 @@ void Rod::NewtonStep::holdBodies() {
     bodiesHeld = true;
     if (bodies.empty()) return;
     H.Arb = Arb;
-    H.Y = S.newtonLdlt.permutationP() * Arb;
+    H.Y = Arb;
     S.newtonLdlt.matrixL().solveInPlace(H.Y);
     H.Sb.compute(Abb - H.Y.transpose() * S.newtonLdlt.vectorD().cwiseInverse().asDiagonal() * H.Y);
 }
@@ -63,10 +63,10 @@ void Rod::NewtonStep::solveWithFactors(const Eigen::VectorXd& rodR, const std::v
     for (size_t s = 0; s < bodies.size(); ++s) rhs.segment<6>(static_cast<Eigen::Index>(6 * s)) = -bodyR[s];
     rhs -= H.Arb.transpose() * dv;
     const Eigen::VectorXd y = H.Sb.solve(rhs);
-    // dv -= A_rr^-1 A_rb y = P^T L^-T D^-1 (Y y).
+    // dv -= A_rr^-1 A_rb y = L^-T D^-1 (Y y).
     Eigen::VectorXd t = S.newtonLdlt.vectorD().cwiseInverse().asDiagonal() * (H.Y * y);
     S.newtonLdlt.matrixU().solveInPlace(t);
-    dv -= (S.newtonLdlt.permutationPinv() * t).eval();
+    dv -= t;
     for (size_t s = 0; s < bodies.size(); ++s) dV[s] = y.segment<6>(static_cast<Eigen::Index>(6 * s));
 }
 

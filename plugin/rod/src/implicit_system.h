@@ -16,6 +16,14 @@ namespace cgarods {
 struct Rod::LinearSystem {
     /// Forgets the pattern and the factorisation (the free nodes or the loads changed).
     void invalidate();
+    /// The free nodes (not `fixed`) in a fill-reducing order: approximate minimum degree over
+    /// K's block pattern, made once for each fixed set. The free DOFs are numbered in it
+    /// (Rod::markConstraintsChanged), so that newtonLdlt factorises A as assembled: with AMD
+    /// inside the solver every factorisation permuted a copy of A (7-8% of `rod_on_boxes`).
+    const std::vector<int>& freeNodeOrder(const BlockMatrix3& K, const std::vector<char>& fixed);
+    std::vector<int> nodeOrder;
+    std::vector<char> nodeOrderFixed;  // the fixed set nodeOrder was made for
+    bool nodeOrderValid = false;
     /// The pattern of A over the free DOFs (the pattern's), and where each entry of its blocks
     /// and each mass diagonal lands in A's values.
     void buildPattern(const Rod& rod, const BlockMatrix3& pattern);
@@ -41,20 +49,20 @@ struct Rod::LinearSystem {
 
     // The Newton step's factorisation (its pattern analysed once, as A's pattern changes only
     // with the free nodes) and, for the linear model turned by its placement, K in the world.
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> newtonLdlt;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> newtonLdlt;
     /// newtonLdlt of the present A (its pattern analysed the first time); whether it succeeded.
     bool factoriseNewton();
     bool newtonAnalysed = false;
     // The Newton step's last fresh matrix, held across its iterations and steps as the
     // quasi-Newton iteration's initial inverse (implicit_newton_reuse.cpp): newtonLdlt factorises
-    // its rod block; its rod-body block, L^-1 P A_rb and the bodies' Schur complement, and
+    // its rod block; its rod-body block, L^-1 A_rb and the bodies' Schur complement, and
     // what it was made for. Any other factorisation of newtonLdlt drops it.
     struct HeldMatrix {
         bool valid = false;
         double dt = 0;
         std::vector<int> bodies;  // the batch's moving bodies, in the step's slot order
         std::vector<int> touch;   // the couplings and contacts' state in it (NewtonStep::touchState)
-        Eigen::MatrixXd Arb, Y;           // A_rb, L^-1 P A_rb (implicit_newton_reuse.cpp)
+        Eigen::MatrixXd Arb, Y;           // A_rb, L^-1 A_rb (implicit_newton_reuse.cpp)
         Eigen::LDLT<Eigen::MatrixXd> Sb;  // A_bb - Y^T D^-1 Y
     } held;
     std::vector<double> worldK;

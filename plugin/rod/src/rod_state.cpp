@@ -201,13 +201,14 @@ void Rod::clearExternalWrenches() {
 void Rod::markConstraintsChanged() {
     m_freeNodes.clear();
     m_freeDof.assign(m_screws.size(), -1);
-    int dof = 0;
     for (size_t i = 0; i < m_screws.size(); ++i)
-        if (!m_fixed[i]) {
-            m_freeNodes.push_back(static_cast<int>(i));
-            m_freeDof[i] = dof;
-            dof += 3;
-        }
+        if (!m_fixed[i]) m_freeNodes.push_back(static_cast<int>(i));
+    // The free DOFs in a fill-reducing order of their nodes (the implicit solves' LDL^T).
+    int dof = 0;
+    for (int i : m_system->freeNodeOrder(m_elasticModel->pattern(), m_fixed)) {
+        m_freeDof[static_cast<size_t>(i)] = dof;
+        dof += 3;
+    }
     m_accelerationsValid = false;
     m_bdfValid = false;
     m_system->invalidate();
