@@ -115,8 +115,9 @@ struct Convergence {
 // The default demo with its rod implicit: the rod on the dynamic stack, with friction (the
 // rod's 1.0), held, and Newton converged in most steps. A contact whose normal force parting
 // clamps to zero is out of Newton's matrix but for its friction, which the lagged Coulomb limit
-// keeps acting (Rod::NewtonStep::pushing, clampedFriction): measured 9 of 240 steps unconverged
-// in double Bullet and 4 in float. When friction's round-off off the tangent plane decided
+// keeps acting (Rod::NewtonStep::pushing, clampedFriction): measured 11 of 240 steps unconverged
+// in double Bullet and 8 in float (9 and 4 before the contact's precision bound and the free
+// DOFs' order, which change the round-off). When friction's round-off off the tangent plane decided
 // (a 1e-32 N normal part put the contact's spring k in the matrix half the time) it was 105-116,
 // Newton converging linearly; out of the matrix with its friction too, the float steel bar under
 // a box stalled (ImplicitCoupling.SteelBar...).
