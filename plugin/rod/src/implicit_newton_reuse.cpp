@@ -36,13 +36,13 @@ void Rod::NewtonStep::holdMatrix() {
 
 // The held matrix's body blocks from Arb and Abb: with A_rr = L D L^T (the LDL^T's factors, in
 // the free DOFs' own fill-reducing order: LinearSystem::freeNodeOrder), Y = L^-1 A_rb and the
-// Schur complement A_bb - A_rb^T A_rr^-1 A_rb = A_bb - Y^T D^-1 Y: the forward halves of A_rb's solves only (a column for each body DOF; the full
-// solves and their product were 30% of `rod_on_boxes` at 1/60 s), the backward half left for
-// the one vector that needs it (solveWithFactors). A later step assembles its own
-// (assembleBodies) before it takes a step with the held rod block: a stiff attachment's lever
-// arm turns with its body, and J_b's turn of the last step in a spring a million times the
-// body's mass made the held Schur complement useless (a chord step 1,000 times too long on a
-// cable's 0.2 kg box).
+// Schur complement A_bb - A_rb^T A_rr^-1 A_rb = A_bb - Y^T D^-1 Y: the forward halves of
+// A_rb's solves only (a column for each body DOF; the full solves and their product were 30%
+// of `rod_on_boxes` at 1/60 s), the backward half left for the one vector that needs it
+// (solveWithFactors). A later step assembles its own (assembleBodies) before it takes a step
+// with the held rod block: a stiff attachment's lever arm turns with its body, and J_b's turn
+// of the last step in a spring a million times the body's mass made the held Schur complement
+// useless (a chord step 1,000 times too long on a cable's 0.2 kg box).
 void Rod::NewtonStep::holdBodies() {
     LinearSystem::HeldMatrix& H = S.held;
     bodiesHeld = true;

@@ -49,8 +49,8 @@ TEST(ImplicitCoupling, SteelBarHoldsALightBoxSetOnItAtASixtiethOfASecond) {
         EXPECT_LT(deepest, 2e-3) << speed;          // held
         EXPECT_GT(lowest - s.top, -2e-3) << speed;
         EXPECT_LT(v, 0.05) << speed;                // and resting on it
-        // Newton converges (measured unconverged: 0 of 60 and 2 of 240 steps in double Bullet, 1
-        // and 13 in float; 59 of 60 before its line search took the step's energy and the first
+        // Newton converges (measured unconverged: 0 of 60 and 2 of 240 steps in double Bullet, 2
+        // and 3 in float; 59 of 60 before its line search took the step's energy and the first
         // touch)
         EXPECT_LE(10 * unconverged, steps) << speed;
     }
