@@ -285,7 +285,7 @@ bool Rod::NewtonStep::findStep(bool reuse) {
         clearForced();
     }
     for (int round = 0;; ++round) {
-        assemble();
+        assemble(round > 0);
         solve();
         if (round == 5) break;
         const bool dropped = round > 0 && dropPulling();

@@ -41,13 +41,15 @@ Rod::NewtonStep::Mat3 Rod::NewtonStep::contactBlock(const cga::Vec3& n, double k
 }
 
 // A at the present iterate (the last evaluation's state).
-void Rod::NewtonStep::assemble() {
+void Rod::NewtonStep::assemble(bool sameIterate) {
     const Material& mat = rod.m_settings->material();
     const double alpha = mat.rayleighAlpha(), beta = mat.rayleighBeta();
     const BlockMatrix3& K = rod.m_elasticModel->pattern();
-    const double* values = rod.m_elasticModel->tangent({rod.m_screws, xs, vs}, rod.m_implicit.exactTangent);
-    if (!values) values = worldStiffness();
-    S.fill(rod, K, values, 1.0 + dt * alpha, dt * dt + dt * beta);
+    if (!sameIterate || !tangentValues) {
+        tangentValues = rod.m_elasticModel->tangent({rod.m_screws, xs, vs}, rod.m_implicit.exactTangent);
+        if (!tangentValues) tangentValues = worldStiffness();
+    }
+    S.fill(rod, K, tangentValues, 1.0 + dt * alpha, dt * dt + dt * beta);
     // Plane contacts: a node alone; a contact where it touches at the iterate, or where
     // addPenetrating put it.
     for (size_t p = 0; p < rod.m_planes.size(); ++p) {

@@ -119,7 +119,10 @@ struct Rod::NewtonStep {
         }
     }
 
-    void assemble();
+    // A at the iterate; `sameIterate`: the iterate has not moved since the last call (findStep's
+    // rounds, whose contacts alone change), so the elastic tangent is the one it assembled.
+    void assemble(bool sameIterate = false);
+    const double* tangentValues = nullptr;  // the last assembled elastic tangent (assemble)
 
     double depthAfterStep(const NodeCoupling& c, double& now) const;
 
