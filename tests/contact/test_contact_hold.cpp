@@ -151,19 +151,25 @@ TEST(ContactHold, ImplicitPileConvergesWhereTheContactDamperGrowsFromTouch) {
     EXPECT_LE(5 * unconverged[1], steps);
 }
 
+// Both integrators: the implicit rods (the defaults) step in turn, each holding the ones after it
+// where they are (Rod::stateAtEvaluation); with their free flight a box edge went 27 mm into the
+// lowest rod.
 TEST(ContactHold, PileOfRodsOnADynamicBox) {
-    std::string rods;
-    for (int k = 0; k < 6; ++k) {
-        const bool across = k % 2;
-        char where[160];
-        std::snprintf(where, sizeof where, R"("position": [%g, %g, %g], "rotation": {"axis": [0, 0, 1], "degrees": %d})",
-                      across ? 0.0 : -0.25, across ? -0.25 : 0.0, 0.28 + 0.06 * k, across ? 90 : 0);
-        rods += (k ? ", " : "") + rod("r" + std::to_string(k), 0.5, 0.03, 5, where);
+    for (const char* integrator : {R"("verlet", "warping": "none")", R"("implicit")"}) {
+        std::string rods;
+        for (int k = 0; k < 6; ++k) {
+            const bool across = k % 2;
+            char where[240];
+            std::snprintf(where, sizeof where,
+                          R"("position": [%g, %g, %g], "rotation": {"axis": [0, 0, 1], "degrees": %d}, "integrator": %s)",
+                          across ? 0.0 : -0.25, across ? -0.25 : 0.0, 0.28 + 0.06 * k, across ? 90 : 0, integrator);
+            rods += (k ? ", " : "") + rod("r" + std::to_string(k), 0.5, 0.03, 5, where);
+        }
+        const std::string scene = std::string(R"({"bodies": [)") + kGround +
+                                  R"(, {"name": "box", "shape": {"type": "box", "half_extents": [0.15, 0.15, 0.1]}, "mass": 5, "position": [0, 0, 0.1]}], "rods": [)" +
+                                  rods + "]}";
+        expectHolds((std::string("six rods on a 5 kg box, ") + integrator).c_str(), runText(scene, 3.0));
     }
-    const std::string scene = std::string(R"({"bodies": [)") + kGround +
-                              R"(, {"name": "box", "shape": {"type": "box", "half_extents": [0.15, 0.15, 0.1]}, "mass": 5, "position": [0, 0, 0.1]}], "rods": [)" +
-                              rods + "]}";
-    expectHolds("six rods on a 5 kg box", runText(scene, 3.0));
 }
 
 TEST(ContactHold, BoxDroppedEdgeFirstAcrossACoarseRod) {

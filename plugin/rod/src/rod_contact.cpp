@@ -162,7 +162,8 @@ void Rod::couplingTarget(const NodeCoupling& c, double since, cga::Vec3& p, cga:
         vp = cga::Vec3{0, 0, 0};
         for (size_t k = 0; k < 3; ++k) {
             cga::Vec3 xo, vo;
-            c.other->stateAtEvaluation(c.otherNodes[k], m_time + m_evalAhead, m_evalAhead, xo, vo);
+            c.other->stateAtEvaluation(c.otherNodes[k], m_time + m_evalAhead, m_evalAhead,
+                                       m_stepIntegrator == Integrator::Implicit, xo, vo);
             p = p + c.otherWeights[k] * xo;
             vp = vp + c.otherWeights[k] * vo;
         }
@@ -186,8 +187,17 @@ void Rod::couplingTarget(const NodeCoupling& c, double since, cga::Vec3& p, cga:
 // eq. 13's body acceleration); one that has taken it has the position already and, for Verlet,
 // the second half kick taken back. (Read at their own times, a rod falling on another saw a depth
 // lagging by its speed times the step: 5-10% of the impulse.) The implicit step is advanced by
-// its velocity only.
-void Rod::stateAtEvaluation(int i, double when, double dt, cga::Vec3& x, cga::Vec3& v) const {
+// its velocity only, except where an implicit rod asks about one that has not yet taken the step:
+// that one is held where it is. Its free flight x + dt v is where it would be if nothing stopped
+// it, and a rod falling onto the asker is stopped by it: the asker, whose one step spans the
+// substep, took the whole overlap of that flight as a penalty force and was driven into what lay
+// under it (six rods dropped on a 5 kg box: a box edge 27 mm into the lowest rod, 351 of 2,880
+// steps unconverged; the rod later in the order then meets the asker's new state). Held, the
+// asker meets the present overlap, and the falling rod is stopped by the asker where it now is:
+// block Gauss-Seidel on the latest states, the reaction reaching the asker a substep later
+// through the overlap that is left (0.28 mm, 66 unconverged). An impact between two free rods
+// passes on less than its momentum that way (README, limits); the flight passed on four times it.
+void Rod::stateAtEvaluation(int i, double when, double dt, bool askerImplicit, cga::Vec3& x, cga::Vec3& v) const {
     const size_t n = static_cast<size_t>(i);
     x = m_positions[n];
     v = m_velocities[n];
@@ -200,7 +210,7 @@ void Rod::stateAtEvaluation(int i, double when, double dt, cga::Vec3& x, cga::Ve
     const cga::Vec3 a = (1.0 / m_settings->masses()[n]) * m_forces[n];
     const double kick = integrator == Integrator::VerletIC ? 0.5 * dt : dt;
     if (integrator == Integrator::Implicit) {
-        x = x + lag * v;
+        if (!(askerImplicit && lag > 0.5 * dt)) x = x + lag * v;
     } else if (lag > 0.5 * dt) {  // a step behind
         v = v + kick * a;
         x = x + dt * v;

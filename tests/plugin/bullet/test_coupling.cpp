@@ -13,7 +13,8 @@ std::shared_ptr<RodSettings> strip(int along = 6, int across = 1) {
                             ElementOrder::Quadratic, across);
     TetMesh mesh = settings->mesh();
     for (cga::Vec3& x : mesh.nodes) x.y *= 4;
-    return std::make_shared<RodSettings>(std::move(mesh), settings->material(), settings->integrator());
+    return std::make_shared<RodSettings>(std::move(mesh), settings->material(), settings->integrator(),
+                                         settings->warping());
 }
 
 std::vector<int> ends(const Rod& rod) {
@@ -250,6 +251,34 @@ TEST(BulletCoupling, RodRodContactIsEqualAndOpposite) {
         EXPECT_LT(worstMismatch, tolerance * largest);
         EXPECT_LT(cga::norm(after.linear - before.linear), tolerance * p0);
     }
+}
+
+// The same impact between two implicit rods, which step in turn (block Gauss-Seidel): the lower
+// one steps first and holds the upper where it is (Rod::stateAtEvaluation), the upper then meets
+// the lower's new state and is stopped. No momentum is made: the upper's free flight, held, had
+// driven the pair to four times the momentum the falling rod brought (-0.50 against -0.125 N s
+// in 0.3 s, 1/240 s). The impact's momentum is not all passed on either (the lower rod feels the
+// upper's push only through the overlap left after its stop): what the lower rod takes is
+// printed, not bound (README, limits).
+TEST(BulletCoupling, ImplicitRodRodImpactMakesNoMomentum) {
+    Scene scene(0.0);
+    RodBody* lower = scene.rod(softRod(0.6, 0.04, 6, Integrator::Implicit, Warping::None, 1e6, 0.0, 0.0), at(0, 0, 0));
+    RodBody* upper = scene.rod(softRod(0.4, 0.025, 4, Integrator::Implicit, Warping::None, 3e6, 0.0, 0.0),
+                               at(0.075, 0.025, 0.035, btQuaternion(btVector3(0, 0, 1), btScalar(M_PI / 2))));
+    upper->rod().setVelocity(cga::Vec3{0, 0, -0.5});
+    Momentum before;
+    before.add(upper->rod());
+    scene.run(0.3, 1.0 / 240);
+    ASSERT_FALSE(lower->rod().failed()) << lower->rod().error();
+    ASSERT_FALSE(upper->rod().failed()) << upper->rod().error();
+    Momentum onLower, onUpper;
+    onLower.add(lower->rod());
+    onUpper.add(upper->rod());
+    std::printf("implicit rods: momentum %.4g -> lower %.4g, upper %.4g N s (z)\n", before.linear.z, onLower.linear.z,
+                onUpper.linear.z);
+    EXPECT_GT(onUpper.linear.z, 0.5 * before.linear.z);  // stopped (or thrown back)
+    EXPECT_LE(cga::norm(onLower.linear + onUpper.linear), 1.01 * cga::norm(before.linear));
+    EXPECT_LE(onLower.linear.z, 0.0);  // pushed down, if at all, not pulled up
 }
 
 }  // namespace

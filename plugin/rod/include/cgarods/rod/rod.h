@@ -453,7 +453,7 @@ private:
     void couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                         std::vector<cga::Vec3>& force, bool updateAnchors);
     void couplingTarget(const NodeCoupling& c, double since, cga::Vec3& point, cga::Vec3& velocity) const;
-    void stateAtEvaluation(int node, double when, double dt, cga::Vec3& x, cga::Vec3& v) const;
+    void stateAtEvaluation(int node, double when, double dt, bool askerImplicit, cga::Vec3& x, cga::Vec3& v) const;
     void kickCouplings(double weight);
     void computeForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                        std::vector<cga::Vec3>& force, bool updateAnchors, bool damping = true,
