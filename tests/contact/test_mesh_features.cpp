@@ -33,7 +33,7 @@ RodBody* coarseRod(Scene& scene, double z0) {
     for (cga::Vec3& x : mesh.nodes) x.x -= 0.4;
     Material material;
     material.setYoungsModulus(3e6).setPoissonRatio(0.3).setDensity(1000).setRayleighDamping(2.0, 1e-4);
-    auto settings = std::make_shared<RodSettings>(std::move(mesh), material);
+    auto settings = std::make_shared<RodSettings>(std::move(mesh), material, Integrator::VerletIC, Warping::None);
     return scene.rod(settings, btTransform(btQuaternion::getIdentity(), btVector3(0.05, 0, btScalar(z0 + 0.025))));
 }
 

@@ -40,7 +40,8 @@ std::shared_ptr<cgarods::RodSettings> rodSettings() {
         m.order = cgarods::ElementOrder::Quadratic;
         cgarods::Material mat;
         mat.setYoungsModulus(1e6).setPoissonRatio(0.3).setDensity(1000).setRayleighDamping(2.0, 1e-4);
-        return std::make_shared<cgarods::RodSettings>(cgarods::generateRod(m), mat);
+        return std::make_shared<cgarods::RodSettings>(cgarods::generateRod(m), mat, cgarods::Integrator::VerletIC,
+                                                      cgarods::Warping::None);
     }();
     return settings;
 }

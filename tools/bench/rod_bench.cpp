@@ -115,7 +115,8 @@ void stepTable(bool full) {
                 "| implicit / floor |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const MeshSize& sz : sizes) {
-        auto s = std::make_shared<RodSettings>(rodMesh(sz.order, sz.along, sz.across), Beam().material());
+        auto s = std::make_shared<RodSettings>(rodMesh(sz.order, sz.along, sz.across), Beam().material(),
+                                               Integrator::VerletIC, Warping::None);
         const BlockMatrix3& K = s->stiffnessBlocks();
         const int n = s->mesh().nodeCount(), ne = s->mesh().elementCount();
         Eigen::VectorXd u = Eigen::VectorXd::Random(3 * n), y(3 * n);
@@ -171,7 +172,8 @@ void accuracyTable() {
     std::printf("| order | cells | elements | nodes | tip error | dt (s) | steps per s | step (ms) | cost of 1 s (s) |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|\n");
     for (const MeshSize& c : cases) {
-        auto s = std::make_shared<RodSettings>(rodMesh(c.order, c.along, c.across), Beam().material());
+        auto s = std::make_shared<RodSettings>(rodMesh(c.order, c.along, c.across), Beam().material(),
+                                               Integrator::VerletIC, Warping::None);
         const double err = tipError(s);
         auto rod = sagging(s);
         const double dt = 0.9 * rod->criticalTimeStep();

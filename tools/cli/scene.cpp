@@ -362,8 +362,8 @@ struct Scene::Impl {
             const double alpha = mat.number("alpha", 0, 0, 1e4), beta = mat.number("beta", 0, 0, 1);
             mat.finish();
             material.setYoungsModulus(E).setPoissonRatio(nu).setDensity(rho).setRayleighDamping(alpha, beta);
-            const std::string integrator = r.choice("integrator", "verlet", {"explicit", "verlet", "implicit"});
-            const std::string warping = r.choice("warping", "none", {"none", "vertex", "element"});
+            const std::string integrator = r.choice("integrator", "implicit", {"explicit", "verlet", "implicit"});
+            const std::string warping = r.choice("warping", "element", {"none", "vertex", "element"});
             auto settings = std::make_shared<RodSettings>(
                 mesh, material,
                 integrator == "explicit" ? Integrator::ExplicitIC : integrator == "verlet" ? Integrator::VerletIC : Integrator::Implicit,

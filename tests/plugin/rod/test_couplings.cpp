@@ -11,7 +11,7 @@ namespace {
 
 std::shared_ptr<RodSettings> cantilever(Integrator integrator) {
     Beam beam;
-    return std::make_shared<RodSettings>(beam.mesh(ElementOrder::Linear, 5, 1), beam.material(), integrator);
+    return std::make_shared<RodSettings>(beam.mesh(ElementOrder::Linear, 5, 1), beam.material(), integrator, Warping::None);
 }
 
 // A rod clamped at x = 0 under gravity.

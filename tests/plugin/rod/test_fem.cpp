@@ -119,7 +119,8 @@ TEST(Fem, HrzLumpingOfAStraightQuadraticTet) {
 // Static tip deflection of the clamped cantilever under a small tip load, relative to Timoshenko.
 double cantileverError(ElementOrder order, int along, int across, int* elements) {
     Beam beam;
-    auto settings = std::make_shared<RodSettings>(beam.mesh(order, along, across), beam.material());
+    auto settings = std::make_shared<RodSettings>(beam.mesh(order, along, across), beam.material(), Integrator::VerletIC,
+                                                  Warping::None);
     const TetMesh& mesh = settings->mesh();
     *elements = mesh.elementCount();
     const std::vector<int> root = nodesWhere(mesh, atRoot());
@@ -163,7 +164,8 @@ TEST(Cantilever, TipDeflectionAgainstTimoshenko) {
 
 TEST(Cantilever, FirstBendingFrequencyAgainstBeamTheory) {
     Beam beam;
-    auto settings = std::make_shared<RodSettings>(beam.mesh(ElementOrder::Quadratic, 20, 2), beam.material());
+    auto settings = std::make_shared<RodSettings>(beam.mesh(ElementOrder::Quadratic, 20, 2), beam.material(),
+                                                  Integrator::VerletIC, Warping::None);
     const TetMesh& mesh = settings->mesh();
     ASSERT_LE(mesh.elementCount(), 1000);
     FreeSystem sys(*settings, nodesWhere(mesh, atRoot()));

@@ -45,7 +45,7 @@ double maxDeviation(const Rod& rod, const Eigen::VectorXd& u) {
 std::shared_ptr<RodSettings> smallCantilever(Integrator integrator, ElementOrder order = ElementOrder::Quadratic) {
     Beam beam;
     beam.height = 0.06;
-    return std::make_shared<RodSettings>(beam.mesh(order, 5, 1), beam.material(), integrator);
+    return std::make_shared<RodSettings>(beam.mesh(order, 5, 1), beam.material(), integrator, Warping::None);
 }
 
 // A node of the free end (the first with the largest x).

@@ -98,7 +98,7 @@ TEST(Reference, SelectorsPickTheEndFaces) {
     EXPECT_EQ(nodesWhere(mesh, inBox({-1, -1, -1}, {2, 2, 2})).size(), static_cast<size_t>(mesh.nodeCount()));
     EXPECT_TRUE(nodesWhere(mesh, inBox({2, 2, 2}, {3, 3, 3})).empty());
     EXPECT_NEAR(meanPosition(mesh.nodes, tip).x, beam.length, 1e-12);
-    const Rod rod(std::make_shared<RodSettings>(mesh, beam.material()));
+    const Rod rod(std::make_shared<RodSettings>(mesh, beam.material(), Integrator::VerletIC, Warping::None));
     EXPECT_EQ(restNodesWhere(rod, atTip(beam.length)), tip);
 }
 

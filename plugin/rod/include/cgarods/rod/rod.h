@@ -68,8 +68,8 @@ public:
     /// Validates the mesh (throws MeshError naming the element or node), assembles the global
     /// stiffness K once and lumps the masses; for PerElement warping keeps each element's
     /// stiffness and shape gradients.
-    RodSettings(TetMesh mesh, const Material& material, Integrator integrator = Integrator::VerletIC,
-                Warping warping = Warping::None);
+    RodSettings(TetMesh mesh, const Material& material, Integrator integrator = Integrator::Implicit,
+                Warping warping = Warping::PerElement);
     /// Out of line, like the constructor: Eigen's storage is freed where it was allocated.
     ~RodSettings();
 
