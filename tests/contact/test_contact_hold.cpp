@@ -134,8 +134,9 @@ TEST(ContactHold, ImplicitDemoRodHoldsOnTheDynamicStack) {
 // other (rod-rod contacts: about 1,800 couplings a rod). With eq. (20)'s damper, which jumps by
 // c |v_n| where a node touches, Newton stalls there; grown over
 // ImplicitSettings::contactDampingDepth it converges in most of those steps. At the demo's own
-// 1/240 s substep: at 1/60 s the rods sink 10-12 mm into each other and the ground (contacts
-// found at the substep's start only: README, "Game-rate stepping"), whichever the damper.
+// 1/60 s substep (38 and 10 of 240 unconverged; the rods 0.73 and 0.67 mm into each other: they
+// sank 10-12 mm at 1/60 s while the rod stepping first took the others' free flight,
+// Rod::stateAtEvaluation).
 TEST(ContactHold, ImplicitPileConvergesWhereTheContactDamperGrowsFromTouch) {
     int unconverged[2] = {0, 0}, steps = 0;
     for (int grown = 0; grown < 2; ++grown) {
@@ -146,7 +147,7 @@ TEST(ContactHold, ImplicitPileConvergesWhereTheContactDamperGrowsFromTouch) {
         steps = count.steps;
     }
     std::printf("  %d rod steps: %d unconverged with eq. (20)'s damper, %d with it grown\n", steps, unconverged[0], unconverged[1]);
-    EXPECT_EQ(steps, 960);
+    EXPECT_EQ(steps, 240);
     EXPECT_LT(2 * unconverged[1], unconverged[0]);
     EXPECT_LE(5 * unconverged[1], steps);
 }
