@@ -20,7 +20,7 @@ void Rod::LinearSystem::invalidate() {
 }
 
 const std::vector<int>& Rod::LinearSystem::freeNodeOrder(const BlockMatrix3& K, const std::vector<char>& fixed) {
-    if (nodeOrderValid && nodeOrderFixed == fixed) return nodeOrder;
+    if (nodeOrderFixed == fixed) return nodeOrder;  // an empty one: no nodes, nothing to order
     const std::vector<int>& start = K.rowStart();
     const std::vector<int>& cols = K.columns();
     std::vector<int> rank(fixed.size(), -1), node;
@@ -42,7 +42,6 @@ const std::vector<int>& Rod::LinearSystem::freeNodeOrder(const BlockMatrix3& K, 
     nodeOrder.resize(node.size());
     for (Eigen::Index k = 0; k < n; ++k) nodeOrder[static_cast<size_t>(k)] = node[static_cast<size_t>(order.indices()[k])];
     nodeOrderFixed = fixed;
-    nodeOrderValid = true;
     return nodeOrder;
 }
 

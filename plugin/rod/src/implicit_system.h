@@ -22,8 +22,7 @@ struct Rod::LinearSystem {
     /// inside the solver every factorisation permuted a copy of A (7-8% of `rod_on_boxes`).
     const std::vector<int>& freeNodeOrder(const BlockMatrix3& K, const std::vector<char>& fixed);
     std::vector<int> nodeOrder;
-    std::vector<char> nodeOrderFixed;  // the fixed set nodeOrder was made for
-    bool nodeOrderValid = false;
+    std::vector<char> nodeOrderFixed;  // the fixed set nodeOrder was made for (none yet: empty)
     /// The pattern of A over the free DOFs (the pattern's), and where each entry of its blocks
     /// and each mass diagonal lands in A's values.
     void buildPattern(const Rod& rod, const BlockMatrix3& pattern);

@@ -255,9 +255,9 @@ TEST(BulletCoupling, RodRodContactIsEqualAndOpposite) {
 
 // The same impact between two implicit rods, which step in turn (block Gauss-Seidel): the lower
 // one steps first and holds the upper where it is (Rod::stateAtEvaluation), the upper then meets
-// the lower's new state and is stopped. No momentum is made: the upper's free flight, held, had
-// driven the pair to four times the momentum the falling rod brought (-0.50 against -0.125 N s
-// in 0.3 s, 1/240 s). The impact's momentum is not all passed on either (the lower rod feels the
+// the lower's new state and is stopped. No momentum is made: when the lower saw the upper in free
+// flight (x + dt v) the pair ended with four times the momentum the falling rod brought (-0.50
+// against -0.125 N s in 0.3 s, 1/240 s). The impact's momentum is not all passed on either (the lower rod feels the
 // upper's push only through the overlap left after its stop): what the lower rod takes is
 // printed, not bound (README, limits).
 TEST(BulletCoupling, ImplicitRodRodImpactMakesNoMomentum) {
