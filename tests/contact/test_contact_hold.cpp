@@ -81,6 +81,24 @@ TEST(ContactHold, DefaultDemoRodStaysOutOfTheDynamicBoxes) {
     expectHolds("rod_on_boxes (dynamic stack)", run(*s, 6.0));
 }
 
+// The demo's explicit rod dropped on its stack without the ball, at Bullet's default 1/60 s
+// substep. The rod's steps kick the middle box, which is free in them: it fell by g dt^2 a
+// substep and yielded to the rod, and the rod followed it 27 mm in before Bullet's solver put the
+// box back on the bottom one. The box now keeps to its supports in the rod's steps
+// (BodySupport): nothing overlaps.
+TEST(ContactHold, ExplicitRodStaysOnTheDynamicStackAtBulletsDefaultSubstep) {
+    std::ifstream in(std::filesystem::path(CGAROD_DEMO_DIR) / "rod_on_boxes.json");
+    nlohmann::json scene = nlohmann::json::parse(in);
+    nlohmann::json bodies = nlohmann::json::array();
+    for (const auto& b : scene["bodies"])
+        if (b["name"] != "ball") bodies.push_back(b);
+    scene["bodies"] = bodies;
+    scene["world"]["fixed_step"] = 1.0 / 60;
+    ASSERT_EQ(scene["rods"][0]["integrator"], "verlet");
+    auto s = Scene::parse(scene.dump(), CGAROD_DEMO_DIR, "rod_on_boxes_no_ball.json");
+    expectHolds("explicit rod on the stack, 1/60 s", run(*s, 3.0), 0.001);
+}
+
 // A demo with every rod implicit and corotational.
 // `implicit`, when given, is every rod's "implicit" object (the implicit step's settings).
 std::unique_ptr<Scene> implicitCopy(const std::string& demo, const nlohmann::json& implicit = nullptr) {

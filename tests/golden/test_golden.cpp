@@ -30,7 +30,7 @@ std::uint64_t runDemo(const char* name, int frames) {
 TEST(Golden, RodField) { EXPECT_EQ(runDemo("rod_field", 15), 0x536010779b254989ull); }
 
 // 90 frames (1.5 s): the rod has draped over the box stack and rests on the dynamic boxes.
-TEST(Golden, RodOnBoxes) { EXPECT_EQ(runDemo("rod_on_boxes", 90), 0x73893e4a709fb4ceull); }
+TEST(Golden, RodOnBoxes) { EXPECT_EQ(runDemo("rod_on_boxes", 90), 0x18a24b2c7a25beadull); }
 
 }  // namespace
 }  // namespace cgarods::scene

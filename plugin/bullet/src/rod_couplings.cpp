@@ -140,6 +140,50 @@ int RodSystem::couplingBody(const btCollisionObject* object) {
     return it->second;
 }
 
+// The coupled bodies' supports (BodySupport): their contacts with everything but rods that pushed
+// at Bullet's last solve (a point's applied impulses are kept for the warm start) and touch now
+// (within a millimetre); one sticks where its friction impulse stayed below 90% of its limit.
+// Each manifold point holds both its bodies: body 0 is pushed along the normal on body 1, body 1
+// the other way.
+void RodSystem::findSupports() {
+    m_foundSupports.clear();
+    btDispatcher* dispatcher = m_world->getDispatcher();
+    for (int m = 0; m < dispatcher->getNumManifolds() && !m_bodies.empty(); ++m) {
+        const btPersistentManifold* manifold = dispatcher->getManifoldByIndexInternal(m);
+        const btCollisionObject* objects[2] = {manifold->getBody0(), manifold->getBody1()};
+        if (RodBody::upcast(objects[0]) || RodBody::upcast(objects[1])) continue;
+        for (int side = 0; side < 2; ++side) {
+            const auto it = m_bodyIndex.find(objects[side]);
+            if (it == m_bodyIndex.end()) continue;
+            const btRigidBody* other = btRigidBody::upcast(objects[1 - side]);
+            for (int k = 0; k < manifold->getNumContacts(); ++k) {
+                const btManifoldPoint& point = manifold->getContactPoint(k);
+                if (!(point.getAppliedImpulse() > 0) || !(point.getDistance() < btScalar(1e-3))) continue;
+                const btVector3& at = side == 0 ? point.getPositionWorldOnA() : point.getPositionWorldOnB();
+                BodySupport s;
+                s.point = toVec3(at);
+                s.normal = toVec3(side == 0 ? point.m_normalWorldOnB : -point.m_normalWorldOnB);
+                if (other) s.velocity = toVec3(other->getVelocityInLocalPoint(at - other->getCenterOfMassPosition()));
+                const double lateral = std::hypot(double(point.m_appliedImpulseLateral1), double(point.m_appliedImpulseLateral2));
+                s.sticks = lateral < 0.9 * double(point.m_combinedFriction) * double(point.getAppliedImpulse());
+                m_foundSupports.emplace_back(it->second, s);
+            }
+        }
+    }
+    std::stable_sort(m_foundSupports.begin(), m_foundSupports.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    m_supports.clear();
+    for (const auto& found : m_foundSupports) m_supports.push_back(found.second);
+    size_t first = 0;
+    for (size_t b = 0; b < m_bodies.size(); ++b) {
+        size_t end = first;
+        while (end < m_foundSupports.size() && m_foundSupports[end].first == static_cast<int>(b)) ++end;
+        m_bodies[b].supports = end > first ? m_supports.data() + first : nullptr;
+        m_bodies[b].supportCount = end - first;
+        first = end;
+    }
+}
+
 bool RodSystem::contactCoupling(RodBody& rod, const RodContactState& state, const PendingContact& p, NodeCoupling& c) {
     const Rod& r = rod.rod();
     c.node = p.node;

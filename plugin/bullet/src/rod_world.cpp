@@ -196,6 +196,7 @@ void RodSystem::step(btScalar dt, const btVector3& gravity) {
     beginSubstep(double(dt));
     if (!m_obstacles.empty()) collideObstacles(double(dt));
     buildCouplings();
+    findSupports();
     if (std::find(m_awake.begin(), m_awake.end(), 1) == m_awake.end()) return;
     softenLightBodies();
     limitContactSprings();

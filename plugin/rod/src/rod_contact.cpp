@@ -325,7 +325,42 @@ cga::Vec3 Rod::couplingPoint(const NodeCoupling& c) const {
     return x;
 }
 
+namespace {
+
+// The body's velocity into its supports taken out (BodySupport), as the rigid solver will hold
+// it: projected Gauss-Seidel over its points, each brought to rest along its normal (never
+// pulled) and, where it sticks and is pressed, along the surface. An explicit rod's steps kick
+// the body by the couplings' impulses, and the body moves on between them by its velocity.
+void holdOnSupports(CouplingBody& b) {
+    if (!b.supportCount || !(b.inverseMass > 0)) return;
+    // An impulse lambda along unit e at the point stops its speed along e.
+    auto stop = [&](const cga::Vec3& arm, const cga::Vec3& e, double speed) {
+        const cga::Vec3 turning = cga::cross(arm, e);
+        const cga::Vec3 spin = times(b.inverseInertia, turning);
+        const double lambda = -speed / (b.inverseMass + cga::dot(turning, spin));
+        b.linearVelocity = b.linearVelocity + (lambda * b.inverseMass) * e;
+        b.angularVelocity = b.angularVelocity + lambda * spin;
+    };
+    for (int sweep = 0; sweep < 4; ++sweep)
+        for (size_t j = 0; j < b.supportCount; ++j) {
+            const BodySupport& p = b.supports[j];
+            const cga::Vec3 arm = p.point - b.centre;
+            auto speed = [&] { return b.linearVelocity + cga::cross(b.angularVelocity, arm) - p.velocity; };
+            const double closing = cga::dot(p.normal, speed());
+            if (closing > 0) continue;  // leaving it
+            stop(arm, p.normal, closing);
+            if (!p.sticks) continue;
+            cga::Vec3 slide = speed();
+            const double along = cga::norm(slide);
+            if (!(along > 0)) continue;
+            stop(arm, (1.0 / along) * slide, along);
+        }
+}
+
+}  // namespace
+
 void Rod::advanceCouplingBody(CouplingBody& b, double dt) {
+    holdOnSupports(b);
     b.displacement = b.displacement + dt * b.linearVelocity;
     b.rotation = b.rotation + dt * b.angularVelocity;
 }

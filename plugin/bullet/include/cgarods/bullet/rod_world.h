@@ -154,6 +154,7 @@ private:
     void reportContacts();
     // Parts of the stages.
     int couplingBody(const btCollisionObject* object);
+    void findSupports();
     double precisionHardness(const btCollisionObject* object) const;
     bool contactCoupling(RodBody& rod, const detail::RodContactState& state, const detail::PendingContact& p,
                          NodeCoupling& c);
@@ -195,6 +196,8 @@ private:
     std::vector<CouplingBody> m_bodies;
     std::vector<btRigidBody*> m_bodyObjects;
     std::unordered_map<const btCollisionObject*, int> m_bodyIndex;  // into m_bodies
+    std::vector<BodySupport> m_supports;                             // m_bodies' (findSupports)
+    std::vector<std::pair<int, BodySupport>> m_foundSupports;
     std::vector<std::vector<NodeCoupling>> m_couplings;
     std::vector<std::vector<int>> m_sources;  // per rod: the pending contact of each contact coupling
     std::vector<char> m_awake;    // per rod, this substep

@@ -133,6 +133,20 @@ struct ContactSettings {
 
 class Rod;
 
+/// A point where a coupled body rests on something the rods' steps do not move (the ground,
+/// another body: the Bullet plugin takes the contacts that pushed at Bullet's last solve). The
+/// rods' steps come before the rigid solver's, which holds the body there; an explicit rod's
+/// steps, which kick the body by their impulses, let it fall into its support by g dt^2 a
+/// substep and yield to the rod's push, and a rod resting on it followed it in (`rod_on_boxes`:
+/// 1.11 mm, 0.38 mm with the supports). The implicit step does not hold them in its solve yet.
+struct BodySupport {
+    cga::Vec3 point{0, 0, 0};     ///< on the body at the batch start, m
+    cga::Vec3 normal{0, 0, 0};    ///< unit: the way the support pushes the body
+    cga::Vec3 velocity{0, 0, 0};  ///< of the support's own point, m/s
+    /// Friction held it at the last solve: it holds the point along the surface too.
+    bool sticks = false;
+};
+
 /// A body that a rod's couplings push during a batch of steps (the Bullet plugin's rigid bodies).
 /// The rod changes the body's velocities by the couplings' impulses at every one of its own steps,
 /// so a stiff contact or attachment stays stable at the rod's step however long the rigid
@@ -148,6 +162,10 @@ struct CouplingBody {
     cga::Vec3 rotation{0, 0, 0};             ///< since the batch start, small-angle vector, rad
     cga::Vec3 impulse{0, 0, 0};              ///< the rods' impulse on the body in this batch, N s
     cga::Vec3 angularImpulse{0, 0, 0};       ///< about the centre, N m s
+    /// Where it rests (owned by the batch's owner, valid for the batch): advancing the body
+    /// (Rod::advanceCouplingBody) first stops its velocity into them.
+    const BodySupport* supports = nullptr;
+    size_t supportCount = 0;
 };
 
 /// Friction at its Coulomb limit (penaltyForce): the force is scale * |trial| along `direction`,
