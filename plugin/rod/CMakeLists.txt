@@ -22,6 +22,7 @@ cgarods_add_library(rod
     src/implicit_newton.cpp
     src/implicit_newton_contacts.cpp
     src/implicit_newton_reuse.cpp
+    src/implicit_newton_supports.cpp
     src/static_solver.cpp
     src/rod_step.cpp
     src/rod_diagnostics.cpp)

@@ -86,17 +86,39 @@ TEST(ContactHold, DefaultDemoRodStaysOutOfTheDynamicBoxes) {
 // substep and yielded to the rod, and the rod followed it 27 mm in before Bullet's solver put the
 // box back on the bottom one. The box now keeps to its supports in the rod's steps
 // (BodySupport): nothing overlaps.
-TEST(ContactHold, ExplicitRodStaysOnTheDynamicStackAtBulletsDefaultSubstep) {
+// `rod_on_boxes` without the ball at substep `step`, its rod's integrator and warping replaced
+// when given.
+std::unique_ptr<Scene> stackWithoutBall(double step, const char* integrator = nullptr) {
     std::ifstream in(std::filesystem::path(CGAROD_DEMO_DIR) / "rod_on_boxes.json");
     nlohmann::json scene = nlohmann::json::parse(in);
     nlohmann::json bodies = nlohmann::json::array();
     for (const auto& b : scene["bodies"])
         if (b["name"] != "ball") bodies.push_back(b);
     scene["bodies"] = bodies;
-    scene["world"]["fixed_step"] = 1.0 / 60;
-    ASSERT_EQ(scene["rods"][0]["integrator"], "verlet");
-    auto s = Scene::parse(scene.dump(), CGAROD_DEMO_DIR, "rod_on_boxes_no_ball.json");
+    scene["world"]["fixed_step"] = step;
+    if (integrator) {
+        scene["rods"][0]["integrator"] = integrator;
+        scene["rods"][0]["warping"] = "element";
+    }
+    return Scene::parse(scene.dump(), CGAROD_DEMO_DIR, "rod_on_boxes_no_ball.json");
+}
+
+TEST(ContactHold, ExplicitRodStaysOnTheDynamicStackAtBulletsDefaultSubstep) {
+    auto s = stackWithoutBall(1.0 / 60);
+    ASSERT_EQ(s->rods()[0]->rod().settings().integrator(), Integrator::VerletIC);
     expectHolds("explicit rod on the stack, 1/60 s", run(*s, 3.0), 0.001);
+}
+
+// The same with the rod implicit: the middle box out of the solve while friction holds it on the
+// bottom one, else its supports as stiff springs in it (implicit_newton_supports.cpp). Without
+// them 1.07 mm at 1/240 s, 19.6 mm at 1/60 s.
+TEST(ContactHold, ImplicitRodStaysOnTheDynamicStack) {
+    for (const double step : {1.0 / 240, 1.0 / 60}) {
+        auto s = stackWithoutBall(step, "implicit");
+        char name[64];
+        std::snprintf(name, sizeof name, "implicit rod on the stack, 1/%.0f s", 1 / step);
+        expectHolds(name, run(*s, 3.0), step < 0.01 ? 0.0005 : 0.003);
+    }
 }
 
 // A demo with every rod implicit and corotational.

@@ -64,6 +64,12 @@ void Rod::NewtonStep::findBodies() {
         if (c.body < 0 || slotOf[static_cast<size_t>(c.body)] >= 0) continue;
         const CouplingBody& b = (*rod.m_couplingBodies)[static_cast<size_t>(c.body)];
         if (!(b.inverseMass > 0)) continue;
+        // A body at rest on supports that friction holds is held there, as the rigid solver
+        // will hold it: out of the solve (its contacts are a still surface's), at rest on them.
+        if (detail::restsOnSupports(b)) {
+            detail::holdOnSupports((*rod.m_couplingBodies)[static_cast<size_t>(c.body)]);
+            continue;
+        }
         slotOf[static_cast<size_t>(c.body)] = static_cast<int>(bodies.size());
         bodies.push_back(c.body);
         const Mat3 Iinv = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(b.inverseInertia.data());
@@ -76,7 +82,15 @@ void Rod::NewtonStep::findBodies() {
         v0 << toEigen(b.linearVelocity), toEigen(b.angularVelocity);
         V0.push_back(v0);
     }
+    // From velocities that do not move the bodies into their supports: there the supports'
+    // stiff springs are nearly relaxed. From V0 (a box's g dt down) Newton's first step is the
+    // springs' whole correction, which the line search cut at the first contact's touch.
     V = V0;
+    for (size_t s = 0; s < bodies.size(); ++s) {
+        CouplingBody held = body(s);
+        detail::holdOnSupports(held);
+        V[s] << toEigen(held.linearVelocity), toEigen(held.angularVelocity);
+    }
     rb.assign(bodies.size(), Vec6::Zero());
     dV = rb;
 }
@@ -115,6 +129,7 @@ void Rod::NewtonStep::creditBodyWork() {
     }
     for (size_t s = 0; s < bodies.size(); ++s)
         rod.m_couplingPower += 0.5 * (V0[s].dot(bodyMass[s] * V0[s]) - V[s].dot(bodyMass[s] * V[s])) / dt;
+    rod.m_couplingPower += supportPower();
 }
 
 void Rod::NewtonStep::setBodyVelocities(const std::vector<Vec6>& W) {
@@ -160,6 +175,7 @@ double Rod::NewtonStep::evaluate(const Eigen::VectorXd& w, const std::vector<Vec
             const int s = slot(c);
             if (s >= 0) addBodyShare(c, s, c.force, rb[static_cast<size_t>(s)]);
         }
+    addSupportForces(W);
     for (const Vec6& b : rb) merit += b.squaredNorm();
     return std::isfinite(merit) ? merit : INFINITY;
 }

@@ -79,6 +79,7 @@ void Rod::NewtonStep::assembleBodies() {
     Arb.setZero(S.matrix.rows(), nb);
     Abb.setZero(nb, nb);
     for (size_t s = 0; s < bodies.size(); ++s) Abb.block<6, 6>(6 * s, 6 * s) = bodyMass[s];
+    addSupportBlocks();
     if (rod.m_couplings && !bodies.empty())
         for (size_t j = 0; j < rod.m_couplings->size(); ++j) addCouplingBody((*rod.m_couplings)[j], couplingForced[j] != 0);
 }

@@ -82,6 +82,7 @@ void Rod::NewtonStep::touchState(std::vector<int>& out) const {
             const size_t k = static_cast<size_t>(i);
             out.push_back(rod.m_planeTouch[p][k] + 4 * rod.m_anchored[p][k]);
         }
+    supportState(out);
     if (!rod.m_couplings) return;
     for (const NodeCoupling& c : *rod.m_couplings) {
         out.push_back(static_cast<int>(pushing(c)) + 2 * c.anchored + 4 * c.sliding + 8 * static_cast<int>(c.kind));

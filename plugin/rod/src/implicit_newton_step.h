@@ -77,6 +77,24 @@ struct Rod::NewtonStep {
 
     void findBodies();
 
+    // The bodies' supports (implicit_newton_supports.cpp).
+    const CouplingBody& bodyAt(size_t slot) const;
+    // f(slot, body, support, k_s) for each support of each body in the solve.
+    template <class F>
+    void eachSupport(F f) const {
+        for (size_t s = 0; s < bodies.size(); ++s) {
+            const CouplingBody& b = bodyAt(s);
+            for (size_t j = 0; j < b.supportCount; ++j) f(s, b, b.supports[j], supportStiffness(s));
+        }
+    }
+    double supportStiffness(size_t slot) const;
+    cga::Vec3 supportSpeed(size_t slot, const BodySupport& p, const Vec6& W) const;
+    cga::Vec3 supportStretch(size_t slot, const BodySupport& p, const Vec6& W) const;
+    void addSupportForces(const std::vector<Vec6>& W);
+    void addSupportBlocks();
+    void supportState(std::vector<int>& out) const;
+    double supportPower() const;
+
     void takeSolvedBodyVelocities();
 
     void creditBodyWork();

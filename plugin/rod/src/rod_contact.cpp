@@ -114,7 +114,9 @@ double Rod::frictionStretch() const {
 double Rod::frictionStretch(const NodeCoupling& c) const { return couplesMovingBody(c) ? 0.0 : frictionStretch(); }
 
 bool Rod::couplesMovingBody(const NodeCoupling& c) const {
-    return c.body >= 0 && (*m_couplingBodies)[static_cast<size_t>(c.body)].inverseMass > 0;
+    if (c.body < 0) return false;
+    const CouplingBody& b = (*m_couplingBodies)[static_cast<size_t>(c.body)];
+    return b.inverseMass > 0 && !detail::restsOnSupports(b);
 }
 
 // The same for a coupling: none for a moving body's contact, whose damper stays eq. (20)'s. Grown
@@ -325,13 +327,18 @@ cga::Vec3 Rod::couplingPoint(const NodeCoupling& c) const {
     return x;
 }
 
-namespace {
-
 // The body's velocity into its supports taken out (BodySupport), as the rigid solver will hold
 // it: projected Gauss-Seidel over its points, each brought to rest along its normal (never
 // pulled) and, where it sticks and is pressed, along the surface. An explicit rod's steps kick
 // the body by the couplings' impulses, and the body moves on between them by its velocity.
-void holdOnSupports(CouplingBody& b) {
+bool detail::restsOnSupports(const CouplingBody& b) {
+    if (!b.supportCount) return false;
+    for (size_t j = 0; j < b.supportCount; ++j)
+        if (!b.supports[j].sticks) return false;
+    return true;
+}
+
+void detail::holdOnSupports(CouplingBody& b) {
     if (!b.supportCount || !(b.inverseMass > 0)) return;
     // An impulse lambda along unit e at the point stops its speed along e.
     auto stop = [&](const cga::Vec3& arm, const cga::Vec3& e, double speed) {
@@ -357,10 +364,8 @@ void holdOnSupports(CouplingBody& b) {
         }
 }
 
-}  // namespace
-
 void Rod::advanceCouplingBody(CouplingBody& b, double dt) {
-    holdOnSupports(b);
+    detail::holdOnSupports(b);
     b.displacement = b.displacement + dt * b.linearVelocity;
     b.rotation = b.rotation + dt * b.angularVelocity;
 }

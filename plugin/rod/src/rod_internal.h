@@ -20,6 +20,11 @@ inline bool isIdentity(const cga::Rotor& R) { return R.s == 1.0 && R.e12 == 0.0 
 // R x ~R; a node's frame is usually not turned, and then this costs a compare.
 inline cga::Vec3 turn(const cga::Rotor& R, const cga::Vec3& x) { return isIdentity(R) ? x : cga::apply(R, x); }
 
+// Stops the body's velocity into its supports (BodySupport; rod_contact.cpp).
+void holdOnSupports(CouplingBody& body);
+// Whether it rests on supports that all stick: the rigid solver holds it where it is.
+bool restsOnSupports(const CouplingBody& body);
+
 // m x, for a row-major 3 x 3 matrix m.
 inline cga::Vec3 times(const std::array<double, 9>& m, const cga::Vec3& x) {
     return {m[0] * x.x + m[1] * x.y + m[2] * x.z, m[3] * x.x + m[4] * x.y + m[5] * x.z,

@@ -138,7 +138,8 @@ class Rod;
 /// rods' steps come before the rigid solver's, which holds the body there; an explicit rod's
 /// steps, which kick the body by their impulses, let it fall into its support by g dt^2 a
 /// substep and yield to the rod's push, and a rod resting on it followed it in (`rod_on_boxes`:
-/// 1.11 mm, 0.38 mm with the supports). The implicit step does not hold them in its solve yet.
+/// 1.11 mm, 0.38 mm with the supports). The implicit step holds a body whose supports all stick
+/// at rest on them, out of its solve, and has any other's supports in its solve as stiff springs.
 struct BodySupport {
     cga::Vec3 point{0, 0, 0};     ///< on the body at the batch start, m
     cga::Vec3 normal{0, 0, 0};    ///< unit: the way the support pushes the body
@@ -467,7 +468,8 @@ private:
     double contactDampingDepth(const NodeCoupling& c) const;  // the same, 0 for a moving body's
     double frictionStretch() const;  // ImplicitSettings' in an implicit step, else 0
     double frictionStretch(const NodeCoupling& c) const;  // the same, 0 for a moving body's
-    bool couplesMovingBody(const NodeCoupling& c) const;  // its body is dynamic (inverse mass > 0)
+    // Its body is dynamic (inverse mass > 0) and not at rest on supports that stick.
+    bool couplesMovingBody(const NodeCoupling& c) const;
     void couplingForces(const std::vector<cga::Vec3>& x, const std::vector<cga::Vec3>& v,
                         std::vector<cga::Vec3>& force, bool updateAnchors);
     void couplingTarget(const NodeCoupling& c, double since, cga::Vec3& point, cga::Vec3& velocity) const;
