@@ -327,10 +327,6 @@ cga::Vec3 Rod::couplingPoint(const NodeCoupling& c) const {
     return x;
 }
 
-// The body's velocity into its supports taken out (BodySupport), as the rigid solver will hold
-// it: projected Gauss-Seidel over its points, each brought to rest along its normal (never
-// pulled) and, where it sticks and is pressed, along the surface. An explicit rod's steps kick
-// the body by the couplings' impulses, and the body moves on between them by its velocity.
 bool detail::restsOnSupports(const CouplingBody& b) {
     if (!b.supportCount) return false;
     for (size_t j = 0; j < b.supportCount; ++j)
@@ -338,6 +334,10 @@ bool detail::restsOnSupports(const CouplingBody& b) {
     return true;
 }
 
+// The body's velocity into its supports taken out (BodySupport), as the rigid solver will hold
+// it: projected Gauss-Seidel over its points, each brought to rest along its normal (never
+// pulled) and, where it sticks and is pressed, along the surface. An explicit rod's steps kick
+// the body by the couplings' impulses, and the body moves on between them by its velocity.
 void detail::holdOnSupports(CouplingBody& b) {
     if (!b.supportCount || !(b.inverseMass > 0)) return;
     // An impulse lambda along unit e at the point stops its speed along e.
