@@ -81,13 +81,8 @@ TEST(ContactHold, DefaultDemoRodStaysOutOfTheDynamicBoxes) {
     expectHolds("rod_on_boxes (dynamic stack)", run(*s, 6.0));
 }
 
-// The demo's explicit rod dropped on its stack without the ball, at Bullet's default 1/60 s
-// substep. The rod's steps kick the middle box, which is free in them: it fell by g dt^2 a
-// substep and yielded to the rod, and the rod followed it 27 mm in before Bullet's solver put the
-// box back on the bottom one. The box now keeps to its supports in the rod's steps
-// (BodySupport): nothing overlaps.
-// `rod_on_boxes` without the ball at substep `step`, its rod's integrator and warping replaced
-// when given.
+// `rod_on_boxes` without the ball at substep `step`; given an integrator, its rod takes it with
+// corotational warping.
 std::unique_ptr<Scene> stackWithoutBall(double step, const char* integrator = nullptr) {
     std::ifstream in(std::filesystem::path(CGAROD_DEMO_DIR) / "rod_on_boxes.json");
     nlohmann::json scene = nlohmann::json::parse(in);
@@ -103,6 +98,11 @@ std::unique_ptr<Scene> stackWithoutBall(double step, const char* integrator = nu
     return Scene::parse(scene.dump(), CGAROD_DEMO_DIR, "rod_on_boxes_no_ball.json");
 }
 
+// The demo's explicit rod dropped on its stack without the ball, at Bullet's default 1/60 s
+// substep. The rod's steps kick the middle box, which is free in them: it fell by g dt^2 a
+// substep and yielded to the rod, and the rod followed it 27 mm in before Bullet's solver put the
+// box back on the bottom one. The box now keeps to its supports in the rod's steps
+// (BodySupport): nothing overlaps.
 TEST(ContactHold, ExplicitRodStaysOnTheDynamicStackAtBulletsDefaultSubstep) {
     auto s = stackWithoutBall(1.0 / 60);
     ASSERT_EQ(s->rods()[0]->rod().settings().integrator(), Integrator::VerletIC);
