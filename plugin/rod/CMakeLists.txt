@@ -18,6 +18,7 @@ cgarods_add_library(rod
     src/corotational_tangent.cpp
     src/elastic_per_element.cpp
     src/explicit_integrator.cpp
+    src/block_ldlt.cpp
     src/implicit_integrator.cpp
     src/implicit_newton.cpp
     src/implicit_newton_contacts.cpp

@@ -48,11 +48,10 @@ const std::vector<int>& Rod::LinearSystem::freeNodeOrder(const BlockMatrix3& K, 
 bool Rod::LinearSystem::factoriseNewton() {
     held.valid = false;  // until the Newton step holds this one
     if (!newtonAnalysed) {
-        newtonLdlt.analyzePattern(matrix);
+        if (!newtonLdlt.analyse(matrix)) return false;
         newtonAnalysed = true;
     }
-    newtonLdlt.factorize(matrix);
-    return newtonLdlt.info() == Eigen::Success;
+    return newtonLdlt.factorise(matrix);
 }
 
 double* Rod::LinearSystem::entry(Eigen::Index row, Eigen::Index col) {

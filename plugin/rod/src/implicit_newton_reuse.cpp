@@ -49,8 +49,10 @@ void Rod::NewtonStep::holdBodies() {
     if (bodies.empty()) return;
     H.Arb = Arb;
     H.Y = Arb;
-    S.newtonLdlt.matrixL().solveInPlace(H.Y);
-    H.Sb.compute(Abb - H.Y.transpose() * S.newtonLdlt.vectorD().cwiseInverse().asDiagonal() * H.Y);
+    S.newtonLdlt.forwardInPlace(H.Y);
+    Eigen::MatrixXd DY = H.Y;
+    S.newtonLdlt.diagonalInPlace(DY);
+    H.Sb.compute(Abb - H.Y.transpose() * DY);
 }
 
 // [dv; dV] = -A^-1 [rodR; bodyR] with the held factors, the bodies through their Schur
@@ -64,8 +66,9 @@ void Rod::NewtonStep::solveWithFactors(const Eigen::VectorXd& rodR, const std::v
     rhs -= H.Arb.transpose() * dv;
     const Eigen::VectorXd y = H.Sb.solve(rhs);
     // dv -= A_rr^-1 A_rb y = L^-T D^-1 (Y y).
-    Eigen::VectorXd t = S.newtonLdlt.vectorD().cwiseInverse().asDiagonal() * (H.Y * y);
-    S.newtonLdlt.matrixU().solveInPlace(t);
+    Eigen::VectorXd t = H.Y * y;
+    S.newtonLdlt.diagonalInPlace(t);
+    S.newtonLdlt.backwardInPlace(t);
     dv -= t;
     for (size_t s = 0; s < bodies.size(); ++s) dV[s] = y.segment<6>(static_cast<Eigen::Index>(6 * s));
 }

@@ -9,6 +9,7 @@
 #include <Eigen/SparseCholesky>
 #include <vector>
 
+#include "block_ldlt.h"
 #include "cgarods/rod/rod.h"
 
 namespace cgarods {
@@ -47,8 +48,9 @@ struct Rod::LinearSystem {
     double* entry(Eigen::Index row, Eigen::Index col);
 
     // The Newton step's factorisation (its pattern analysed once, as A's pattern changes only
-    // with the free nodes) and, for the linear model turned by its placement, K in the world.
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> newtonLdlt;
+    // with the free nodes: block_ldlt.h) and, for the linear model turned by its placement, K in
+    // the world.
+    detail::BlockLdlt newtonLdlt;
     /// newtonLdlt of the present A (its pattern analysed the first time); whether it succeeded.
     bool factoriseNewton();
     bool newtonAnalysed = false;

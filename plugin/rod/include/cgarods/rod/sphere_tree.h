@@ -82,32 +82,44 @@ public:
     void nodesTouchingBox(const cga::Vec3& lo, const cga::Vec3& hi, double radius, const std::vector<cga::Vec3>& positions,
                           std::vector<int>& out) const;
 
+    /// Are the spheres of nodes na and nb farther apart than `margin` (>= 0)? Their squared
+    /// centre distance is r_a^2 + r_b^2 - 2 S_a . S_b (the CGA inner product of the normalised
+    /// spheres, eq. 19), against (r_a + r_b + margin)^2 with the radii the nodes keep: no square
+    /// root, as cga::signedDistance takes three (a fifth of two rods' collision in `many_rods`).
+    static bool apart(const Node& na, const Node& nb, double margin) {
+        const double reach = na.radius + nb.radius + margin;
+        const double d2 = na.radius * na.radius + nb.radius * nb.radius - 2.0 * cga::kernels::sphereSphereInner(na.sphere, nb.sphere);
+        return d2 > reach * reach;
+    }
+
     /// Calls leafPair(na, nb) for every pair of leaves of `a` and `b` whose spheres are closer
-    /// than `margin` (CGA sphere-sphere distance), descending the larger sphere first. With
-    /// a == b (self-contact) each unordered pair comes once, a leaf with itself too.
+    /// than `margin` (>= 0; CGA sphere-sphere distance: apart), descending the larger sphere
+    /// first. With a == b (self-contact) each unordered pair comes once, a leaf with itself too.
     template <class LeafPair>
     static void queryPair(const SphereTree& a, const SphereTree& b, double margin, const LeafPair& leafPair) {
         if (a.empty() || b.empty()) return;
         const bool self = &a == &b;
-        std::vector<std::array<int, 2>> stack{{0, 0}};
-        while (!stack.empty()) {
-            const auto [ia, ib] = stack.back();
-            stack.pop_back();
+        // Pairs to visit; the depth of a balanced tree bounds it (a pair pushes at most three).
+        std::array<std::array<int, 2>, 256> stack;
+        size_t top = 0;
+        stack[top++] = {0, 0};
+        while (top > 0) {
+            const auto [ia, ib] = stack[--top];
             const Node& na = a.m_nodes[static_cast<size_t>(ia)];
             const Node& nb = b.m_nodes[static_cast<size_t>(ib)];
-            if (cga::signedDistance(na.sphere, nb.sphere) > margin) continue;
+            if (apart(na, nb, margin)) continue;
             if (na.leaf() && nb.leaf()) {
                 leafPair(na, nb);
             } else if (self && ia == ib) {
-                stack.push_back({na.left, na.left});
-                stack.push_back({na.left, na.right});
-                stack.push_back({na.right, na.right});
+                stack[top++] = {na.left, na.left};
+                stack[top++] = {na.left, na.right};
+                stack[top++] = {na.right, na.right};
             } else if (nb.leaf() || (!na.leaf() && na.radius >= nb.radius)) {
-                stack.push_back({na.left, ib});
-                stack.push_back({na.right, ib});
+                stack[top++] = {na.left, ib};
+                stack[top++] = {na.right, ib};
             } else {
-                stack.push_back({ia, nb.left});
-                stack.push_back({ia, nb.right});
+                stack[top++] = {ia, nb.left};
+                stack[top++] = {ia, nb.right};
             }
         }
     }
