@@ -27,7 +27,7 @@ std::uint64_t runDemo(const char* name, int frames) {
 }
 
 // 15 frames (0.25 s): the balls have landed on their rods, rods lie on the terrain and the posts.
-TEST(Golden, RodField) { EXPECT_EQ(runDemo("rod_field", 15), 0x4464d131ea27c2e5ull); }
+TEST(Golden, RodField) { EXPECT_EQ(runDemo("rod_field", 15), 0x4b1ab84dc5b6c063ull); }
 
 // 90 frames (1.5 s): the rod has draped over the box stack and rests on the dynamic boxes.
 TEST(Golden, RodOnBoxes) { EXPECT_EQ(runDemo("rod_on_boxes", 90), 0x18a24b2c7a25beadull); }

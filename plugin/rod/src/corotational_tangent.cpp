@@ -16,9 +16,21 @@ namespace {
 using Mat3 = Eigen::Matrix3d;
 using Vec3e = Eigen::Vector3d;
 constexpr int kMax = 30;  // 3 k for quadratic elements
-using Tall = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMax, 3>;
-using Wide = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMax>;
-using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, kMax, kMax>;
+
+// The element's matrices for N = 3 k DOFs (Eigen::Dynamic: any k up to quadratic's). Fixed sizes
+// let Eigen unroll and vectorise the products: with runtime sizes its blocked product spent more on
+// packing panels of these 30 x 3 and 3 x 30 factors than on their arithmetic (the tangent was a
+// third of `many_rods`' instructions).
+template <int N>
+struct Shapes {
+    static constexpr int Max = N == Eigen::Dynamic ? kMax : N;
+    using Tall = Eigen::Matrix<double, N, 3, 0, Max, 3>;
+    using Wide = Eigen::Matrix<double, 3, N, 0, 3, Max>;
+    using Square = Eigen::Matrix<double, N, N, Eigen::RowMajor, Max, Max>;
+    using Vector = Eigen::Matrix<double, N, 1, 0, Max, 1>;
+    using Left = Eigen::Matrix<double, N, 6, 0, Max, 6>;
+    using Right = Eigen::Matrix<double, 6, N, Eigen::RowMajor, 6, Max>;
+};
 
 Mat3 cross(const Vec3e& v) {
     Mat3 m;
@@ -30,9 +42,12 @@ Mat3 matrix(const std::array<double, 9>& m) {
     return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(m.data());
 }
 
-}  // namespace
-
-bool corotationalTangent(const CorotationalElement& el, double* out) {
+template <int N>
+bool tangentOf(const CorotationalElement& el, double* out) {
+    using Tall = typename Shapes<N>::Tall;
+    using Wide = typename Shapes<N>::Wide;
+    using Square = typename Shapes<N>::Square;
+    using Vector = typename Shapes<N>::Vector;
     const int k = el.k, n = 3 * k;
     const Eigen::Map<const Square> Ke(el.Ke, n, n);
     Eigen::Map<Square> L(out, n, n);
@@ -45,20 +60,20 @@ bool corotationalTangent(const CorotationalElement& el, double* out) {
     const Mat3 Hinv = H.inverse();
 
     // Turned offsets t, displacements u, y = Ke u, and the gradients g.
-    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMax, 1> u(n);
+    Vector u(n);
     Tall T(n, 3), Gb(n, 3);
     Wide W(3, n);
     const cga::Vec3 x0 = el.x[0], X0 = el.X[0];
     for (int a = 0; a < k; ++a) {
         const cga::Vec3 dx = el.x[a] - x0, dX = el.X[a] - X0;
         const Vec3e t = R.transpose() * Vec3e(dx.x, dx.y, dx.z);
-        u.segment<3>(3 * a) = t - Vec3e(dX.x, dX.y, dX.z);
-        T.block<3, 3>(3 * a, 0) = cross(t);
+        u.template segment<3>(3 * a) = t - Vec3e(dX.x, dX.y, dX.z);
+        T.template block<3, 3>(3 * a, 0) = cross(t);
         const Vec3e g(el.gradients[3 * a], el.gradients[3 * a + 1], el.gradients[3 * a + 2]);
-        Gb.block<3, 3>(3 * a, 0) = cross(g);
-        W.block<3, 3>(0, 3 * a) = Hinv * cross(g);
+        Gb.template block<3, 3>(3 * a, 0) = cross(g);
+        W.template block<3, 3>(0, 3 * a) = Hinv * cross(g);
     }
-    const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMax, 1> y = Ke * u;
+    const Vector y = Ke * u;
 
     // q = H^-1 tau, tau = sum y_a x t_a (the rotation's share of the forces); Y; z.
     Vec3e tau = Vec3e::Zero();
@@ -67,28 +82,41 @@ bool corotationalTangent(const CorotationalElement& el, double* out) {
     for (int a = 0; a < k; ++a) {
         const cga::Vec3 dx = el.x[a] - x0;
         const Vec3e t = R.transpose() * Vec3e(dx.x, dx.y, dx.z);
-        const Vec3e ya = y.segment<3>(3 * a);
+        const Vec3e ya = y.template segment<3>(3 * a);
         tau += ya.cross(t);
         Y += cross(ya) * cross(t);
-        Yy.block<3, 3>(0, 3 * a) = cross(ya);
+        Yy.template block<3, 3>(0, 3 * a) = cross(ya);
     }
     const Vec3e q = Hinv * tau;
     Tall Z(n, 3);
     for (int a = 0; a < k; ++a) {
         const Vec3e g(el.gradients[3 * a], el.gradients[3 * a + 1], el.gradients[3 * a + 2]);
-        Z.block<3, 3>(3 * a, 0) = cross(y.segment<3>(3 * a) + q.cross(g));
-        D.block<3, 3>(0, 3 * a) = q * g.transpose() - g.dot(q) * Mat3::Identity();
+        Z.template block<3, 3>(3 * a, 0) = cross(y.template segment<3>(3 * a) + q.cross(g));
+        D.template block<3, 3>(0, 3 * a) = q * g.transpose() - g.dot(q) * Mat3::Identity();
     }
     D -= cross(S * q) * W;
 
-    const Tall KT = Ke * T;
+    // The products coefficient by coefficient (lazyProduct, see Shapes), the two rank-3 updates
+    // of L as one of rank 6.
+    const Tall KT = Ke.lazyProduct(T);
     const Wide KTt = KT.transpose();
-    const Wide G = Hinv * (KTt * T * W + KTt + Y * W + Yy - D);
-    L.noalias() += (KT - Z) * W;
-    L.noalias() -= Gb * G;
+    const Wide G = Hinv * (KTt.lazyProduct(T) * W + KTt + Y * W + Yy - D);
+    typename Shapes<N>::Left left(n, 6);
+    left << KT - Z, -Gb;
+    typename Shapes<N>::Right right(6, n);
+    right << W, G;
+    L.noalias() += left.lazyProduct(right);
     const Square sym = 0.5 * (L + L.transpose());
     L = sym;
     return true;
+}
+
+}  // namespace
+
+bool corotationalTangent(const CorotationalElement& el, double* out) {
+    if (el.k == 10) return tangentOf<30>(el, out);  // quadratic
+    if (el.k == 4) return tangentOf<12>(el, out);   // linear
+    return tangentOf<Eigen::Dynamic>(el, out);
 }
 
 }  // namespace cgarods::detail
