@@ -62,6 +62,14 @@ double* Rod::LinearSystem::entry(Eigen::Index row, Eigen::Index col) {
     return it != end && *it == row ? matrix.valuePtr() + (it - inner) : nullptr;
 }
 
+double* Rod::LinearSystem::entries3(Eigen::Index row, Eigen::Index col) {
+    const int* inner = matrix.innerIndexPtr();
+    const int* begin = inner + matrix.outerIndexPtr()[col];
+    const int* end = inner + matrix.outerIndexPtr()[col + 1];
+    const int* it = std::lower_bound(begin, end, static_cast<int>(row));
+    return end - it >= 3 && it[0] == row && it[2] == row + 2 ? matrix.valuePtr() + (it - inner) : nullptr;
+}
+
 void Rod::LinearSystem::buildPattern(const Rod& rod, const BlockMatrix3& K) {
     const std::vector<int>& start = K.rowStart();
     const std::vector<int>& cols = K.columns();

@@ -130,9 +130,16 @@ struct Rod::NewtonStep {
                 const int cb = rod.m_freeDof[static_cast<size_t>(nodesB[b])];
                 if (cb < 0) continue;
                 const double w = wA[a] * wB[b];
-                for (int p = 0; p < 3; ++p)
-                    for (int q = 0; q < 3; ++q)
+                for (int q = 0; q < 3; ++q) {
+                    // A node's three rows lie together in each column of its blocks: one search
+                    // a column (the entries one by one were 4% of `many_rods`' instructions).
+                    if (double* e = S.entries3(ra, cb + q)) {
+                        for (int p = 0; p < 3; ++p) e[p] += w * hP(p, q);
+                        continue;
+                    }
+                    for (int p = 0; p < 3; ++p)
                         if (double* e = S.entry(ra + p, cb + q)) *e += w * hP(p, q);
+                }
             }
         }
     }

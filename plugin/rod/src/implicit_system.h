@@ -46,6 +46,9 @@ struct Rod::LinearSystem {
 
     /// The entry (row, col) of A's values, or null when the pattern has none.
     double* entry(Eigen::Index row, Eigen::Index col);
+    /// The entries (row, col), (row + 1, col), (row + 2, col), consecutive in A's values, or
+    /// null when the pattern does not hold all three.
+    double* entries3(Eigen::Index row, Eigen::Index col);
 
     // The Newton step's factorisation (its pattern analysed once, as A's pattern changes only
     // with the free nodes: block_ldlt.h) and, for the linear model turned by its placement, K in
