@@ -54,20 +54,13 @@ bool Rod::LinearSystem::factoriseNewton() {
     return newtonLdlt.factorise(matrix);
 }
 
-double* Rod::LinearSystem::entry(Eigen::Index row, Eigen::Index col) {
+double* Rod::LinearSystem::entry(Eigen::Index row, Eigen::Index col, int count) {
     const int* inner = matrix.innerIndexPtr();
     const int* begin = inner + matrix.outerIndexPtr()[col];
     const int* end = inner + matrix.outerIndexPtr()[col + 1];
     const int* it = std::lower_bound(begin, end, static_cast<int>(row));
-    return it != end && *it == row ? matrix.valuePtr() + (it - inner) : nullptr;
-}
-
-double* Rod::LinearSystem::entries3(Eigen::Index row, Eigen::Index col) {
-    const int* inner = matrix.innerIndexPtr();
-    const int* begin = inner + matrix.outerIndexPtr()[col];
-    const int* end = inner + matrix.outerIndexPtr()[col + 1];
-    const int* it = std::lower_bound(begin, end, static_cast<int>(row));
-    return end - it >= 3 && it[0] == row && it[2] == row + 2 ? matrix.valuePtr() + (it - inner) : nullptr;
+    // The rows are sorted and distinct: the last in place, so are those between.
+    return end - it >= count && it[0] == row && it[count - 1] == row + count - 1 ? matrix.valuePtr() + (it - inner) : nullptr;
 }
 
 void Rod::LinearSystem::buildPattern(const Rod& rod, const BlockMatrix3& K) {

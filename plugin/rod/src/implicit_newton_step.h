@@ -133,7 +133,7 @@ struct Rod::NewtonStep {
                 for (int q = 0; q < 3; ++q) {
                     // A node's three rows lie together in each column of its blocks: one search
                     // a column (the entries one by one were 4% of `many_rods`' instructions).
-                    if (double* e = S.entries3(ra, cb + q)) {
+                    if (double* e = S.entry(ra, cb + q, 3)) {
                         for (int p = 0; p < 3; ++p) e[p] += w * hP(p, q);
                         continue;
                     }

@@ -44,11 +44,9 @@ struct Rod::LinearSystem {
     bool factorised = false;  // the unwarped implicit A is factorised for factorisedDt
     bool analysed = false;    // ldlt's pattern analysed (the static solver's refactorisations)
 
-    /// The entry (row, col) of A's values, or null when the pattern has none.
-    double* entry(Eigen::Index row, Eigen::Index col);
-    /// The entries (row, col), (row + 1, col), (row + 2, col), consecutive in A's values, or
-    /// null when the pattern does not hold all three.
-    double* entries3(Eigen::Index row, Eigen::Index col);
+    /// The entry (row, col) of A's values and the `count` - 1 below it, consecutive there, or
+    /// null when the pattern does not hold them all.
+    double* entry(Eigen::Index row, Eigen::Index col, int count = 1);
 
     // The Newton step's factorisation (its pattern analysed once, as A's pattern changes only
     // with the free nodes: block_ldlt.h) and, for the linear model turned by its placement, K in

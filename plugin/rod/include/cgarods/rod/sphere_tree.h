@@ -85,7 +85,7 @@ public:
     /// Are the spheres of nodes na and nb farther apart than `margin` (>= 0)? Their squared
     /// centre distance is r_a^2 + r_b^2 - 2 S_a . S_b (the CGA inner product of the normalised
     /// spheres, eq. 19), against (r_a + r_b + margin)^2 with the radii the nodes keep: no square
-    /// root, as cga::signedDistance takes three (a fifth of two rods' collision in `many_rods`).
+    /// root, as cga::signedDistance takes three (a quarter of two rods' collision in `many_rods`).
     static bool apart(const Node& na, const Node& nb, double margin) {
         const double reach = na.radius + nb.radius + margin;
         const double d2 = na.radius * na.radius + nb.radius * nb.radius - 2.0 * cga::kernels::sphereSphereInner(na.sphere, nb.sphere);
