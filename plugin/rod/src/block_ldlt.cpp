@@ -5,6 +5,7 @@
 #include "block_ldlt.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace cgarods::detail {
 
@@ -85,6 +86,9 @@ bool BlockLdlt::analyse(const Eigen::SparseMatrix<double>& A) {
     return true;
 }
 
+// A refusal leaves work blocks behind (the refused column's rows). The next factorisation needs no
+// clearing: a block row first comes up in the column of L where A has its block (the first
+// column of a row's structure is a leaf of its row subtree), and scattering A there overwrites it.
 bool BlockLdlt::factorise(const Eigen::SparseMatrix<double>& A) {
     const double* values = A.valuePtr();
     for (int j = 0; j < m_blocks; ++j) {

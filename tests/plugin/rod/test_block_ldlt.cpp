@@ -87,6 +87,27 @@ TEST(BlockLdlt, ItsHalvesMakeTheSchurComplement) {
     EXPECT_LT((back - dense.col(2)).norm() / dense.col(2).norm(), 1e-10);
 }
 
+// After a refused factorisation the next one in the same pattern (a step taken again in pieces)
+// solves as a fresh factoriser would, fill-in blocks included, though the refusal left work
+// blocks behind (5.3 at most here: BlockLdlt::factorise says why they do no harm).
+TEST(BlockLdlt, AfterARefusalFactorisesAsFresh) {
+    const Eigen::SparseMatrix<double> A = meshLike(40, 5);
+    Eigen::SparseMatrix<double> bad = A;
+    // A NaN on a diagonal half way along the node order: refused there, with columns below
+    // already updated by the nodes before.
+    for (Eigen::Index k = 0; k < bad.outerSize(); ++k)
+        for (Eigen::SparseMatrix<double>::InnerIterator it(bad, k); it; ++it)
+            if (it.row() == it.col() && it.row() == 60) it.valueRef() = std::nan("");
+    detail::BlockLdlt reused, fresh;
+    ASSERT_TRUE(reused.analyse(A));
+    ASSERT_TRUE(fresh.analyse(A));
+    ASSERT_FALSE(reused.factorise(bad));
+    ASSERT_TRUE(reused.factorise(A));
+    ASSERT_TRUE(fresh.factorise(A));
+    const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(A.rows(), 1.0, -1.0);
+    EXPECT_EQ(reused.solve(b), fresh.solve(b));
+}
+
 TEST(BlockLdlt, RefusesWhatItCannotFactorise) {
     detail::BlockLdlt ldlt;
     // Not three DOFs a node.
