@@ -311,19 +311,8 @@ Twist log(const Motor& Min) {
     const double sinTheta = std::sqrt(M.e12 * M.e12 + M.e13 * M.e13 + M.e23 * M.e23);
     const double theta = std::atan2(sinTheta, M.s);  // in [0, pi/2]
     double c, sc, k;
-    cosSincAndK(theta * theta, c, sc, k);
-    // Invert exp(B) = c + sc B + (sc + k BE)(B ^ B)/2, with BE = -i a, BI = -u einf:
-    // the e123inf part is sc (a . u), the e_k inf part is sc BI + k (a . u) a einf.
-    Twist B;
-    B.e12 = M.e12 / sc;
-    B.e13 = M.e13 / sc;
-    B.e23 = M.e23 / sc;
-    const Vec3 a{-B.e23, B.e13, -B.e12};
-    const double au = M.e123inf / sc;
-    B.e1inf = (M.e1inf - k * au * a.x) / sc;
-    B.e2inf = (M.e2inf - k * au * a.y) / sc;
-    B.e3inf = (M.e3inf - k * au * a.z) / sc;
-    return B;
+    cosSincAndK(theta * theta, c, sc, k);  // sc >= 2 / pi for theta <= pi / 2
+    return kernels::motorLog(M, 1.0 / sc, k);
 }
 
 // --- Distances -------------------------------------------------------------------------------

@@ -123,5 +123,54 @@ TEST(Kernels, MotorExpAgainstSeries) {
     }
 }
 
+TEST(Kernels, MotorOnTwist) {
+    Random rnd(21);
+    for (int i = 0; i < kTrials; ++i) {
+        const Motor M = rnd.motor(i % 2 ? 2.0 : 20.0);
+        const Twist T = rnd.any<Twist>(3);
+        // Compared as full multivectors: M T ~M of a unit motor is again a bivector of the
+        // twist's blades (no e_k e0 or einf e0 part).
+        ASSERT_LT(relDiff(mv(kernels::motorOnTwist(M, T)), sandwich(mv(M), mv(T))), kTol) << "trial " << i;
+        // and Ad_M of Plucker form: w' = R w, v' = R v + t x R w, for M = T(t) R.
+        const Rotor R = rotorPart(M);
+        const Vec3 t = translationPart(M), w = apply(R, angular(T));
+        const Twist plucker = twist(w, apply(R, linear(T)) + cross(t, w));
+        ASSERT_LT(relDiff(mv(kernels::motorOnTwist(M, T)), mv(plucker)), 1e-11) << "trial " << i;
+    }
+}
+
+TEST(Kernels, MotorOnWrench) {
+    Random rnd(22);
+    for (int i = 0; i < kTrials; ++i) {
+        const Motor M = rnd.motor(i % 2 ? 2.0 : 20.0);
+        const Wrench W = rnd.any<Wrench>(3);
+        // M W ~M has einf parts besides the wrench's blades (the translated e0 is a point, not
+        // e0): the kernel keeps the wrench's, which are the co-adjoint of Plucker form,
+        // tau' = R tau + t x R f, f' = R f, for M = T(t) R.
+        const Wrench U = kernels::motorOnWrench(M, W);
+        ASSERT_LT(relDiff(mv(U), mv(fromMultivector<Wrench>(sandwich(mv(M), mv(W))))), kTol) << "trial " << i;
+        const Rotor R = rotorPart(M);
+        const Vec3 t = translationPart(M), f = apply(R, force(W));
+        const Wrench plucker = wrench(apply(R, torque(W)) + cross(t, f), f);
+        ASSERT_LT(relDiff(mv(U), mv(plucker)), 1e-11) << "trial " << i;
+    }
+}
+
+TEST(Kernels, MotorLogInvertsExp) {
+    // exp(log M) = M for unit motors up to a half turn and beyond (log takes the shorter
+    // rotation, so M and -M both come back as M's s >= 0 form), and near zero rotation.
+    Random rnd(23);
+    for (int i = 0; i < kTrials; ++i) {
+        Twist B = rnd.any<Twist>(i % 4 == 1 ? 1e-4 : 1.5);
+        B.e1inf *= 3;
+        B.e2inf *= 3;
+        B.e3inf *= 3;
+        const Motor M = exp(B);
+        const Motor back = exp(log(M));
+        const double sign = M.s < 0 ? -1.0 : 1.0;
+        ASSERT_LT(relDiff(mv(back), sign * mv(M)), 1e-11) << "trial " << i;
+    }
+}
+
 }  // namespace
 }  // namespace cga::test

@@ -165,6 +165,12 @@ template <class T>
 T apply(const Motor& M, const T& X) {
     return fromMultivector<T>(gp(gp(toMultivector(M), toMultivector(X)), reverse(toMultivector(M))));
 }
+/// M T ~M for a unit motor and a twist: the adjoint Ad_M, which moves a body twist of a frame
+/// into the frame M is taken from (Gaalop kernel). With ~M, the other way.
+inline Twist apply(const Motor& M, const Twist& T) { return kernels::motorOnTwist(M, T); }
+/// M W ~M for a unit motor and a wrench: the wrench moved as a rigid body moves it (the
+/// co-adjoint; Gaalop kernel).
+inline Wrench apply(const Motor& M, const Wrench& W) { return kernels::motorOnWrench(M, W); }
 /// The location of a screw, S e0 ~S (eq. 19), for a unit motor (Gaalop kernel).
 inline Vec3 location(const Motor& S) { return kernels::screwLocation(S); }
 
@@ -208,7 +214,8 @@ inline Twist operator+(const Twist& a, const Twist& b) {
 /// Throws std::domain_error on non-finite B.
 Motor exp(const Twist& B);
 /// The logarithm: the bivector B with exp(B) = M up to sign, choosing the shorter rotation
-/// (|angle| <= pi). M must be unit. Throws std::domain_error on a non-finite or zero motor.
+/// (|angle| <= pi), by the motorLog kernel. M must be unit (it is scaled by its norm first).
+/// Throws std::domain_error on a non-finite or zero motor.
 Twist log(const Motor& M);
 
 // --- Distances -------------------------------------------------------------------------------
