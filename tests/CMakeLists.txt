@@ -1,7 +1,7 @@
 # cgarods tests. Labels: cga (algebra unit tests), plugin (Bullet plugin), fem and warping (the
 # rod), bullet (rods in Bullet worlds), fcl, render (rendering, scenes, the command), parallel
 # (rods on many threads), stress (numerical stability, short), contact (contacts that hold,
-# measured from the geometry), golden (two demos hashed bit for bit), build (packaging:
+# measured from the geometry), cosserat (the Cosserat rod against analytic references), golden (two demos hashed bit for bit), build (packaging:
 # installed-package consumer, precision ABI guard).
 enable_testing()
 
@@ -81,6 +81,10 @@ if(TARGET rod_tests)
     # Tests write scratch files (TetGen meshes) here.
     target_compile_definitions(rod_tests PRIVATE CGAROD_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/rod_tmp")
 endif()
+
+# ---- cosserat_tests: tests/plugin/rod/cosserat/*.cpp (label cosserat) -------------------------
+
+cgarods_test_suite(cosserat_tests plugin/rod/cosserat cgarods_reference cosserat)
 
 # ---- warping_tests: tests/plugin/rod/warping/*.cpp (label warping) ---------------------------
 

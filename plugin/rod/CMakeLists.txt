@@ -26,5 +26,10 @@ cgarods_add_library(rod
     src/implicit_newton_supports.cpp
     src/static_solver.cpp
     src/rod_step.cpp
-    src/rod_diagnostics.cpp)
+    src/rod_diagnostics.cpp
+    # The Cosserat rod (cosserat.h; private cosserat_internal.h, cosserat_se3.h).
+    src/cosserat_se3.cpp
+    src/cosserat_segment.cpp
+    src/cosserat_rod.cpp
+    src/cosserat_solve.cpp)
 target_link_libraries(cgarods_rod PUBLIC cgarods::cga Eigen3::Eigen)

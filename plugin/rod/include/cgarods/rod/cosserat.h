@@ -1,0 +1,157 @@
+// The CGA Cosserat rod (issue 16): a chain of nodes, each a unit motor M_i carrying the node's
+// location and its cross-section's frame, its velocity a body twist and its forces wrenches, as
+// the paper makes every node of the tetrahedral rod (section 4.1), here with a body's real
+// generalized mass (eq. 13). The strain of segment i is the logarithm of the relative motor
+// ~M_i M_{i+1} against its rest value, over the segment's length (stretch, two shears, twist,
+// two bendings): a piecewise-constant-strain discretisation of the geometrically exact rod.
+// Usable without Bullet; the rod's body frame has its axis along +x, its section's width
+// along y and height along z.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "cga/types.h"
+#include "cgarods/rod/material.h"
+
+namespace cgarods {
+
+/// A rod's cross-section: a circle or a rectangle. The constructors check their values and
+/// throw std::invalid_argument naming the bad one.
+class CosseratSection {
+public:
+    /// A solid circle of the given diameter, m, > 0.
+    static CosseratSection circle(double diameter);
+    /// A solid rectangle, width along the body y axis, height along z, m, > 0.
+    static CosseratSection rectangle(double width, double height);
+
+    bool isCircle() const { return m_circle; }
+    double width() const { return m_width; }
+    double height() const { return m_height; }
+    /// Area A, m^2.
+    double area() const;
+    /// Second moments of area about the body y and z axes (bending in z and in y), m^4.
+    double inertiaY() const;
+    double inertiaZ() const;
+    /// Saint-Venant's torsion constant J, m^4: pi d^4 / 32 for the circle; for the rectangle
+    /// (a >= b its sides) a b^3 (1/3 - 0.21 (b/a) (1 - b^4 / (12 a^4))) (W. C. Young, R. G.
+    /// Budynas, "Roark's Formulas for Stress and Strain", 7th ed., Table 10.7, case 4, within
+    /// 0.4% of the series solution).
+    double torsionConstant() const;
+    /// Timoshenko's shear coefficient k_s for Poisson ratio nu: 6 (1 + nu) / (7 + 6 nu) for the
+    /// circle, 10 (1 + nu) / (12 + 11 nu) for the rectangle (G. R. Cowper, J. Appl. Mech. 33
+    /// (1966) 335, Table 1).
+    double shearCoefficient(double nu) const;
+
+private:
+    CosseratSection(bool circle, double width, double height) : m_circle(circle), m_width(width), m_height(height) {}
+    bool m_circle = true;
+    double m_width = 0, m_height = 0;
+};
+
+/// A straight Cosserat rod: its length, its segments, section and material.
+struct CosseratSettings {
+    double length = 1.0;  ///< m, > 0
+    int segments = 20;    ///< >= 1; the rod has segments + 1 nodes
+    CosseratSection section = CosseratSection::circle(0.02);
+    /// E, nu, density and Rayleigh damping: alpha on the generalized mass (1/s), beta on the
+    /// section's stiffness as a strain-rate damping (s).
+    Material material;
+};
+
+/// How a Cosserat rod steps in time.
+enum class CosseratIntegrator {
+    /// The paper's Iterated Commutators, eqs. (10)-(12), with eq. (13)'s mass: explicit.
+    IteratedCommutators,
+    /// Their Verlet variant, eqs. (16)-(18): explicit, second order.
+    Verlet,
+    /// Backward Euler on the motors, M+ = M exp(1/2 dt V+), solved by Newton's method over the
+    /// chain's block-tridiagonal system (O(N)): stable at Bullet's 1/60 s for any stiffness.
+    Implicit,
+};
+
+/// What a static solve reports.
+struct CosseratStaticResult {
+    bool converged = false;  ///< the residual wrench below the tolerance at the full load
+    int iterations = 0;      ///< Newton iterations over all load steps
+    int loadSteps = 0;       ///< load increments taken (1: the full load at once)
+    double residual = 0;     ///< the largest residual force or torque component at the end, N or N m
+};
+
+/// A Cosserat rod (see the top of this file). Its nodes start along the placement's +x from
+/// the placement's origin, each frame the placement's.
+class CosseratRod {
+public:
+    /// Throws std::invalid_argument naming a bad setting (length, segments).
+    explicit CosseratRod(const CosseratSettings& settings, const cga::Motor& placement = cga::Motor{});
+
+    int nodeCount() const { return static_cast<int>(m_motors.size()); }
+    int segmentCount() const { return nodeCount() - 1; }
+    double segmentLength() const { return m_length; }
+    const CosseratSettings& settings() const { return m_settings; }
+
+    /// Each node's motor: its location M e0 ~M and its section's frame (body x the rod's axis).
+    const std::vector<cga::Motor>& motors() const { return m_motors; }
+    /// Each node's body twist (its velocity in its own frame, eq. 11: M' = 1/2 M V).
+    const std::vector<cga::Twist>& twists() const { return m_twists; }
+    /// The nodes' locations, m.
+    std::vector<cga::Vec3> positions() const;
+    /// Sets a node's state (a test's initial condition: a spin, a kick); the motor is
+    /// normalised. Throws on a bad node or a non-finite value.
+    void setNode(int node, const cga::Motor& M, const cga::Twist& V);
+
+    /// Holds a node's whole motor (position and section angle) where it is: a clamp.
+    void clamp(int node);
+    bool isClamped(int node) const { return m_clamped.at(static_cast<size_t>(node)) != 0; }
+    /// Uniform gravity, m/s^2 (world).
+    void setGravity(const cga::Vec3& g);
+    /// A dead load on a node: a world force at the node's location and a world torque, N, N m.
+    void setNodeLoad(int node, const cga::Vec3& force, const cga::Vec3& torque);
+
+    /// One step of dt seconds (> 0). Throws std::runtime_error when the state becomes
+    /// non-finite or the implicit step's Newton iteration fails to converge in its budget
+    /// (the rod is left at its step's start).
+    void step(double dt, CosseratIntegrator integrator);
+    /// Newton iterations of the last implicit step.
+    int lastNewtonIterations() const { return m_lastIterations; }
+
+    /// The equilibrium under the loads and gravity: Newton's method with the exact tangent (the
+    /// elastic wrenches' derivative by central differences of the analytic ones) and a line
+    /// search, the load stepped down where a full step fails. Velocities are zeroed. Converged
+    /// when no node's residual force or torque exceeds `tolerance` times the largest nodal load
+    /// (1 N or N m without loads), nor 1e-13 of the section's axial stiffness E A (the
+    /// wrenches' round-off). A rod without a clamp has no equilibrium: not converged, untouched.
+    CosseratStaticResult solveStatic(double tolerance = 1e-9, int maxIterations = 200);
+
+    /// Elastic energy of the present state, J.
+    double elasticEnergy() const;
+    /// Kinetic energy 1/2 V^T M V over the nodes (eq. 13's M), J.
+    double kineticEnergy() const;
+    /// Total linear momentum (world), N s, and angular momentum about the world origin, N m s.
+    cga::Vec3 linearMomentum() const;
+    cga::Vec3 angularMomentum() const;
+    /// The strain of segment s, (xi - xi_rest) / l in Plucker order (twist, bending y, bending z,
+    /// stretch, shear y, shear z).
+    std::array<double, 6> strain(int segment) const;
+
+    // Internals shared by the rod's source files (cosserat_*.cpp): not an interface.
+    struct Internals;
+
+private:
+    friend struct Internals;
+    CosseratSettings m_settings;
+    double m_length = 0;  // of a segment
+    std::vector<cga::Motor> m_motors;
+    std::vector<cga::Twist> m_twists;
+    std::vector<char> m_clamped;
+    std::vector<double> m_mass;                   // per node, kg
+    std::vector<std::array<double, 3>> m_inertia;  // per node, body-diagonal, kg m^2
+    std::vector<std::array<double, 6>> m_restStrain;  // per segment, xi_rest / l
+    std::array<double, 6> m_stiffness{};          // G J, E I_y, E I_z, E A, k G A, k G A
+    cga::Vec3 m_gravity{0, 0, 0};
+    std::vector<cga::Vec3> m_loadForces, m_loadTorques;
+    double m_loadScale = 1;  // the loads' share in a static solve's load step
+    int m_lastIterations = 0;
+};
+
+}  // namespace cgarods

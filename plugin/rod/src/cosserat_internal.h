@@ -1,0 +1,62 @@
+// What the Cosserat rod's source files share (private: not installed): the segment's stress
+// wrenches and their derivatives, the nodes' generalized mass (eq. 13) and loads, over a state
+// that is the rod's or a Newton iterate's. One job a file:
+//   cosserat_rod.cpp       construction, state, energies, momenta, the explicit steps
+//   cosserat_segment.cpp   a segment's strain, stress wrenches and their derivatives
+//   cosserat_solve.cpp     the implicit step and the static solve (Newton over the chain)
+#pragma once
+
+#include <vector>
+
+#include "cgarods/rod/cosserat.h"
+#include "cosserat_se3.h"
+
+namespace cgarods {
+
+struct CosseratRod::Internals {
+    using Vec6 = detail::Vec6;
+    using Mat6 = detail::Mat6;
+    using Mat12 = Eigen::Matrix<double, 12, 12>;
+
+    /// The elastic and damping wrenches of segment s on its nodes a = s and b = s + 1 (body
+    /// frames, Plucker (tau; f)), added to Wa and Wb; returns its elastic energy.
+    static double segmentWrenches(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb,
+                                  const Vec6& Va, const Vec6& Vb, Vec6& Wa, Vec6& Wb);
+    /// -d(Wa, Wb) / d(da, db) for perturbations M -> M exp(1/2 d) of the two motors at fixed
+    /// velocities: central differences of segmentWrenches (steps 1e-6 rad and 1e-6 l).
+    static Mat12 segmentStiffness(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb,
+                                  const Vec6& Va, const Vec6& Vb);
+    /// -d(Wa, Wb) / d(Va, Vb): the strain-rate damping's, exact (it is linear in them).
+    static Mat12 segmentDamping(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb);
+
+    /// The node's generalized mass, eq. (13): diag(I, m 1) in its body frame.
+    static Mat6 mass(const CosseratRod& rod, int node);
+    /// The Newton-Euler terms of a body frame, (w x I w; m w x v), and their derivative in V.
+    static Vec6 gyroscopic(const CosseratRod& rod, int node, const Vec6& V);
+    static Mat6 gyroscopicDerivative(const CosseratRod& rod, int node, const Vec6& V);
+    /// Gravity and the dead load on a node with motor M, in its body frame, and -d/dd of it.
+    static Vec6 loadWrench(const CosseratRod& rod, int node, const cga::Motor& M);
+    static Mat6 loadStiffness(const CosseratRod& rod, int node, const cga::Motor& M);
+
+    /// Every node's wrench (elastic, damping and, with `loads`, the loads) at motors M and body
+    /// twists V; returns the elastic energy.
+    static double wrenches(const CosseratRod& rod, const std::vector<cga::Motor>& M, const std::vector<Vec6>& V,
+                           std::vector<Vec6>& W, bool loads);
+
+    /// The implicit step (cosserat_solve.cpp) from the rod's state into M, T; its Newton
+    /// iterations into `iterations`. Throws std::runtime_error when it does not converge.
+    static void implicitStep(const CosseratRod& rod, double dt, std::vector<cga::Motor>& M, std::vector<cga::Twist>& T,
+                             int& iterations);
+};
+
+/// A block-tridiagonal system over a chain of n nodes, 6 x 6 blocks: D_i on the diagonal, U_i
+/// between nodes i and i + 1 (row i), L_i between i + 1 and i (row i + 1). Solved by block LU
+/// along the chain (the Thomas algorithm, O(n)); a clamped node's row is the identity.
+struct CosseratChainSystem {
+    std::vector<detail::Mat6> D, U, L;
+    void reset(size_t n);
+    /// Solves in place (b becomes x); false when a pivot block is singular or non-finite.
+    bool solve(std::vector<detail::Vec6>& b) const;
+};
+
+}  // namespace cgarods

@@ -1,0 +1,249 @@
+// The Cosserat rod's construction, state, energies and momenta, and the paper's explicit steps
+// (eqs. 10-18) with eq. (13)'s generalized mass (cosserat.h).
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "cosserat_internal.h"
+
+namespace cgarods {
+
+using detail::Mat6;
+using detail::Vec6;
+
+namespace {
+
+void positive(double v, const char* what) {
+    if (std::isfinite(v) && v > 0) return;
+    std::ostringstream msg;
+    msg << what << " must be finite and > 0, got " << v;
+    throw std::invalid_argument(msg.str());
+}
+
+void finite(const cga::Vec3& v, const char* what) {
+    if (!cga::isFinite(v)) throw std::invalid_argument(std::string(what) + " must be finite");
+}
+
+}  // namespace
+
+CosseratSection CosseratSection::circle(double diameter) {
+    positive(diameter, "CosseratSection::circle: diameter");
+    return {true, diameter, diameter};
+}
+
+CosseratSection CosseratSection::rectangle(double width, double height) {
+    positive(width, "CosseratSection::rectangle: width");
+    positive(height, "CosseratSection::rectangle: height");
+    return {false, width, height};
+}
+
+double CosseratSection::area() const { return m_circle ? M_PI * m_width * m_width / 4 : m_width * m_height; }
+double CosseratSection::inertiaY() const {
+    return m_circle ? M_PI * std::pow(m_width, 4) / 64 : m_width * std::pow(m_height, 3) / 12;
+}
+double CosseratSection::inertiaZ() const {
+    return m_circle ? M_PI * std::pow(m_width, 4) / 64 : m_height * std::pow(m_width, 3) / 12;
+}
+double CosseratSection::torsionConstant() const {
+    if (m_circle) return M_PI * std::pow(m_width, 4) / 32;
+    const double a = std::max(m_width, m_height), b = std::min(m_width, m_height);
+    return a * b * b * b * (1.0 / 3 - 0.21 * (b / a) * (1 - std::pow(b / a, 4) / 12));
+}
+double CosseratSection::shearCoefficient(double nu) const {
+    return m_circle ? 6 * (1 + nu) / (7 + 6 * nu) : 10 * (1 + nu) / (12 + 11 * nu);
+}
+
+CosseratRod::CosseratRod(const CosseratSettings& settings, const cga::Motor& placement) : m_settings(settings) {
+    positive(settings.length, "CosseratSettings.length");
+    if (settings.segments < 1)
+        throw std::invalid_argument("CosseratSettings.segments must be >= 1, got " + std::to_string(settings.segments));
+    if (!cga::isFinite(placement)) throw std::invalid_argument("CosseratRod: placement must be finite");
+    const int n = settings.segments + 1;
+    m_length = settings.length / settings.segments;
+    const CosseratSection& sec = settings.section;
+    const Material& mat = settings.material;
+    const double E = mat.youngsModulus(), G = mat.shearModulus(), A = sec.area();
+    const double ks = sec.shearCoefficient(mat.poissonRatio());
+    m_stiffness = {G * sec.torsionConstant(), E * sec.inertiaY(), E * sec.inertiaZ(), E * A, ks * G * A, ks * G * A};
+    const cga::Motor start = cga::normalised(placement);
+    for (int i = 0; i < n; ++i) {
+        // Node i at x = i l along the placement's +x, each frame the placement's.
+        m_motors.push_back(start * cga::toMotor(cga::translator({i * m_length, 0, 0})));
+        // Lumped: a segment's mass and rotational inertia rho A l, rho l diag(I_y + I_z, I_y,
+        // I_z), half to each of its nodes.
+        const double share = (i == 0 || i == n - 1) ? 0.5 : 1.0;
+        const double rl = mat.density() * share * m_length;
+        m_mass.push_back(rl * A);
+        m_inertia.push_back({rl * (sec.inertiaY() + sec.inertiaZ()), rl * sec.inertiaY(), rl * sec.inertiaZ()});
+    }
+    m_twists.assign(static_cast<size_t>(n), cga::Twist{});
+    m_clamped.assign(static_cast<size_t>(n), 0);
+    m_loadForces.assign(static_cast<size_t>(n), cga::Vec3{});
+    m_loadTorques.assign(static_cast<size_t>(n), cga::Vec3{});
+    for (int s = 0; s < n - 1; ++s) {
+        const Vec6 xi = detail::logTwist(cga::reverse(m_motors[static_cast<size_t>(s)]) * m_motors[static_cast<size_t>(s + 1)]);
+        std::array<double, 6> rest{};
+        for (int k = 0; k < 6; ++k) rest[static_cast<size_t>(k)] = xi[k] / m_length;
+        m_restStrain.push_back(rest);
+    }
+}
+
+std::vector<cga::Vec3> CosseratRod::positions() const {
+    std::vector<cga::Vec3> x;
+    for (const cga::Motor& M : m_motors) x.push_back(cga::location(M));
+    return x;
+}
+
+namespace {
+void checkNode(int node, int count, const char* fn) {
+    if (node >= 0 && node < count) return;
+    std::ostringstream msg;
+    msg << "CosseratRod::" << fn << ": node " << node << " out of range [0, " << count - 1 << "]";
+    throw std::invalid_argument(msg.str());
+}
+}  // namespace
+
+void CosseratRod::setNode(int node, const cga::Motor& M, const cga::Twist& V) {
+    checkNode(node, nodeCount(), "setNode");
+    if (!cga::isFinite(M)) throw std::invalid_argument("CosseratRod::setNode: motor must be finite");
+    const Vec6 p = detail::plucker(V);
+    if (!p.allFinite()) throw std::invalid_argument("CosseratRod::setNode: twist must be finite");
+    m_motors[static_cast<size_t>(node)] = cga::normalised(M);
+    m_twists[static_cast<size_t>(node)] = V;
+}
+
+void CosseratRod::clamp(int node) {
+    checkNode(node, nodeCount(), "clamp");
+    m_clamped[static_cast<size_t>(node)] = 1;
+    m_twists[static_cast<size_t>(node)] = cga::Twist{};
+}
+
+void CosseratRod::setGravity(const cga::Vec3& g) {
+    finite(g, "CosseratRod::setGravity: g");
+    m_gravity = g;
+}
+
+void CosseratRod::setNodeLoad(int node, const cga::Vec3& force, const cga::Vec3& torque) {
+    checkNode(node, nodeCount(), "setNodeLoad");
+    finite(force, "CosseratRod::setNodeLoad: force");
+    finite(torque, "CosseratRod::setNodeLoad: torque");
+    m_loadForces[static_cast<size_t>(node)] = force;
+    m_loadTorques[static_cast<size_t>(node)] = torque;
+}
+
+double CosseratRod::elasticEnergy() const {
+    std::vector<Vec6> V(m_twists.size(), Vec6::Zero()), W;
+    return Internals::wrenches(*this, m_motors, V, W, false);
+}
+
+double CosseratRod::kineticEnergy() const {
+    double e = 0;
+    for (int i = 0; i < nodeCount(); ++i) {
+        const Vec6 V = detail::plucker(m_twists[static_cast<size_t>(i)]);
+        e += 0.5 * V.dot(Internals::mass(*this, i) * V);
+    }
+    return e;
+}
+
+cga::Vec3 CosseratRod::linearMomentum() const {
+    cga::Vec3 p{0, 0, 0};
+    for (size_t i = 0; i < m_motors.size(); ++i)
+        p = p + m_mass[i] * cga::apply(cga::rotorPart(m_motors[i]), cga::linear(m_twists[i]));
+    return p;
+}
+
+cga::Vec3 CosseratRod::angularMomentum() const {
+    cga::Vec3 L{0, 0, 0};
+    for (size_t i = 0; i < m_motors.size(); ++i) {
+        const cga::Rotor R = cga::rotorPart(m_motors[i]);
+        const cga::Vec3 w = cga::angular(m_twists[i]);
+        const cga::Vec3 Iw{m_inertia[i][0] * w.x, m_inertia[i][1] * w.y, m_inertia[i][2] * w.z};
+        const cga::Vec3 p = m_mass[i] * cga::apply(R, cga::linear(m_twists[i]));
+        L = L + cga::apply(R, Iw) + cga::cross(cga::location(m_motors[i]), p);
+    }
+    return L;
+}
+
+std::array<double, 6> CosseratRod::strain(int segment) const {
+    if (segment < 0 || segment >= segmentCount())
+        throw std::invalid_argument("CosseratRod::strain: segment " + std::to_string(segment) + " out of range");
+    const size_t s = static_cast<size_t>(segment);
+    const Vec6 xi = detail::logTwist(cga::reverse(m_motors[s]) * m_motors[s + 1]);
+    std::array<double, 6> e{};
+    for (size_t k = 0; k < 6; ++k) e[k] = xi[static_cast<Eigen::Index>(k)] / m_length - m_restStrain[s][k];
+    return e;
+}
+
+namespace {
+
+// Body-frame accelerations, eq. (12) with eq. (13)'s M and the Newton-Euler terms of a turning
+// frame: M dV/dt = W - (w x I w; m w x v), W less the mass damping alpha M V; at velocities U
+// (the Newton-Euler and damping terms') with the wrenches W given.
+void accelerations(const CosseratRod& rod, const std::vector<Vec6>& W, const std::vector<Vec6>& U,
+                   std::vector<Vec6>& acc) {
+    using In = CosseratRod::Internals;
+    const double alpha = rod.settings().material.rayleighAlpha();
+    acc.resize(U.size());
+    for (int i = 0; i < rod.nodeCount(); ++i) {
+        const size_t k = static_cast<size_t>(i);
+        if (rod.isClamped(i)) {
+            acc[k].setZero();
+            continue;
+        }
+        const Mat6 m = In::mass(rod, i);
+        acc[k] = m.diagonal().cwiseInverse().cwiseProduct(W[k] - In::gyroscopic(rod, i, U[k]) - alpha * (m * U[k]));
+    }
+}
+
+}  // namespace
+
+namespace {
+[[noreturn]] void nonFinite(size_t node) {
+    throw std::runtime_error("CosseratRod::step: the state became non-finite at node " + std::to_string(node) +
+                             " (an explicit step above the rod's stable step?); the rod is left at the step's start");
+}
+}  // namespace
+
+void CosseratRod::step(double dt, CosseratIntegrator integrator) {
+    positive(dt, "CosseratRod::step: dt");
+    std::vector<cga::Motor> M = m_motors;
+    std::vector<cga::Twist> T = m_twists;
+    if (integrator == CosseratIntegrator::Implicit) {
+        Internals::implicitStep(*this, dt, M, T, m_lastIterations);
+    } else {
+        // The paper's steps on the free nodes: eqs. (10), (11) (the twist kicked first, as the
+        // tetrahedral rod's: symplectic) and (16)-(18).
+        const bool verlet = integrator == CosseratIntegrator::Verlet;
+        std::vector<Vec6> V(T.size()), W, acc;
+        for (size_t i = 0; i < T.size(); ++i) V[i] = detail::plucker(T[i]);
+        Internals::wrenches(*this, M, V, W, true);
+        accelerations(*this, W, V, acc);
+        const double kick = verlet ? 0.5 * dt : dt;
+        for (size_t i = 0; i < M.size(); ++i) {
+            if (m_clamped[i]) continue;
+            V[i] += kick * acc[i];
+            if (!V[i].allFinite()) nonFinite(i);
+            M[i] = cga::normalised(M[i] * cga::exp(detail::twistOf(0.5 * dt * V[i])));
+        }
+        if (verlet) {
+            // eq. (18) with the velocity terms (Newton-Euler, damping) at the step's end, V(t + dt)
+            // = V(t + dt/2) + dt/2 M^-1 (W - g(V(t + dt))), by three fixed-point sweeps (they
+            // contract by dt |w| / 2): with them at V(t + dt/2) the step is first order, and a free
+            // spinning rod's angular momentum drifted in proportion to dt.
+            Internals::wrenches(*this, M, V, W, true);
+            const std::vector<Vec6> half = V;
+            for (int sweep = 0; sweep < 3; ++sweep) {
+                accelerations(*this, W, V, acc);
+                for (size_t i = 0; i < M.size(); ++i)
+                    if (!m_clamped[i]) V[i] = half[i] + (0.5 * dt) * acc[i];
+            }
+        }
+        for (size_t i = 0; i < T.size(); ++i) T[i] = detail::twistOf(V[i]);
+    }
+    for (size_t i = 0; i < M.size(); ++i)
+        if (!cga::isFinite(M[i]) || !detail::plucker(T[i]).allFinite()) nonFinite(i);
+    m_motors = std::move(M);
+    m_twists = std::move(T);
+}
+
+}  // namespace cgarods

@@ -1,0 +1,82 @@
+// SE(3)'s right Jacobian, its inverse and the adjoint matrix (cosserat_se3.h).
+#include "cosserat_se3.h"
+
+#include <cmath>
+
+namespace cgarods::detail {
+
+namespace {
+
+using Mat3 = Eigen::Matrix3d;
+using Vec3 = Eigen::Vector3d;
+
+// The coefficients of SO(3)'s and SE(3)'s Jacobians at angle theta (theta2 = theta^2):
+// a = (1 - cos) / t^2, b = (t - sin) / t^3, c = (t^2 + 2 cos - 2) / (2 t^4),
+// d = (2 t - 3 sin + t cos) / (2 t^5), e = 1 / t^2 - (1 + cos) / (2 t sin). Their closed forms
+// cancel to nothing near zero (d's numerator is t^5 / 60): Taylor series below 0.1 rad, where
+// the next terms are below 1e-11 of the first.
+struct Coefficients {
+    double a, b, c, d, e;
+};
+Coefficients coefficients(double theta2) {
+    if (theta2 < 1e-2) {
+        const double t2 = theta2, t4 = theta2 * theta2;
+        return {0.5 - t2 / 24 + t4 / 720, 1.0 / 6 - t2 / 120 + t4 / 5040, 1.0 / 24 - t2 / 720 + t4 / 40320,
+                1.0 / 120 - t2 / 2520 + t4 / 120960, 1.0 / 12 + t2 / 720 + t4 / 30240};
+    }
+    const double t = std::sqrt(theta2), s = std::sin(t), c = std::cos(t);
+    return {(1 - c) / theta2, (t - s) / (theta2 * t), (theta2 + 2 * c - 2) / (2 * theta2 * theta2),
+            (2 * t - 3 * s + t * c) / (2 * theta2 * theta2 * t), 1 / theta2 - (1 + c) / (2 * t * s)};
+}
+
+// Barfoot's Q(rho, theta) (eq. 7.86), the off-diagonal block of SE(3)'s left Jacobian.
+Mat3 barfootQ(const Vec3& rho, const Vec3& theta, const Coefficients& k) {
+    const Mat3 P = hat(rho), T = hat(theta);
+    const Mat3 TP = T * P, PT = P * T, TPT = T * P * T;
+    return 0.5 * P + k.b * (TP + PT + TPT) + k.c * (T * TP + PT * T - 3 * TPT) + k.d * (TPT * T + T * TPT);
+}
+
+}  // namespace
+
+Eigen::Matrix3d hat(const Eigen::Vector3d& a) {
+    Mat3 m;
+    m << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
+    return m;
+}
+
+Mat6 rightJacobian(const Vec6& xi) {
+    const Vec3 w = xi.head<3>(), v = xi.tail<3>();
+    const Coefficients k = coefficients(w.squaredNorm());
+    const Mat3 W = hat(w);
+    const Mat3 J = Mat3::Identity() - k.a * W + k.b * W * W;  // J_r(w) = J_l(-w)
+    Mat6 out = Mat6::Zero();
+    out.topLeftCorner<3, 3>() = J;
+    out.bottomRightCorner<3, 3>() = J;
+    out.bottomLeftCorner<3, 3>() = barfootQ(-v, -w, k);
+    return out;
+}
+
+Mat6 rightJacobianInverse(const Vec6& xi) {
+    const Vec3 w = xi.head<3>(), v = xi.tail<3>();
+    const Coefficients k = coefficients(w.squaredNorm());
+    const Mat3 W = hat(w);
+    const Mat3 Jinv = Mat3::Identity() + 0.5 * W + k.e * W * W;  // J_r(w)^-1
+    Mat6 out = Mat6::Zero();
+    out.topLeftCorner<3, 3>() = Jinv;
+    out.bottomRightCorner<3, 3>() = Jinv;
+    out.bottomLeftCorner<3, 3>() = -Jinv * barfootQ(-v, -w, k) * Jinv;
+    return out;
+}
+
+Mat6 adjoint(const cga::Motor& M) {
+    const std::array<double, 9> r = cga::toMatrix(cga::rotorPart(M));
+    const Mat3 R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(r.data());
+    const cga::Vec3 t = cga::translationPart(M);
+    Mat6 out = Mat6::Zero();
+    out.topLeftCorner<3, 3>() = R;
+    out.bottomRightCorner<3, 3>() = R;
+    out.bottomLeftCorner<3, 3>() = hat({t.x, t.y, t.z}) * R;
+    return out;
+}
+
+}  // namespace cgarods::detail

@@ -1,0 +1,144 @@
+// A Cosserat segment's strain and stress wrenches, and their derivatives (cosserat_internal.h).
+// Segment s joins nodes a = s and b = s + 1; its strain twist is xi = 2 log(~M_a M_b) (the
+// relative motor's logarithm: the motorLog kernel), constant along it, so e = xi / l - xi_rest / l
+// is its strain and E = l/2 e^T C e its energy, C = diag(G J, E I_y, E I_z, E A, k G A, k G A).
+// Under M_a -> M_a exp(1/2 d_a), M_b -> M_b exp(1/2 d_b) the relative motor moves by
+// exp(1/2 (d_b - Ad(~M_rel) d_a)) on its right, so dxi = J_r^-1(xi) (d_b - Ad(~M_rel) d_a)
+// (cosserat_se3.h). The wrench on b is then -J_r^-T sigma (sigma = C e, plus beta C de/dt) and
+// on a the same wrench moved into a's frame by the relative motor (the motorOnWrench kernel),
+// with the opposite sign: the segment's internal force is a wrench that its two nodes share.
+#include <cmath>
+
+#include "cosserat_internal.h"
+
+namespace cgarods {
+
+using detail::Mat6;
+using detail::Vec6;
+
+namespace {
+
+Vec6 toVec6(const std::array<double, 6>& a) { return Eigen::Map<const Vec6>(a.data()); }
+
+}  // namespace
+
+double CosseratRod::Internals::segmentWrenches(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb,
+                                               const Vec6& Va, const Vec6& Vb, Vec6& Wa, Vec6& Wb) {
+    const double l = rod.m_length;
+    const cga::Motor rel = cga::reverse(Ma) * Mb;
+    const Vec6 xi = detail::logTwist(rel);
+    const Mat6 Jinv = detail::rightJacobianInverse(xi);
+    const Vec6 C = toVec6(rod.m_stiffness);
+    const Vec6 e = xi / l - toVec6(rod.m_restStrain[static_cast<size_t>(s)]);
+    Vec6 sigma = C.cwiseProduct(e);
+    if (const double beta = rod.m_settings.material.rayleighBeta(); beta > 0) {
+        // de/dt = J_r^-1 (V_b - Ad(~M_rel) V_a) / l: a's twist seen in b's frame (motorOnTwist).
+        const Vec6 rate = Jinv * (Vb - detail::plucker(cga::apply(cga::reverse(rel), detail::twistOf(Va)))) / l;
+        sigma += beta * C.cwiseProduct(rate);
+    }
+    const Vec6 g = Jinv.transpose() * sigma;  // dE / d(d_b)
+    Wb -= g;
+    Wa += detail::plucker(cga::apply(rel, detail::wrenchOf(g)));
+    return 0.5 * l * e.dot(C.cwiseProduct(e));
+}
+
+CosseratRod::Internals::Mat12 CosseratRod::Internals::segmentStiffness(const CosseratRod& rod, int s, const cga::Motor& Ma,
+                                                                       const cga::Motor& Mb, const Vec6& Va, const Vec6& Vb) {
+    Mat12 K;
+    for (int k = 0; k < 12; ++k) {
+        const double h = (k % 6) < 3 ? 1e-6 : 1e-6 * rod.m_length;
+        Vec6 d = Vec6::Zero();
+        d[k % 6] = h;
+        Vec6 plus[2] = {Vec6::Zero(), Vec6::Zero()}, minus[2] = {Vec6::Zero(), Vec6::Zero()};
+        const auto moved = [&](const cga::Motor& M, double sign) { return M * cga::exp(detail::twistOf(0.5 * sign * d)); };
+        const cga::Motor aPlus = k < 6 ? moved(Ma, 1) : Ma, bPlus = k < 6 ? Mb : moved(Mb, 1);
+        const cga::Motor aMinus = k < 6 ? moved(Ma, -1) : Ma, bMinus = k < 6 ? Mb : moved(Mb, -1);
+        segmentWrenches(rod, s, aPlus, bPlus, Va, Vb, plus[0], plus[1]);
+        segmentWrenches(rod, s, aMinus, bMinus, Va, Vb, minus[0], minus[1]);
+        K.col(k) << -(plus[0] - minus[0]) / (2 * h), -(plus[1] - minus[1]) / (2 * h);
+    }
+    return K;
+}
+
+CosseratRod::Internals::Mat12 CosseratRod::Internals::segmentDamping(const CosseratRod& rod, int s, const cga::Motor& Ma,
+                                                                     const cga::Motor& Mb) {
+    Mat12 D = Mat12::Zero();
+    const double beta = rod.m_settings.material.rayleighBeta();
+    if (!(beta > 0)) return D;
+    (void)s;
+    const double l = rod.m_length;
+    const cga::Motor rel = cga::reverse(Ma) * Mb;
+    const Mat6 Jinv = detail::rightJacobianInverse(detail::logTwist(rel));
+    // de/dt = B [V_a; V_b] with B = J_r^-1 [-Ad(~M_rel), 1] / l; the wrenches are -B^T l beta C
+    // de/dt (the same J_r^-T and co-adjoint as the elastic stress: Ad(~M)^T is motorOnWrench).
+    Eigen::Matrix<double, 6, 12> B;
+    B << -Jinv * detail::adjoint(cga::reverse(rel)), Jinv;
+    B /= l;
+    const Vec6 C = toVec6(rod.m_stiffness);
+    D = (l * beta) * B.transpose() * C.asDiagonal() * B;
+    return D;
+}
+
+Mat6 CosseratRod::Internals::mass(const CosseratRod& rod, int node) {
+    const size_t i = static_cast<size_t>(node);
+    Vec6 d;
+    d << rod.m_inertia[i][0], rod.m_inertia[i][1], rod.m_inertia[i][2], rod.m_mass[i], rod.m_mass[i], rod.m_mass[i];
+    return d.asDiagonal();
+}
+
+Vec6 CosseratRod::Internals::gyroscopic(const CosseratRod& rod, int node, const Vec6& V) {
+    const size_t i = static_cast<size_t>(node);
+    const Eigen::Vector3d w = V.head<3>(), v = V.tail<3>();
+    const Eigen::Vector3d Iw(rod.m_inertia[i][0] * w.x(), rod.m_inertia[i][1] * w.y(), rod.m_inertia[i][2] * w.z());
+    Vec6 g;
+    g << w.cross(Iw), rod.m_mass[i] * w.cross(v);
+    return g;
+}
+
+Mat6 CosseratRod::Internals::gyroscopicDerivative(const CosseratRod& rod, int node, const Vec6& V) {
+    const size_t i = static_cast<size_t>(node);
+    const Eigen::Vector3d w = V.head<3>(), v = V.tail<3>();
+    const Eigen::Vector3d I(rod.m_inertia[i][0], rod.m_inertia[i][1], rod.m_inertia[i][2]);
+    const double m = rod.m_mass[i];
+    Mat6 G = Mat6::Zero();
+    // d(w x I w) = [w]x I dw - [I w]x dw; d(m w x v) = -m [v]x dw + m [w]x dv.
+    G.topLeftCorner<3, 3>() = detail::hat(w) * I.asDiagonal() - detail::hat(I.cwiseProduct(w));
+    G.bottomLeftCorner<3, 3>() = -m * detail::hat(v);
+    G.bottomRightCorner<3, 3>() = m * detail::hat(w);
+    return G;
+}
+
+Vec6 CosseratRod::Internals::loadWrench(const CosseratRod& rod, int node, const cga::Motor& M) {
+    const size_t i = static_cast<size_t>(node);
+    const cga::Rotor R = cga::rotorPart(M);
+    const cga::Rotor Rinv{R.s, -R.e12, -R.e13, -R.e23};
+    const double scale = rod.m_loadScale;  // a static solve's load step
+    const cga::Vec3 f = cga::apply(Rinv, scale * (rod.m_mass[i] * rod.m_gravity + rod.m_loadForces[i]));
+    const cga::Vec3 t = cga::apply(Rinv, scale * rod.m_loadTorques[i]);
+    return (Vec6() << t.x, t.y, t.z, f.x, f.y, f.z).finished();
+}
+
+Mat6 CosseratRod::Internals::loadStiffness(const CosseratRod& rod, int node, const cga::Motor& M) {
+    // A world vector seen in a frame turned by exp(1/2 d): R^T a -> R^T a + [R^T a]x d_w.
+    const Vec6 W = loadWrench(rod, node, M);
+    Mat6 K = Mat6::Zero();
+    K.topLeftCorner<3, 3>() = -detail::hat(W.head<3>());
+    K.bottomLeftCorner<3, 3>() = -detail::hat(W.tail<3>());
+    return K;
+}
+
+double CosseratRod::Internals::wrenches(const CosseratRod& rod, const std::vector<cga::Motor>& M, const std::vector<Vec6>& V,
+                                        std::vector<Vec6>& W, bool loads) {
+    const int n = rod.nodeCount();
+    W.assign(static_cast<size_t>(n), Vec6::Zero());
+    double energy = 0;
+    for (int s = 0; s + 1 < n; ++s) {
+        const size_t a = static_cast<size_t>(s), b = a + 1;
+        energy += segmentWrenches(rod, s, M[a], M[b], V[a], V[b], W[a], W[b]);
+    }
+    if (loads)
+        for (int i = 0; i < n; ++i) W[static_cast<size_t>(i)] += loadWrench(rod, i, M[static_cast<size_t>(i)]);
+    return energy;
+}
+
+}  // namespace cgarods

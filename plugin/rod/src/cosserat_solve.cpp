@@ -1,0 +1,321 @@
+// The Cosserat rod's Newton solves over its chain (cosserat_internal.h): the implicit step and
+// the static solve. Each node's unknown is a body twist, 6 DOFs; a segment couples only its two
+// nodes, so Newton's matrix is block-tridiagonal in 6 x 6 blocks and is solved by block LU along
+// the chain in O(N) (CosseratChainSystem). The linear algebra is plain Eigen; the motors move by
+// the motor exponential (eq. 11) and the strains come from the motor log (cosserat_segment.cpp).
+#include <cmath>
+#include <stdexcept>
+
+#include "cosserat_internal.h"
+
+namespace cgarods {
+
+using detail::Mat6;
+using detail::Vec6;
+using In = CosseratRod::Internals;
+
+void CosseratChainSystem::reset(size_t n) {
+    D.assign(n, Mat6::Zero());
+    U.assign(n > 0 ? n - 1 : 0, Mat6::Zero());
+    L.assign(n > 0 ? n - 1 : 0, Mat6::Zero());
+}
+
+bool CosseratChainSystem::solve(std::vector<Vec6>& b) const {
+    const size_t n = D.size();
+    std::vector<Eigen::PartialPivLU<Mat6>> pivots(n);
+    std::vector<Mat6> upper(n);  // D'_i^-1 U_i
+    for (size_t i = 0; i < n; ++i) {
+        Mat6 Di = D[i];
+        if (i > 0) {
+            Di -= L[i - 1] * upper[i - 1];
+            b[i] -= L[i - 1] * b[i - 1];
+        }
+        pivots[i].compute(Di);
+        if (!(std::abs(pivots[i].determinant()) > 0) || !Di.allFinite()) return false;
+        b[i] = pivots[i].solve(b[i]);
+        if (i + 1 < n) upper[i] = pivots[i].solve(U[i]);
+    }
+    for (size_t i = n - 1; i-- > 0;) b[i] -= upper[i] * b[i + 1];
+    for (const Vec6& x : b)
+        if (!x.allFinite()) return false;
+    return true;
+}
+
+namespace {
+
+// Adds a segment's 12 x 12 block (nodes s, s + 1) times the right factors into the chain.
+void addSegment(CosseratChainSystem& A, size_t s, const In::Mat12& K, const Mat6& right0, const Mat6& right1) {
+    A.D[s] += K.topLeftCorner<6, 6>() * right0;
+    A.U[s] += K.topRightCorner<6, 6>() * right1;
+    A.L[s] += K.bottomLeftCorner<6, 6>() * right0;
+    A.D[s + 1] += K.bottomRightCorner<6, 6>() * right1;
+}
+
+// A clamped node's row and column: the identity, no coupling.
+void clampRows(const CosseratRod& rod, CosseratChainSystem& A, std::vector<Vec6>& rhs) {
+    for (int i = 0; i < rod.nodeCount(); ++i) {
+        if (!rod.isClamped(i)) continue;
+        const size_t k = static_cast<size_t>(i);
+        A.D[k].setIdentity();
+        rhs[k].setZero();
+        if (k > 0) A.L[k - 1].setZero(), A.U[k - 1].setZero();
+        if (k + 1 < A.D.size()) A.U[k].setZero(), A.L[k].setZero();
+    }
+}
+
+double largest(const std::vector<Vec6>& r) {
+    double m = 0;
+    for (const Vec6& x : r) m = std::max(m, x.lpNorm<Eigen::Infinity>());
+    return m;
+}
+
+// The loads' potential at motors M, -sum_i (m_i g + F_i) . x_i (the dead torques have none:
+// the line search's second criterion leaves them out).
+double loadPotential(const CosseratRod& rod, const std::vector<cga::Motor>& M) {
+    double p = 0;
+    for (int i = 0; i < rod.nodeCount(); ++i) {
+        const size_t k = static_cast<size_t>(i);
+        // The body-frame force turned back: the world load, scaled as the static solve's step.
+        const Vec6 W = In::loadWrench(rod, i, M[k]);
+        const cga::Vec3 f = cga::apply(cga::rotorPart(M[k]), cga::Vec3{W[3], W[4], W[5]});
+        p -= cga::dot(f, cga::location(M[k]));
+    }
+    return p;
+}
+
+// The wrenches' round-off, N: a strain near its rest value 1 (the stretch) is known to 1e-16,
+// which E A makes a force (2e-13 N on a slender rod whose load is 2e-4 N); 1e-13 E A.
+double roundOff(const CosseratRod& rod) {
+    const CosseratSettings& s = rod.settings();
+    return 1e-13 * s.material.youngsModulus() * s.section.area();
+}
+
+double squared(const std::vector<Vec6>& r) {
+    double m = 0;
+    for (const Vec6& x : r) m += x.squaredNorm();
+    return m;
+}
+
+// The backward Euler step's iterate: motors, wrenches and residual at body twists V+.
+struct ImplicitIterate {
+    const CosseratRod& rod;
+    double dt;
+    const std::vector<cga::Motor>& M0;
+    const std::vector<Vec6>& V0;
+    std::vector<cga::Motor> M;
+    std::vector<Vec6> W, r;
+    double potential = 0;  // the step's incremental potential (lineSearch)
+
+    // r_i = M_i (V+ - V) + dt ((w x I w; m w x v) + alpha M_i V+ - W_i(M+, V+)), the motors
+    // M+ = M exp(1/2 dt V+) (eq. 11 with the new twist); returns |r|^2.
+    double evaluate(const std::vector<Vec6>& V) {
+        const double alpha = rod.settings().material.rayleighAlpha();
+        M = M0;
+        for (size_t i = 0; i < M.size(); ++i)
+            if (!rod.isClamped(static_cast<int>(i))) M[i] = M0[i] * cga::exp(detail::twistOf(0.5 * dt * V[i]));
+        potential = In::wrenches(rod, M, V, W, true) + loadPotential(rod, M);
+        r.resize(V.size());
+        for (int i = 0; i < rod.nodeCount(); ++i) {
+            const size_t k = static_cast<size_t>(i);
+            if (rod.isClamped(i)) {
+                r[k].setZero();
+                continue;
+            }
+            const Mat6 m = In::mass(rod, i);
+            r[k] = m * (V[k] - V0[k]) + dt * (In::gyroscopic(rod, i, V[k]) + alpha * (m * V[k]) - W[k]);
+            potential += 0.5 * (V[k] - V0[k]).dot(m * (V[k] - V0[k]));
+        }
+        const double merit = squared(r);
+        return std::isfinite(merit) ? merit : INFINITY;
+    }
+
+    // Newton's matrix at the iterate: d r / d V+. A motor moves by M+ exp(1/2 J_r(dt V) dt dV)
+    // when V+ moves by dV, so the stiffness K (= -dW/dd) enters times dt^2 J_r(dt V+).
+    void assemble(const std::vector<Vec6>& V, CosseratChainSystem& A) const {
+        const double alpha = rod.settings().material.rayleighAlpha();
+        const size_t n = V.size();
+        A.reset(n);
+        std::vector<Mat6> move(n);
+        for (size_t i = 0; i < n; ++i) move[i] = (dt * dt) * detail::rightJacobian(dt * V[i]);
+        for (size_t s = 0; s + 1 < n; ++s) {
+            const int seg = static_cast<int>(s);
+            addSegment(A, s, In::segmentStiffness(rod, seg, M[s], M[s + 1], V[s], V[s + 1]), move[s], move[s + 1]);
+            addSegment(A, s, In::segmentDamping(rod, seg, M[s], M[s + 1]), dt * Mat6::Identity(), dt * Mat6::Identity());
+        }
+        for (size_t i = 0; i < n; ++i) {
+            const int node = static_cast<int>(i);
+            A.D[i] += (1 + dt * alpha) * In::mass(rod, node) + dt * In::gyroscopicDerivative(rod, node, V[i]) +
+                      In::loadStiffness(rod, node, M[i]) * move[i];
+        }
+    }
+};
+
+// Backtracking along dV from V: the first of 1, 1/2, ... that lowers |r|^2 (Armijo) or the
+// iterate's potential (Armijo along `slope`, its derivative along dV: the step's incremental
+// potential, whose gradient is the residual but for the gyroscopic and damping terms, or the
+// static solve's total potential). |r|^2 alone stalled the slender elastica: it mixes forces
+// and torques, and a Newton step that turns the segments stretches them at first (the axial
+// residual of E A rises while the potential falls). False when none of 20 does (V and the
+// iterate are then back at the start).
+template <class Iterate>
+bool lineSearch(Iterate& it, std::vector<Vec6>& V, const std::vector<Vec6>& dV, double& merit, double slope) {
+    const std::vector<Vec6> start = V;
+    const double potential0 = it.potential;
+    double step = 1;
+    for (int k = 0; k < 20; ++k, step *= 0.5) {
+        for (size_t i = 0; i < V.size(); ++i) V[i] = start[i] + step * dV[i];
+        const double trial = it.evaluate(V);
+        if (trial <= (1 - 1e-4 * step) * merit ||
+            (slope < 0 && std::isfinite(trial) && it.potential <= potential0 + 1e-4 * step * slope)) {
+            merit = trial;
+            return true;
+        }
+    }
+    V = start;
+    merit = it.evaluate(V);
+    return false;
+}
+
+double along(const std::vector<Vec6>& g, const std::vector<Vec6>& d) {
+    double s = 0;
+    for (size_t i = 0; i < g.size(); ++i) s += g[i].dot(d[i]);
+    return s;
+}
+
+}  // namespace
+
+void In::implicitStep(const CosseratRod& rod, double dt, std::vector<cga::Motor>& Mout, std::vector<cga::Twist>& Tout,
+                      int& iterations) {
+    const size_t n = Mout.size();
+    std::vector<Vec6> V0(n), V(n);
+    for (size_t i = 0; i < n; ++i) V0[i] = V[i] = detail::plucker(Tout[i]);  // warm start: V
+    const std::vector<cga::Motor> M0 = Mout;
+    ImplicitIterate it{rod, dt, M0, V0, {}, {}, {}};
+    double merit = it.evaluate(V);
+    // Converged when no node's residual momentum exceeds 1e-10 of the step's momentum scale:
+    // the largest M V at the start and dt W of the first iterate; no lower than dt times the
+    // wrenches' round-off (solveStatic's floor).
+    double scale = dt * largest(it.W);
+    for (int i = 0; i < rod.nodeCount(); ++i)
+        scale = std::max(scale, (mass(rod, i) * V0[static_cast<size_t>(i)]).lpNorm<Eigen::Infinity>());
+    const double tolerance = std::max(1e-10 * scale, dt * roundOff(rod));
+    CosseratChainSystem A;
+    iterations = 0;
+    while (largest(it.r) > tolerance) {
+        if (iterations == 30)
+            throw std::runtime_error("CosseratRod::step: the implicit step's Newton iteration did not converge in 30 iterations");
+        it.assemble(V, A);
+        std::vector<Vec6> dV = it.r;
+        for (Vec6& x : dV) x = -x;
+        clampRows(rod, A, dV);
+        if (!A.solve(dV)) throw std::runtime_error("CosseratRod::step: the implicit step's matrix is singular");
+        ++iterations;
+        if (!lineSearch(it, V, dV, merit, along(it.r, dV)) && largest(it.r) > tolerance)
+            throw std::runtime_error("CosseratRod::step: the implicit step's line search found no descent");
+    }
+    for (size_t i = 0; i < n; ++i) {
+        Mout[i] = rod.isClamped(static_cast<int>(i)) ? M0[i] : cga::normalised(it.M[i]);
+        Tout[i] = rod.isClamped(static_cast<int>(i)) ? cga::Twist{} : detail::twistOf(V[i]);
+    }
+}
+
+namespace {
+
+// The static solve's iterate: the motors moved by exp(1/2 d) from a start, and the wrenches
+// there (V = 0), whose residual is the wrench itself.
+struct StaticIterate {
+    const CosseratRod& rod;
+    const std::vector<cga::Motor>& M0;
+    std::vector<cga::Motor> M;
+    std::vector<Vec6> W, r, zero;
+    double potential = 0;  // the total potential, elastic and the loads' (lineSearch)
+
+    double evaluate(const std::vector<Vec6>& d) {
+        M = M0;
+        for (size_t i = 0; i < M.size(); ++i)
+            if (!rod.isClamped(static_cast<int>(i))) M[i] = M0[i] * cga::exp(detail::twistOf(0.5 * d[i]));
+        zero.assign(M.size(), Vec6::Zero());
+        potential = In::wrenches(rod, M, zero, W, true) + loadPotential(rod, M);
+        r = W;
+        for (int i = 0; i < rod.nodeCount(); ++i)
+            if (rod.isClamped(i)) r[static_cast<size_t>(i)].setZero();
+        const double merit = squared(r);
+        return std::isfinite(merit) ? merit : INFINITY;
+    }
+};
+
+}  // namespace
+
+CosseratStaticResult CosseratRod::solveStatic(double tolerance, int maxIterations) {
+    if (!(tolerance > 0) || !std::isfinite(tolerance))
+        throw std::invalid_argument("CosseratRod::solveStatic: tolerance must be finite and > 0");
+    if (maxIterations < 1) throw std::invalid_argument("CosseratRod::solveStatic: maxIterations must be >= 1");
+    CosseratStaticResult result;
+    for (cga::Twist& T : m_twists) T = cga::Twist{};
+    bool anchored = false;
+    for (char c : m_clamped) anchored = anchored || c;
+    if (!anchored) return result;  // a free rod under load has no equilibrium
+    // The tolerance's scale: the largest nodal load (force or torque, gravity's included).
+    double loadScale = 0;
+    for (int i = 0; i < nodeCount(); ++i)
+        loadScale = std::max(loadScale, Internals::loadWrench(*this, i, m_motors[static_cast<size_t>(i)]).lpNorm<Eigen::Infinity>());
+    const double absolute = std::max(tolerance * (loadScale > 0 ? loadScale : 1.0), roundOff(*this));
+    // Load stepping: the full load first; a load step whose Newton iteration stalls is taken
+    // again from its start at half the increment.
+    double done = 0, increment = 1;
+    const std::vector<Vec6> zero(m_motors.size(), Vec6::Zero());
+    while (done < 1 && increment > 1.0 / 1024 && result.iterations < maxIterations) {
+        const double target = std::min(1.0, done + increment);
+        m_loadScale = target;
+        const std::vector<cga::Motor> start = m_motors;
+        bool stalled = false;
+        for (;;) {
+            // Each iteration linearises at the present motors: K dd = W, so that the wrench
+            // moved on by dd, W - K dd, vanishes; the motors then move by exp(1/2 s dd).
+            StaticIterate it{*this, m_motors, {}, {}, {}, {}};
+            std::vector<Vec6> d(m_motors.size(), Vec6::Zero());
+            double merit = it.evaluate(d);
+            if (largest(it.r) <= absolute) break;
+            if (result.iterations >= maxIterations) {
+                stalled = true;
+                break;
+            }
+            CosseratChainSystem A;
+            A.reset(m_motors.size());
+            for (int s = 0; s + 1 < nodeCount(); ++s) {
+                const size_t k = static_cast<size_t>(s);
+                addSegment(A, k, Internals::segmentStiffness(*this, s, m_motors[k], m_motors[k + 1], zero[k], zero[k + 1]),
+                           Mat6::Identity(), Mat6::Identity());
+            }
+            for (int i = 0; i < nodeCount(); ++i)
+                A.D[static_cast<size_t>(i)] += Internals::loadStiffness(*this, i, m_motors[static_cast<size_t>(i)]);
+            std::vector<Vec6> dd = it.r;
+            clampRows(*this, A, dd);
+            ++result.iterations;
+            // The potential's gradient in d is -W = -r.
+            if (!A.solve(dd) || !lineSearch(it, d, dd, merit, -along(it.r, dd))) {
+                stalled = true;
+                break;
+            }
+            m_motors = it.M;
+        }
+        if (stalled) {
+            m_motors = start;
+            increment *= 0.5;
+            continue;
+        }
+        for (cga::Motor& M : m_motors) M = cga::normalised(M);
+        done = target;
+        ++result.loadSteps;
+        increment = std::min(2 * increment, 1 - done);
+    }
+    m_loadScale = 1;
+    StaticIterate last{*this, m_motors, {}, {}, {}, {}};
+    std::vector<Vec6> z(m_motors.size(), Vec6::Zero());
+    last.evaluate(z);
+    result.residual = largest(last.r);
+    result.converged = done >= 1 && result.residual <= absolute;
+    return result;
+}
+
+}  // namespace cgarods

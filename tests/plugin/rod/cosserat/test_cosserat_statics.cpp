@@ -1,0 +1,97 @@
+// The Cosserat rod's statics against analytic references (issue 16): Timoshenko's small tip
+// deflection, the elastica k = 1, 2, 5, 10 within 1% on 20 segments, torsion theta = T L / (G J)
+// within 0.5%, and the static solve's honest report.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "cga/elements.h"
+#include "cgarods/rod/cosserat.h"
+#include "cgarods_reference/beam.h"
+#include "cosserat_test_rods.h"
+#include "cgarods_reference/elastica.h"
+
+namespace cgarods::test {
+namespace {
+
+// The reference beam (1 x 0.1 x 0.1 m, E 1e7, nu 0.3) under a tip load that sags the tip by 1% of L (Timoshenko: bending and shear): the Cosserat rod's
+// shear stiffness k G A is Timoshenko's, so its small deflection is his.
+TEST(CosseratStatics, SmallTipDeflectionIsTimoshenkos) {
+    const reference::Beam b;
+    const double P = 0.01 * b.length / reference::timoshenkoTipDeflection(b, 1.0);
+    CosseratRod rod = cosseratCantilever(b, 20);
+    rod.setNodeLoad(rod.nodeCount() - 1, {0, 0, -P}, {0, 0, 0});
+    const CosseratStaticResult r = rod.solveStatic();
+    ASSERT_TRUE(r.converged) << "residual " << r.residual;
+    const double w = -rod.positions().back().z;
+    const double want = reference::timoshenkoTipDeflection(b, P);
+    EXPECT_NEAR(w, want, 0.01 * want) << "Cosserat " << w << " m, Timoshenko " << want << " m";
+    // And not Euler-Bernoulli's: the shear part (2.6% of it here) is in.
+    const double eb = reference::eulerBernoulliTipDeflection(b, P);
+    EXPECT_GT(std::abs(w - eb), 0.5 * std::abs(want - eb));
+}
+
+// The elastica (Bisshopp and Drucker's inextensible cantilever under a dead tip load,
+// k = P L^2 / (E I)) on a slender rod (L / h = 100, where stretch and shear move the tip by
+// less than 1e-4 L), 20 segments: the tip within 1% of the reference displacement.
+TEST(CosseratStatics, ElasticaWithinOnePercentOnTwentySegments) {
+    reference::Beam b;
+    b.width = 0.02;
+    b.height = 0.01;
+    for (double k : {1.0, 2.0, 5.0, 10.0}) {
+        CosseratRod rod = cosseratCantilever(b, 20);
+        const double P = k * b.E * b.inertia() / (b.length * b.length);
+        rod.setNodeLoad(rod.nodeCount() - 1, {0, 0, -P}, {0, 0, 0});
+        const CosseratStaticResult r = rod.solveStatic();
+        ASSERT_TRUE(r.converged) << "k = " << k << ": residual " << r.residual << " after " << r.iterations;
+        const cga::Vec3 tip = rod.positions().back();
+        const reference::ElasticaTip e = reference::elasticaTip(k);
+        const double error = std::hypot(b.length - tip.x - e.horizontal * b.length, -tip.z - e.vertical * b.length) /
+                             (b.length * std::hypot(e.horizontal, e.vertical));
+        EXPECT_LT(error, 0.01) << "k = " << k << ": tip (" << tip.x << ", " << tip.z << "), reference u/L "
+                               << e.horizontal << ", w/L " << e.vertical << "; " << r.iterations << " iterations, "
+                               << r.loadSteps << " load steps";
+        RecordProperty("elastica_k" + std::to_string(static_cast<int>(k)) + "_error", std::to_string(error * 100) + "%");
+    }
+}
+
+// A torque T about the axis at the free end of a clamped circular rod turns it by
+// theta = T L / (G J), the section's frame with it (the clamp holds the root's angle).
+TEST(CosseratStatics, TorsionIsTLOverGJ) {
+    const CosseratSettings s = circularRod(1.0, 10, 0.02, 2e11, 7800);
+    CosseratRod rod(s);
+    rod.clamp(0);
+    const double G = s.material.shearModulus(), J = s.section.torsionConstant();
+    const double theta = 0.8;  // rad, well past the linear range of a small-angle rotation
+    const double T = theta * G * J / s.length;
+    rod.setNodeLoad(rod.nodeCount() - 1, {0, 0, 0}, {T, 0, 0});
+    const CosseratStaticResult r = rod.solveStatic();
+    ASSERT_TRUE(r.converged) << "residual " << r.residual;
+    const cga::Rotor R = cga::rotorPart(rod.motors().back());
+    const double angle = 2 * std::atan2(-R.e23, R.s);  // about +x (cga::rotor's sign convention)
+    EXPECT_NEAR(angle, theta, 0.005 * theta);
+    EXPECT_LT(cga::norm(rod.positions().back() - cga::Vec3{1, 0, 0}), 1e-9);  // no bending
+    EXPECT_NEAR(J, M_PI * std::pow(0.02, 4) / 32, 1e-20);
+}
+
+// A rectangle's torsion constant is Roark's, against the series solution's value for a 2:1
+// rectangle (beta = 0.2287 of a b^3: Timoshenko and Goodier, "Theory of Elasticity", Table 8).
+TEST(CosseratStatics, RectangleTorsionConstantIsWithinHalfAPercentOfTheSeries) {
+    const CosseratSection s = CosseratSection::rectangle(0.02, 0.01);
+    EXPECT_NEAR(s.torsionConstant(), 0.2287 * 0.02 * std::pow(0.01, 3), 0.005 * 0.2287 * 0.02 * std::pow(0.01, 3));
+}
+
+// Without a clamp there is no equilibrium: the solve says so and leaves the rod as it was.
+TEST(CosseratStatics, AFreeRodIsNotConverged) {
+    CosseratSettings s;
+    CosseratRod rod(s);
+    rod.setNodeLoad(rod.nodeCount() - 1, {0, 0, -1}, {0, 0, 0});
+    const auto before = rod.positions();
+    const CosseratStaticResult r = rod.solveStatic();
+    EXPECT_FALSE(r.converged);
+    EXPECT_EQ(r.iterations, 0);
+    EXPECT_EQ(rod.positions().back().z, before.back().z);
+}
+
+}  // namespace
+}  // namespace cgarods::test
