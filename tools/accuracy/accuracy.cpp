@@ -2,7 +2,7 @@
 // on four reference problems (problems.h), with Bullet's own deformables on the same meshes in
 // the same run, one at a time on one thread so the timings compare.
 //
-//   build/tools/accuracy/cgarods_accuracy [--quick] [--fine] [--no-peers]
+//   build/tools/accuracy/cgarods_accuracy [--quick] [--fine] [--no-peers] [--cosserat-only]
 //                                [--problems static,frequency,elastica,rest] [--out DIR]
 //
 // Writes DIR/accuracy.csv (every point), DIR/accuracy_<problem>.png (error against wall time per
@@ -31,7 +31,7 @@ namespace {
 
 struct Point {
     Problem problem;
-    std::string method;  // "cgarods linear", "cgarods quadratic" or the peer's name
+    std::string method;  // "cgarods linear", "cgarods quadratic", "cgarods cosserat" or the peer's name
     std::string mesh, config;
     Outcome outcome;
 };
@@ -61,11 +61,12 @@ bool isOurs(const Point& p) { return p.method.rfind("cgarods", 0) == 0; }
 
 int main(int argc, char** argv) {
     CLI::App app{"cgarods_accuracy: run time against error of cgarods rods and Bullet's deformables"};
-    bool quick = false, noPeers = false, fine = false;
+    bool quick = false, noPeers = false, fine = false, cosseratOnly = false;
     std::string problemList = "static,frequency,elastica,rest", out = "accuracy";
     app.add_flag("--quick", quick, "a few points per problem (a smoke run)");
     app.add_flag("--no-peers", noPeers, "only cgarods");
     app.add_flag("--fine", fine, "also the linear 80x4x4 mesh (Bullet's deformables take minutes a point there)");
+    app.add_flag("--cosserat-only", cosseratOnly, "only the Cosserat rods (no tetrahedral rods, no Bullet)");
     app.add_option("--problems", problemList, "comma-separated: static, frequency, elastica, rest");
     app.add_option("--out", out, "output folder (made if missing)");
     CLI11_PARSE(app, argc, argv);
@@ -125,6 +126,15 @@ int main(int argc, char** argv) {
         peerSteps = {1e-3};
     }
     if (noPeers) models.clear();
+    // The Cosserat rod (issue 16) on the same beam: segments by step and integrator (Verlet
+    // under its stable step, about 4e-4 s here, set by the section's rotary inertia).
+    std::vector<CosseratChoice> cosserat;
+    for (int segments : {5, 10, 20}) {
+        for (double dt : {1.0 / 60, 4e-3}) cosserat.push_back({segments, CosseratIntegrator::Implicit, dt});
+        cosserat.push_back({segments, CosseratIntegrator::Verlet, 2e-4});
+    }
+    if (quick) cosserat = {{10, CosseratIntegrator::Implicit, 1.0 / 60}};
+    if (cosseratOnly) meshes.clear();
 
     std::vector<Point> points;
     const std::string csvPath = out + "/accuracy.csv";
@@ -166,6 +176,15 @@ int main(int argc, char** argv) {
         }
     }
 
+    for (Problem problem : problems) {
+        if (problem == Problem::Rest) continue;  // no contact yet
+        for (const CosseratChoice& c : cosserat) {
+            char mesh[32];
+            std::snprintf(mesh, sizeof mesh, "%d segments", c.segments);
+            add({problem, "cgarods cosserat", mesh, describe(c), runCosserat(problem, c)});
+        }
+    }
+
     // Plots and tables.
     std::ofstream md(out + "/accuracy.md");
     md << "| problem | error at most | cheapest cgarods configuration | s per simulated s | cheapest Bullet body (btSoftBody or btDeformableBody) | s per "
@@ -181,6 +200,7 @@ int main(int argc, char** argv) {
         const std::map<std::string, Style> styles{
             {"cgarods linear", {{31, 119, 180}, PlotSeries::Marker::Circle}},
             {"cgarods quadratic", {{214, 39, 40}, PlotSeries::Marker::Square}},
+            {"cgarods cosserat", {{255, 127, 14}, PlotSeries::Marker::Circle}},
             {"softbody", {{127, 127, 127}, PlotSeries::Marker::Cross}},
             {"deformable-linear", {{44, 160, 44}, PlotSeries::Marker::Triangle}},
             {"deformable-corotated", {{148, 103, 189}, PlotSeries::Marker::Diamond}}};

@@ -160,6 +160,29 @@ struct Reader {
     }
 };
 
+// o.steps steps of o.dt, each by step() (empty, or why it failed), the positions recorded for
+// the reader; the stepping's wall time per simulated second (T), then the reading.
+template <class Step, class Positions>
+void timedRun(Outcome& o, Reader& reader, double T, Step step, Positions positions) {
+    reader.record(0, positions());
+    const auto start = Clock::now();
+    for (long k = 0; k < o.steps; ++k) {
+        const std::string why = step();
+        if (!why.empty()) {
+            o.ok = false;
+            o.message = why;
+            break;
+        }
+        reader.record(static_cast<double>(k + 1) * o.dt, positions());
+    }
+    o.wallPerSecond = std::chrono::duration<double>(Clock::now() - start).count() / T;
+    if (o.ok) {
+        o.error = reader.error(positions(), o.message);
+        o.ok = std::isfinite(o.error);
+        o.decay = reader.decay();
+    }
+}
+
 }  // namespace
 
 const char* name(Problem p) {
@@ -231,23 +254,57 @@ Outcome runRod(Problem p, const MeshChoice& m, const RodChoice& choice) {
     o.steps = std::lround(std::ceil(T / o.dt));
     o.dt = T / static_cast<double>(o.steps);
     Reader reader{p, s, {}, {}};
-    reader.record(0, rod.positions());
-    const auto start = Clock::now();
-    for (long k = 0; k < o.steps; ++k) {
+    timedRun(o, reader, T, [&] {
         const StepReport r = rod.step(o.dt);
-        if (!r.ok) {
-            o.ok = false;
-            o.message = r.message;
-            break;
+        return r.ok ? std::string() : r.message;
+    }, [&] { return rod.positions(); });
+    return o;
+}
+
+std::string describe(const CosseratChoice& c) {
+    const char* integrator = c.integrator == CosseratIntegrator::Implicit ? "implicit"
+                             : c.integrator == CosseratIntegrator::Verlet ? "Verlet IC"
+                                                                          : "explicit IC";
+    char s[96];
+    std::snprintf(s, sizeof s, "%s dt %.3g ms", integrator, 1e3 * c.dt);
+    return s;
+}
+
+Outcome runCosserat(Problem p, const CosseratChoice& choice) {
+    Outcome o;
+    if (p == Problem::Rest) {
+        o.ok = false;
+        o.message = "the Cosserat rod has no contact yet";
+        return o;
+    }
+    const Beam& b = beam();
+    // The tet mesh's set-up gives the loads (summed onto the tip node), gravity and damping.
+    const Setup tet = setup(p, {ElementOrder::Linear, 1, 1});
+    CosseratSettings settings = b.cosserat(choice.segments);
+    settings.material.setRayleighDamping(tet.alpha, 0);
+    CosseratRod rod(settings);
+    rod.clamp(0);
+    rod.setGravity(tet.gravity);
+    cga::Vec3 load{0, 0, 0};
+    for (const auto& nodeForce : tet.loads) load = load + nodeForce.second;
+    rod.setNodeLoad(rod.nodeCount() - 1, load, {0, 0, 0});
+    Setup s;
+    s.mesh.nodes = rod.positions();
+    s.root = {0};
+    s.tip = {rod.nodeCount() - 1};
+    o.nodes = rod.nodeCount();
+    const double T = duration(p);
+    o.steps = std::lround(std::ceil(T / choice.dt));
+    o.dt = T / static_cast<double>(o.steps);
+    Reader reader{p, s, {}, {}};
+    timedRun(o, reader, T, [&] {
+        try {
+            rod.step(o.dt, choice.integrator);
+        } catch (const std::exception& e) {
+            return std::string(e.what());
         }
-        reader.record(static_cast<double>(k + 1) * o.dt, rod.positions());
-    }
-    o.wallPerSecond = std::chrono::duration<double>(Clock::now() - start).count() / T;
-    if (o.ok) {
-        o.error = reader.error(rod.positions(), o.message);
-        o.ok = std::isfinite(o.error);
-        o.decay = reader.decay();
-    }
+        return std::string();
+    }, [&] { return rod.positions(); });
     return o;
 }
 

@@ -24,6 +24,7 @@
 #include <string>
 
 #include "bullet_peers.h"
+#include "cgarods/rod/cosserat.h"
 #include "cgarods/rod/rod.h"
 #include "cgarods_reference/beam.h"
 
@@ -52,6 +53,14 @@ struct RodChoice {
 };
 std::string describe(const RodChoice& c);
 
+/// A Cosserat rod of the beam (issue 16): its segments, integrator and step.
+struct CosseratChoice {
+    int segments;
+    CosseratIntegrator integrator;
+    double dt;
+};
+std::string describe(const CosseratChoice& c);
+
 /// What a run measured.
 struct Outcome {
     bool ok = true;
@@ -68,6 +77,9 @@ struct Outcome {
 const reference::Beam& beam();
 
 Outcome runRod(Problem p, const MeshChoice& mesh, const RodChoice& choice);
+/// The beam as a Cosserat rod: its root node clamped, the tip face's load on its tip node. Not
+/// the rest problem (the Cosserat rod has no contact yet): not ok.
+Outcome runCosserat(Problem p, const CosseratChoice& choice);
 /// Bullet's own deformable at step dt (linear meshes only).
 Outcome runPeer(Problem p, const MeshChoice& mesh, peers::PeerModel model, double dt);
 

@@ -6,6 +6,8 @@
 //   build/tools/rod_bench           # implicit steps up to 10k nodes
 //   build/tools/rod_bench --full    # also the implicit step at 100k nodes (minutes)
 //   build/tools/rod_bench --warping # the cost and accuracy of stiffness warping
+//   build/tools/rod_bench --cosserat  # a Cosserat rod's implicit step against the tetrahedral
+//                                     # rod's of the same rod, at 1/60 s
 //
 // The floor is the time to stream K (in its 3 x 3 block form) and the vectors u and K u once (a
 // summing loop over the same arrays, fastest of several runs): no product can beat it. Eigen's
@@ -20,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "cgarods/rod/cosserat.h"
 #include "cgarods/rod/rod.h"
 #include "cgarods_reference/beam.h"
 #include "cgarods_reference/elastica.h"
@@ -259,6 +262,42 @@ void warpingAccuracyTable() {
     }
 }
 
+// Issue 16's check: one implicit step at 1/60 s of a clamped 1 m x 2 x 2 cm rod (E 1e7, under
+// gravity, swinging down from straight), as a Cosserat rod of 20 and 100 segments and as the
+// tetrahedral rod of the same size and mesh resolution along (quadratic, per-element warping,
+// 20 and 100 cells along), in the same run; the fastest of three runs of 60 steps after 30.
+void cosseratTable() {
+    std::printf("\nimplicit step at 1/60 s of a clamped 1 m x 2 x 2 cm rod under gravity (us a step)\n");
+    std::printf("%-10s %-22s %12s %-30s %12s %8s\n", "segments", "Cosserat", "us/step", "tetrahedral", "us/step", "ratio");
+    for (int segments : {20, 100}) {
+        Beam b;
+        b.width = b.height = 0.02;
+        CosseratRod cosserat(b.cosserat(segments));
+        cosserat.clamp(0);
+        cosserat.setGravity({0, 0, -9.81});
+        const double dt = 1.0 / 60;
+        for (int k = 0; k < 30; ++k) cosserat.step(dt, CosseratIntegrator::Implicit);
+        double best = INFINITY;
+        for (int r = 0; r < 3; ++r)
+            best = std::min(best, seconds([&] {
+                                 for (int k = 0; k < 60; ++k) cosserat.step(dt, CosseratIntegrator::Implicit);
+                             }) / 60);
+        auto settings = std::make_shared<RodSettings>(b.mesh(ElementOrder::Quadratic, segments, 1), b.material(),
+                                                      Integrator::Implicit, Warping::PerElement);
+        auto tet = sagging(settings);
+        // Factorised at every size: the Automatic choice takes CG above 3,000 DOFs (the 100-cell
+        // rod's 5,400), which a 1/60 s step of a stiff rod makes 400 times slower (2.25 s a step).
+        tet->setWarpedSolver(WarpedSolver::Refactorize);
+        const double tetCost = stepCost(*tet, dt, 30, 60);
+        char name[64];
+        std::snprintf(name, sizeof name, "%d nodes", cosserat.nodeCount());
+        char tetName[64];
+        std::snprintf(tetName, sizeof tetName, "quadratic %dx1x1, %d nodes", segments, tet->nodeCount());
+        std::printf("%-10d %-22s %12.1f %-30s %12.1f %7.1fx\n", segments, name, 1e6 * best, tetName, 1e6 * tetCost,
+                    tetCost / best);
+    }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -266,6 +305,10 @@ int main(int argc, char** argv) {
     if (mode == "--warping") {
         warpingCostTable();
         warpingAccuracyTable();
+        return 0;
+    }
+    if (mode == "--cosserat") {
+        cosseratTable();
         return 0;
     }
     stepTable(mode == "--full");

@@ -18,14 +18,27 @@ struct CosseratRod::Internals {
     using Mat6 = detail::Mat6;
     using Mat12 = Eigen::Matrix<double, 12, 12>;
 
+    /// A segment's state at its nodes' motors and twists: the relative motor, its strain twist
+    /// xi, J = J_r^-1(xi), A = Ad(~M_rel), the stress sigma (elastic and damping), g = J^T sigma
+    /// (the wrench on b is -g, on a A^T g) and the elastic energy. The wrenches and the stiffness
+    /// of one iterate share it.
+    struct SegmentState {
+        cga::Motor rel;
+        Vec6 xi, sigma, g;
+        Mat6 J, A;
+        double energy = 0;
+    };
+    static SegmentState segmentState(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb,
+                                     const Vec6& Va, const Vec6& Vb);
     /// The elastic and damping wrenches of segment s on its nodes a = s and b = s + 1 (body
     /// frames, Plucker (tau; f)), added to Wa and Wb; returns its elastic energy.
     static double segmentWrenches(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb,
                                   const Vec6& Va, const Vec6& Vb, Vec6& Wa, Vec6& Wb);
     /// -d(Wa, Wb) / d(da, db) for perturbations M -> M exp(1/2 d) of the two motors at fixed
-    /// velocities: central differences of segmentWrenches (steps 1e-6 rad and 1e-6 l).
+    /// velocities, analytic (cosserat_segment.cpp); from the motors, or from their state.
     static Mat12 segmentStiffness(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb,
                                   const Vec6& Va, const Vec6& Vb);
+    static Mat12 segmentStiffness(const CosseratRod& rod, const SegmentState& state);
     /// -d(Wa, Wb) / d(Va, Vb): the strain-rate damping's, exact (it is linear in them).
     static Mat12 segmentDamping(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb);
 
@@ -41,7 +54,7 @@ struct CosseratRod::Internals {
     /// Every node's wrench (elastic, damping and, with `loads`, the loads) at motors M and body
     /// twists V; returns the elastic energy.
     static double wrenches(const CosseratRod& rod, const std::vector<cga::Motor>& M, const std::vector<Vec6>& V,
-                           std::vector<Vec6>& W, bool loads);
+                           std::vector<Vec6>& W, bool loads, std::vector<SegmentState>* states = nullptr);
 
     /// The implicit step (cosserat_solve.cpp) from the rod's state into M, T; its Newton
     /// iterations into `iterations`. Throws std::runtime_error when it does not converge.

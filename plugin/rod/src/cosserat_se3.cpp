@@ -79,4 +79,45 @@ Mat6 adjoint(const cga::Motor& M) {
     return out;
 }
 
+Mat6 ad(const Vec6& x) {
+    Mat6 out = Mat6::Zero();
+    const Mat3 W = hat(x.head<3>());
+    out.topLeftCorner<3, 3>() = W;
+    out.bottomRightCorner<3, 3>() = W;
+    out.bottomLeftCorner<3, 3>() = hat(x.tail<3>());
+    return out;
+}
+
+Mat6 bracketOfWrench(const Vec6& g) {
+    Mat6 out = Mat6::Zero();
+    const Mat3 F = hat(g.tail<3>());
+    out.topLeftCorner<3, 3>() = hat(g.head<3>());
+    out.topRightCorner<3, 3>() = F;
+    out.bottomLeftCorner<3, 3>() = F;
+    return out;
+}
+
+Mat6 inverseJacobianTransposeDerivative(const Vec6& xi, const Vec6& sigma) {
+    // H = sum_n c_n sum_{k + m = n - 1} (ad^m)^T Gamma((ad^k)^T sigma)
+    //   = sum_k Q_k Gamma(P_k), P_k = (ad^T)^k sigma, Q_k = sum_m c_{k + m + 1} (ad^T)^m.
+    // ad's translation part is nilpotent: ad^n grows as n theta^(n-1) |v|, so the terms past
+    // n = 2 are theta^2 / 120 of the first and past n = 4 theta^4 / 5040: two terms below 0.1
+    // rad (a segment of a rod of 20 or more), four below 0.3 (1e-6 of H either way), all six
+    // above.
+    const double theta2 = xi.head<3>().squaredNorm();
+    const int terms = theta2 < 1e-2 ? 2 : theta2 < 9e-2 ? 4 : 6;
+    const double c[7] = {1.0, 0.5, 1.0 / 12, 0.0, -1.0 / 720, 0.0, 1.0 / 30240};
+    const Mat6 At = ad(xi).transpose();
+    Vec6 P = sigma;
+    Mat6 H = Mat6::Zero();
+    for (int k = 0; k < terms; ++k) {
+        // Q_k by Horner's rule over m = 0 .. terms - 1 - k.
+        Mat6 Q = c[terms] * Mat6::Identity();
+        for (int n = terms - 1; n >= k + 1; --n) Q = At * Q + c[n] * Mat6::Identity();
+        H += Q * bracketOfWrench(P);
+        P = At * P;
+    }
+    return H;
+}
+
 }  // namespace cgarods::detail

@@ -42,5 +42,15 @@ Mat6 rightJacobianInverse(const Vec6& xi);
 Mat6 adjoint(const cga::Motor& M);
 /// [a]x, the cross-product matrix.
 Eigen::Matrix3d hat(const Eigen::Vector3d& a);
+/// ad_x, the twists' Lie bracket as a matrix, [[w^, 0], [v^, w^]] for x = (w; v): the
+/// derivative of Ad(exp(1/2 t x)) at t = 0.
+Mat6 ad(const Vec6& x);
+/// Gamma(g) with ad_e^T g = Gamma(g) e for every twist e: [[tau^, f^], [f^, 0]], g = (tau; f).
+Mat6 bracketOfWrench(const Vec6& g);
+/// The derivative of J_r^-1(xi)^T sigma in xi (a 6 x 6 matrix H: d(J_r^-1^T) sigma = H dxi),
+/// from J_r^-1 = sum_n B_n ad_xi^n / n! (the Bernoulli numbers: 1 + ad/2 + ad^2/12 - ad^4/720 +
+/// ad^6/30240) term by term, d(ad^n) = sum_k ad^k ad_dxi ad^(n-1-k), with as many terms as keep
+/// it within 1e-6 of the whole (two below 0.1 rad, four below 0.3, six above: 1e-8 at 0.6 rad).
+Mat6 inverseJacobianTransposeDerivative(const Vec6& xi, const Vec6& sigma);
 
 }  // namespace cgarods::detail

@@ -22,42 +22,57 @@ Vec6 toVec6(const std::array<double, 6>& a) { return Eigen::Map<const Vec6>(a.da
 
 }  // namespace
 
-double CosseratRod::Internals::segmentWrenches(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb,
-                                               const Vec6& Va, const Vec6& Vb, Vec6& Wa, Vec6& Wb) {
+CosseratRod::Internals::SegmentState CosseratRod::Internals::segmentState(const CosseratRod& rod, int s, const cga::Motor& Ma,
+                                                                         const cga::Motor& Mb, const Vec6& Va, const Vec6& Vb) {
     const double l = rod.m_length;
-    const cga::Motor rel = cga::reverse(Ma) * Mb;
-    const Vec6 xi = detail::logTwist(rel);
-    const Mat6 Jinv = detail::rightJacobianInverse(xi);
+    SegmentState st;
+    st.rel = cga::reverse(Ma) * Mb;
+    st.xi = detail::logTwist(st.rel);
+    st.J = detail::rightJacobianInverse(st.xi);
+    st.A = detail::adjoint(cga::reverse(st.rel));
     const Vec6 C = toVec6(rod.m_stiffness);
-    const Vec6 e = xi / l - toVec6(rod.m_restStrain[static_cast<size_t>(s)]);
-    Vec6 sigma = C.cwiseProduct(e);
+    const Vec6 e = st.xi / l - toVec6(rod.m_restStrain[static_cast<size_t>(s)]);
+    st.sigma = C.cwiseProduct(e);
     if (const double beta = rod.m_settings.material.rayleighBeta(); beta > 0) {
         // de/dt = J_r^-1 (V_b - Ad(~M_rel) V_a) / l: a's twist seen in b's frame (motorOnTwist).
-        const Vec6 rate = Jinv * (Vb - detail::plucker(cga::apply(cga::reverse(rel), detail::twistOf(Va)))) / l;
-        sigma += beta * C.cwiseProduct(rate);
+        const Vec6 rate = st.J * (Vb - detail::plucker(cga::apply(cga::reverse(st.rel), detail::twistOf(Va)))) / l;
+        st.sigma += beta * C.cwiseProduct(rate);
     }
-    const Vec6 g = Jinv.transpose() * sigma;  // dE / d(d_b)
-    Wb -= g;
-    Wa += detail::plucker(cga::apply(rel, detail::wrenchOf(g)));
-    return 0.5 * l * e.dot(C.cwiseProduct(e));
+    st.g = st.J.transpose() * st.sigma;  // dE / d(d_b)
+    st.energy = 0.5 * l * e.dot(C.cwiseProduct(e));
+    return st;
+}
+
+double CosseratRod::Internals::segmentWrenches(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb,
+                                               const Vec6& Va, const Vec6& Vb, Vec6& Wa, Vec6& Wb) {
+    const SegmentState st = segmentState(rod, s, Ma, Mb, Va, Vb);
+    Wb -= st.g;
+    Wa += detail::plucker(cga::apply(st.rel, detail::wrenchOf(st.g)));  // motorOnWrench: A^T g
+    return st.energy;
+}
+
+// The wrenches' derivative. With eta = d_b - A d_a (A = Ad(~M_rel)), dxi = J eta (J = J_r^-1),
+// dsigma = C dxi / l and g = J^T sigma: dg = G eta, G = H J + J^T (C / l) J, H the derivative of
+// J^T sigma in xi (cosserat_se3.h); W_b = -g; W_a = A^T g, whose A turns with the relative
+// motor, dA = -ad_eta A, so d(A^T) g = -A^T Gamma(g) eta. The strain rate's dependence on the
+// motors (beta's term at fixed velocities) is left out: its share is beta times the rate's
+// against the strain's.
+CosseratRod::Internals::Mat12 CosseratRod::Internals::segmentStiffness(const CosseratRod& rod, const SegmentState& st) {
+    const Vec6 C = toVec6(rod.m_stiffness);
+    const Mat6 G = detail::inverseJacobianTransposeDerivative(st.xi, st.sigma) * st.J +
+                   st.J.transpose() * (C / rod.m_length).asDiagonal() * st.J;
+    const Mat6 AtGG = st.A.transpose() * (G - detail::bracketOfWrench(st.g));
+    Mat12 K;
+    K.topLeftCorner<6, 6>() = AtGG * st.A;
+    K.topRightCorner<6, 6>() = -AtGG;
+    K.bottomLeftCorner<6, 6>() = -G * st.A;
+    K.bottomRightCorner<6, 6>() = G;
+    return K;
 }
 
 CosseratRod::Internals::Mat12 CosseratRod::Internals::segmentStiffness(const CosseratRod& rod, int s, const cga::Motor& Ma,
                                                                        const cga::Motor& Mb, const Vec6& Va, const Vec6& Vb) {
-    Mat12 K;
-    for (int k = 0; k < 12; ++k) {
-        const double h = (k % 6) < 3 ? 1e-6 : 1e-6 * rod.m_length;
-        Vec6 d = Vec6::Zero();
-        d[k % 6] = h;
-        Vec6 plus[2] = {Vec6::Zero(), Vec6::Zero()}, minus[2] = {Vec6::Zero(), Vec6::Zero()};
-        const auto moved = [&](const cga::Motor& M, double sign) { return M * cga::exp(detail::twistOf(0.5 * sign * d)); };
-        const cga::Motor aPlus = k < 6 ? moved(Ma, 1) : Ma, bPlus = k < 6 ? Mb : moved(Mb, 1);
-        const cga::Motor aMinus = k < 6 ? moved(Ma, -1) : Ma, bMinus = k < 6 ? Mb : moved(Mb, -1);
-        segmentWrenches(rod, s, aPlus, bPlus, Va, Vb, plus[0], plus[1]);
-        segmentWrenches(rod, s, aMinus, bMinus, Va, Vb, minus[0], minus[1]);
-        K.col(k) << -(plus[0] - minus[0]) / (2 * h), -(plus[1] - minus[1]) / (2 * h);
-    }
-    return K;
+    return segmentStiffness(rod, segmentState(rod, s, Ma, Mb, Va, Vb));
 }
 
 CosseratRod::Internals::Mat12 CosseratRod::Internals::segmentDamping(const CosseratRod& rod, int s, const cga::Motor& Ma,
@@ -128,13 +143,18 @@ Mat6 CosseratRod::Internals::loadStiffness(const CosseratRod& rod, int node, con
 }
 
 double CosseratRod::Internals::wrenches(const CosseratRod& rod, const std::vector<cga::Motor>& M, const std::vector<Vec6>& V,
-                                        std::vector<Vec6>& W, bool loads) {
+                                        std::vector<Vec6>& W, bool loads, std::vector<SegmentState>* states) {
     const int n = rod.nodeCount();
     W.assign(static_cast<size_t>(n), Vec6::Zero());
+    if (states) states->resize(static_cast<size_t>(std::max(0, n - 1)));
     double energy = 0;
     for (int s = 0; s + 1 < n; ++s) {
         const size_t a = static_cast<size_t>(s), b = a + 1;
-        energy += segmentWrenches(rod, s, M[a], M[b], V[a], V[b], W[a], W[b]);
+        const SegmentState st = segmentState(rod, s, M[a], M[b], V[a], V[b]);
+        W[b] -= st.g;
+        W[a] += detail::plucker(cga::apply(st.rel, detail::wrenchOf(st.g)));  // motorOnWrench: A^T g
+        energy += st.energy;
+        if (states) (*states)[a] = st;
     }
     if (loads)
         for (int i = 0; i < n; ++i) W[static_cast<size_t>(i)] += loadWrench(rod, i, M[static_cast<size_t>(i)]);

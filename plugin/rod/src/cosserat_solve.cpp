@@ -104,6 +104,7 @@ struct ImplicitIterate {
     const std::vector<Vec6>& V0;
     std::vector<cga::Motor> M;
     std::vector<Vec6> W, r;
+    std::vector<In::SegmentState> segments;  // the iterate's (assemble's stiffness)
     double potential = 0;  // the step's incremental potential (lineSearch)
 
     // r_i = M_i (V+ - V) + dt ((w x I w; m w x v) + alpha M_i V+ - W_i(M+, V+)), the motors
@@ -113,7 +114,7 @@ struct ImplicitIterate {
         M = M0;
         for (size_t i = 0; i < M.size(); ++i)
             if (!rod.isClamped(static_cast<int>(i))) M[i] = M0[i] * cga::exp(detail::twistOf(0.5 * dt * V[i]));
-        potential = In::wrenches(rod, M, V, W, true) + loadPotential(rod, M);
+        potential = In::wrenches(rod, M, V, W, true, &segments) + loadPotential(rod, M);
         r.resize(V.size());
         for (int i = 0; i < rod.nodeCount(); ++i) {
             const size_t k = static_cast<size_t>(i);
@@ -139,8 +140,9 @@ struct ImplicitIterate {
         for (size_t i = 0; i < n; ++i) move[i] = (dt * dt) * detail::rightJacobian(dt * V[i]);
         for (size_t s = 0; s + 1 < n; ++s) {
             const int seg = static_cast<int>(s);
-            addSegment(A, s, In::segmentStiffness(rod, seg, M[s], M[s + 1], V[s], V[s + 1]), move[s], move[s + 1]);
-            addSegment(A, s, In::segmentDamping(rod, seg, M[s], M[s + 1]), dt * Mat6::Identity(), dt * Mat6::Identity());
+            addSegment(A, s, In::segmentStiffness(rod, segments[s]), move[s], move[s + 1]);
+            if (rod.settings().material.rayleighBeta() > 0)
+                addSegment(A, s, In::segmentDamping(rod, seg, M[s], M[s + 1]), dt * Mat6::Identity(), dt * Mat6::Identity());
         }
         for (size_t i = 0; i < n; ++i) {
             const int node = static_cast<int>(i);
@@ -190,7 +192,7 @@ void In::implicitStep(const CosseratRod& rod, double dt, std::vector<cga::Motor>
     std::vector<Vec6> V0(n), V(n);
     for (size_t i = 0; i < n; ++i) V0[i] = V[i] = detail::plucker(Tout[i]);  // warm start: V
     const std::vector<cga::Motor> M0 = Mout;
-    ImplicitIterate it{rod, dt, M0, V0, {}, {}, {}};
+    ImplicitIterate it{rod, dt, M0, V0, {}, {}, {}, {}};
     double merit = it.evaluate(V);
     // Converged when no node's residual momentum exceeds 1e-10 of the step's momentum scale:
     // the largest M V at the start and dt W of the first iterate; no lower than dt times the
@@ -228,6 +230,7 @@ struct StaticIterate {
     const std::vector<cga::Motor>& M0;
     std::vector<cga::Motor> M;
     std::vector<Vec6> W, r, zero;
+    std::vector<In::SegmentState> segments;
     double potential = 0;  // the total potential, elastic and the loads' (lineSearch)
 
     double evaluate(const std::vector<Vec6>& d) {
@@ -235,7 +238,7 @@ struct StaticIterate {
         for (size_t i = 0; i < M.size(); ++i)
             if (!rod.isClamped(static_cast<int>(i))) M[i] = M0[i] * cga::exp(detail::twistOf(0.5 * d[i]));
         zero.assign(M.size(), Vec6::Zero());
-        potential = In::wrenches(rod, M, zero, W, true) + loadPotential(rod, M);
+        potential = In::wrenches(rod, M, zero, W, true, &segments) + loadPotential(rod, M);
         r = W;
         for (int i = 0; i < rod.nodeCount(); ++i)
             if (rod.isClamped(i)) r[static_cast<size_t>(i)].setZero();
@@ -272,7 +275,7 @@ CosseratStaticResult CosseratRod::solveStatic(double tolerance, int maxIteration
         for (;;) {
             // Each iteration linearises at the present motors: K dd = W, so that the wrench
             // moved on by dd, W - K dd, vanishes; the motors then move by exp(1/2 s dd).
-            StaticIterate it{*this, m_motors, {}, {}, {}, {}};
+            StaticIterate it{*this, m_motors, {}, {}, {}, {}, {}};
             std::vector<Vec6> d(m_motors.size(), Vec6::Zero());
             double merit = it.evaluate(d);
             if (largest(it.r) <= absolute) break;
@@ -284,8 +287,7 @@ CosseratStaticResult CosseratRod::solveStatic(double tolerance, int maxIteration
             A.reset(m_motors.size());
             for (int s = 0; s + 1 < nodeCount(); ++s) {
                 const size_t k = static_cast<size_t>(s);
-                addSegment(A, k, Internals::segmentStiffness(*this, s, m_motors[k], m_motors[k + 1], zero[k], zero[k + 1]),
-                           Mat6::Identity(), Mat6::Identity());
+                addSegment(A, k, Internals::segmentStiffness(*this, it.segments[k]), Mat6::Identity(), Mat6::Identity());
             }
             for (int i = 0; i < nodeCount(); ++i)
                 A.D[static_cast<size_t>(i)] += Internals::loadStiffness(*this, i, m_motors[static_cast<size_t>(i)]);
@@ -310,7 +312,7 @@ CosseratStaticResult CosseratRod::solveStatic(double tolerance, int maxIteration
         increment = std::min(2 * increment, 1 - done);
     }
     m_loadScale = 1;
-    StaticIterate last{*this, m_motors, {}, {}, {}, {}};
+    StaticIterate last{*this, m_motors, {}, {}, {}, {}, {}};
     std::vector<Vec6> z(m_motors.size(), Vec6::Zero());
     last.evaluate(z);
     result.residual = largest(last.r);

@@ -15,6 +15,15 @@ Material Beam::material() const {
     return m;
 }
 
+CosseratSettings Beam::cosserat(int segments) const {
+    CosseratSettings s;
+    s.length = length;
+    s.segments = segments;
+    s.section = CosseratSection::rectangle(width, height);
+    s.material = material();
+    return s;
+}
+
 TetMesh Beam::mesh(ElementOrder order, int along, int across) const {
     RodMeshSettings s;
     s.length = length;

@@ -10,12 +10,7 @@ namespace cgarods::test {
 /// A reference beam (rectangular section, its E, nu, rho) as a Cosserat rod of `segments`
 /// segments along +x, clamped at x = 0.
 inline CosseratRod cosseratCantilever(const reference::Beam& b, int segments) {
-    CosseratSettings s;
-    s.length = b.length;
-    s.segments = segments;
-    s.section = CosseratSection::rectangle(b.width, b.height);
-    s.material.setYoungsModulus(b.E).setPoissonRatio(b.nu).setDensity(b.rho);
-    CosseratRod rod(s);
+    CosseratRod rod(b.cosserat(segments));
     rod.clamp(0);
     return rod;
 }

@@ -114,35 +114,56 @@ TEST(CosseratModel, WrenchesAreTheEnergysGradient) {
     }
 }
 
-// The stiffness blocks (central differences of the wrenches at 1e-6) against differences of the
-// wrenches at 1e-4 along random directions, away from rest; at rest they are symmetric and a
-// rigid motion of the segment (both nodes moved by the same twist) lies in their null space.
+// The stiffness blocks (analytic) against central differences of the wrenches along random
+// directions (steps of 1e-5), away from rest; at rest they are symmetric and a rigid motion of
+// the segment (both nodes moved by the same twist) lies in their null space.
 TEST(CosseratModel, StiffnessIsTheWrenchesDerivative) {
     std::mt19937 rng(5);
     using In = CosseratRod::Internals;
-    CosseratRod rod = deformedRod(rng, 1);
-    const std::vector<cga::Motor>& M = rod.motors();
-    const Vec6 zero = Vec6::Zero();
-    const In::Mat12 K = In::segmentStiffness(rod, 0, M[0], M[1], zero, zero);
-    for (int trial = 0; trial < 10; ++trial) {
-        const Vec6 da = randomVec6(rng, 1, 0.05), db = randomVec6(rng, 1, 0.05);
-        const auto wrenchesAt = [&](double h) {
-            Vec6 Wa = Vec6::Zero(), Wb = Vec6::Zero();
-            In::segmentWrenches(rod, 0, M[0] * expTwist(h * da), M[1] * expTwist(h * db), zero, zero, Wa, Wb);
-            return (Eigen::Matrix<double, 12, 1>() << Wa, Wb).finished();
-        };
-        const double h = 1e-4;
-        const Eigen::Matrix<double, 12, 1> fd = -(wrenchesAt(h) - wrenchesAt(-h)) / (2 * h);
-        const Eigen::Matrix<double, 12, 1> Kd = K * (Eigen::Matrix<double, 12, 1>() << da, db).finished();
-        ASSERT_LT((fd - Kd).norm(), 1e-5 * Kd.norm()) << "trial " << trial;
+    for (int rodTrial = 0; rodTrial < 5; ++rodTrial) {
+        CosseratRod rod = deformedRod(rng, 1);
+        const std::vector<cga::Motor>& M = rod.motors();
+        const Vec6 zero = Vec6::Zero();
+        const In::Mat12 K = In::segmentStiffness(rod, 0, M[0], M[1], zero, zero);
+        for (int trial = 0; trial < 10; ++trial) {
+            const Vec6 da = randomVec6(rng, 1, 0.05), db = randomVec6(rng, 1, 0.05);
+            const auto wrenchesAt = [&](double h) {
+                Vec6 Wa = Vec6::Zero(), Wb = Vec6::Zero();
+                In::segmentWrenches(rod, 0, M[0] * expTwist(h * da), M[1] * expTwist(h * db), zero, zero, Wa, Wb);
+                return (Eigen::Matrix<double, 12, 1>() << Wa, Wb).finished();
+            };
+            const double h = 1e-5;
+            const Eigen::Matrix<double, 12, 1> fd = -(wrenchesAt(h) - wrenchesAt(-h)) / (2 * h);
+            const Eigen::Matrix<double, 12, 1> Kd = K * (Eigen::Matrix<double, 12, 1>() << da, db).finished();
+            ASSERT_LT((fd - Kd).norm(), 1e-6 * Kd.norm()) << "rod " << rodTrial << " trial " << trial;
+        }
     }
     CosseratRod rest(beamSettings(1));
+    const Vec6 zero = Vec6::Zero();
     const In::Mat12 K0 = In::segmentStiffness(rest, 0, rest.motors()[0], rest.motors()[1], zero, zero);
-    EXPECT_LT((K0 - K0.transpose()).norm(), 1e-6 * K0.norm());
+    EXPECT_LT((K0 - K0.transpose()).norm(), 1e-12 * K0.norm());
     const Vec6 t = randomVec6(rng, 1, 1);
     Eigen::Matrix<double, 12, 1> rigid;
     rigid << detail::adjoint(cga::reverse(rest.motors()[0])) * t, detail::adjoint(cga::reverse(rest.motors()[1])) * t;
-    EXPECT_LT((K0 * rigid).norm(), 1e-6 * K0.norm() * rigid.norm());
+    EXPECT_LT((K0 * rigid).norm(), 1e-12 * K0.norm() * rigid.norm());
+}
+
+// The series behind the stiffness's geometric part: sum_n B_n ad^n / n! is J_r^-1 (to 1e-8
+// at 0.6 rad), and its derivative contracted with a stress matches differences of J_r^-1.
+TEST(CosseratSe3, InverseJacobianSeriesAndItsDerivative) {
+    std::mt19937 rng(7);
+    for (int trial = 0; trial < 20; ++trial) {
+        const Vec6 xi = randomVec6(rng, 0.35, 0.1), sigma = randomVec6(rng, 1, 1), d = randomVec6(rng, 1, 1);
+        const Mat6 A = detail::ad(xi);
+        const Mat6 series = Mat6::Identity() + A / 2 + A * A / 12 - A * A * A * A / 720 + A * A * A * A * A * A / 30240;
+        ASSERT_LT((series - detail::rightJacobianInverse(xi)).norm(), 1e-8) << "trial " << trial;
+        const double h = 1e-6;
+        const Vec6 fd = (detail::rightJacobianInverse(xi + h * d).transpose() * sigma -
+                         detail::rightJacobianInverse(xi - h * d).transpose() * sigma) / (2 * h);
+        // Within the 1e-6 its truncation allows (the differences' own error is ~1e-10).
+        ASSERT_LT((fd - detail::inverseJacobianTransposeDerivative(xi, sigma) * d).norm(), 1e-6 * (1 + fd.norm()))
+            << "trial " << trial;
+    }
 }
 
 // Rigid motions make no strain and no force: a straight rod placed anywhere, or moved as one.

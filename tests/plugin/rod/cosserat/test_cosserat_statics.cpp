@@ -14,8 +14,9 @@
 namespace cgarods::test {
 namespace {
 
-// The reference beam (1 x 0.1 x 0.1 m, E 1e7, nu 0.3) under a tip load that sags the tip by 1% of L (Timoshenko: bending and shear): the Cosserat rod's
-// shear stiffness k G A is Timoshenko's, so its small deflection is his.
+// The reference beam (1 x 0.1 x 0.1 m, E 1e7, nu 0.3) under a tip load that sags the tip by 1%
+// of L (Timoshenko: bending and shear): the Cosserat rod's shear stiffness k G A is
+// Timoshenko's, so its small deflection is his.
 TEST(CosseratStatics, SmallTipDeflectionIsTimoshenkos) {
     const reference::Beam b;
     const double P = 0.01 * b.length / reference::timoshenkoTipDeflection(b, 1.0);

@@ -3,6 +3,7 @@
 // Timoshenko (shear, and in the frequency rotary inertia) for a rectangular section; SI units.
 #pragma once
 
+#include "cgarods/rod/cosserat.h"
 #include "cgarods/rod/material.h"
 #include "cgarods/rod/mesh.h"
 
@@ -31,6 +32,8 @@ struct Beam {
     Material material() const;
     /// The beam as a generated rod mesh (generateRod): order, cells along x, cells across y and z.
     TetMesh mesh(ElementOrder order, int along, int across) const;
+    /// The beam as a Cosserat rod's settings (its rectangle, E, nu, rho; no damping).
+    CosseratSettings cosserat(int segments) const;
 };
 
 /// Euler-Bernoulli tip deflection under a transverse tip load P (N): P L^3 / (3 E I), m

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <vector>
 
 #include "cga/types.h"
@@ -102,7 +103,7 @@ public:
 
     /// Holds a node's whole motor (position and section angle) where it is: a clamp.
     void clamp(int node);
-    bool isClamped(int node) const { return m_clamped.at(static_cast<size_t>(node)) != 0; }
+    bool isClamped(int node) const { return m_clamped.at(static_cast<std::size_t>(node)) != 0; }
     /// Uniform gravity, m/s^2 (world).
     void setGravity(const cga::Vec3& g);
     /// A dead load on a node: a world force at the node's location and a world torque, N, N m.
