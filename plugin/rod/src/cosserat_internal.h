@@ -56,6 +56,16 @@ struct CosseratRod::Internals {
     static double wrenches(const CosseratRod& rod, const std::vector<cga::Motor>& M, const std::vector<Vec6>& V,
                            std::vector<Vec6>& W, bool loads, std::vector<SegmentState>* states = nullptr);
 
+    using DriveList = std::vector<CosseratRod::Drive>;
+    /// The held nodes' motors and twists at the end of a step of dt (m_heldMotor, m_heldTwist):
+    /// a clamp's own motor at rest, a drive's target and the twist that reaches it, a pin at
+    /// rest in its location. Throws std::runtime_error on a drive's non-finite motor.
+    static void holdFor(CosseratRod& rod, double dt);
+    /// Sets a node's held components of V (Plucker) to its held twist's.
+    static void holdTwist(const CosseratRod& rod, int node, Vec6& V);
+    /// A clamped or driven node's motor at the step's end (holdFor).
+    static const cga::Motor& heldMotor(const CosseratRod& rod, int node) { return rod.m_heldMotor[static_cast<size_t>(node)]; }
+
     /// The implicit step (cosserat_solve.cpp) from the rod's state into M, T; its Newton
     /// iterations into `iterations`. Throws std::runtime_error when it does not converge.
     static void implicitStep(const CosseratRod& rod, double dt, std::vector<cga::Motor>& M, std::vector<cga::Twist>& T,

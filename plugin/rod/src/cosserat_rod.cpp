@@ -1,5 +1,6 @@
 // The Cosserat rod's construction, state, energies and momenta, and the paper's explicit steps
 // (eqs. 10-18) with eq. (13)'s generalized mass (cosserat.h).
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -77,7 +78,7 @@ CosseratRod::CosseratRod(const CosseratSettings& settings, const cga::Motor& pla
         m_inertia.push_back({rl * (sec.inertiaY() + sec.inertiaZ()), rl * sec.inertiaY(), rl * sec.inertiaZ()});
     }
     m_twists.assign(static_cast<size_t>(n), cga::Twist{});
-    m_clamped.assign(static_cast<size_t>(n), 0);
+    m_held.assign(static_cast<size_t>(n), 0);
     m_loadForces.assign(static_cast<size_t>(n), cga::Vec3{});
     m_loadTorques.assign(static_cast<size_t>(n), cga::Vec3{});
     for (int s = 0; s < n - 1; ++s) {
@@ -112,10 +113,47 @@ void CosseratRod::setNode(int node, const cga::Motor& M, const cga::Twist& V) {
     m_twists[static_cast<size_t>(node)] = V;
 }
 
+namespace {
+void forgetDrive(std::vector<CosseratRod::Internals::DriveList::value_type>& drives, int node) {
+    drives.erase(std::remove_if(drives.begin(), drives.end(), [&](const auto& d) { return d.node == node; }), drives.end());
+}
+}  // namespace
+
 void CosseratRod::clamp(int node) {
     checkNode(node, nodeCount(), "clamp");
-    m_clamped[static_cast<size_t>(node)] = 1;
+    forgetDrive(m_drives, node);
+    m_held[static_cast<size_t>(node)] = kAllHeld;
     m_twists[static_cast<size_t>(node)] = cga::Twist{};
+}
+
+void CosseratRod::pin(int node) {
+    checkNode(node, nodeCount(), "pin");
+    forgetDrive(m_drives, node);
+    m_held[static_cast<size_t>(node)] = kPinned;
+    cga::Twist& T = m_twists[static_cast<size_t>(node)];
+    T = cga::twist(cga::angular(T), {0, 0, 0});
+}
+
+void CosseratRod::drive(int node, std::function<cga::Motor(double)> motion) {
+    checkNode(node, nodeCount(), "drive");
+    if (!motion) throw std::invalid_argument("CosseratRod::drive: the motion is empty");
+    forgetDrive(m_drives, node);
+    m_held[static_cast<size_t>(node)] = kAllHeld;
+    m_drives.push_back({node, std::move(motion), m_time, m_motors[static_cast<size_t>(node)]});
+}
+
+void CosseratRod::setLoad(const std::vector<int>& nodes, const cga::Vec3& force, const cga::Vec3& torque) {
+    if (nodes.empty()) throw std::invalid_argument("CosseratRod::setLoad: the node set is empty");
+    finite(force, "CosseratRod::setLoad: force");
+    finite(torque, "CosseratRod::setLoad: torque");
+    std::vector<char> seen(m_motors.size(), 0);
+    for (int node : nodes) {
+        checkNode(node, nodeCount(), "setLoad");
+        if (seen[static_cast<size_t>(node)]++)
+            throw std::invalid_argument("CosseratRod::setLoad: node " + std::to_string(node) + " is in the set twice");
+    }
+    const double share = 1.0 / static_cast<double>(nodes.size());
+    for (int node : nodes) setNodeLoad(node, share * force, share * torque);
 }
 
 void CosseratRod::setGravity(const cga::Vec3& g) {
@@ -206,6 +244,7 @@ namespace {
 
 void CosseratRod::step(double dt, CosseratIntegrator integrator) {
     positive(dt, "CosseratRod::step: dt");
+    Internals::holdFor(*this, dt);
     std::vector<cga::Motor> M = m_motors;
     std::vector<cga::Twist> T = m_twists;
     if (integrator == CosseratIntegrator::Implicit) {
@@ -220,10 +259,10 @@ void CosseratRod::step(double dt, CosseratIntegrator integrator) {
         accelerations(*this, W, V, acc);
         const double kick = verlet ? 0.5 * dt : dt;
         for (size_t i = 0; i < M.size(); ++i) {
-            if (m_clamped[i]) continue;
             V[i] += kick * acc[i];
+            Internals::holdTwist(*this, static_cast<int>(i), V[i]);
             if (!V[i].allFinite()) nonFinite(i);
-            M[i] = cga::normalised(M[i] * cga::exp(detail::twistOf(0.5 * dt * V[i])));
+            M[i] = m_held[i] == kAllHeld ? m_heldMotor[i] : cga::normalised(M[i] * cga::exp(detail::twistOf(0.5 * dt * V[i])));
         }
         if (verlet) {
             // eq. (18) with the velocity terms (Newton-Euler, damping) at the step's end, V(t + dt)
@@ -234,8 +273,10 @@ void CosseratRod::step(double dt, CosseratIntegrator integrator) {
             const std::vector<Vec6> half = V;
             for (int sweep = 0; sweep < 3; ++sweep) {
                 accelerations(*this, W, V, acc);
-                for (size_t i = 0; i < M.size(); ++i)
-                    if (!m_clamped[i]) V[i] = half[i] + (0.5 * dt) * acc[i];
+                for (size_t i = 0; i < M.size(); ++i) {
+                    V[i] = half[i] + (0.5 * dt) * acc[i];
+                    Internals::holdTwist(*this, static_cast<int>(i), V[i]);
+                }
             }
         }
         for (size_t i = 0; i < T.size(); ++i) T[i] = detail::twistOf(V[i]);
@@ -244,6 +285,7 @@ void CosseratRod::step(double dt, CosseratIntegrator integrator) {
         if (!cga::isFinite(M[i]) || !detail::plucker(T[i]).allFinite()) nonFinite(i);
     m_motors = std::move(M);
     m_twists = std::move(T);
+    m_time += dt;
 }
 
 }  // namespace cgarods

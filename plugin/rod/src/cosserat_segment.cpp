@@ -8,6 +8,8 @@
 // on a the same wrench moved into a's frame by the relative motor (the motorOnWrench kernel),
 // with the opposite sign: the segment's internal force is a wrench that its two nodes share.
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "cosserat_internal.h"
 
@@ -92,6 +94,28 @@ CosseratRod::Internals::Mat12 CosseratRod::Internals::segmentDamping(const Cosse
     const Vec6 C = toVec6(rod.m_stiffness);
     D = (l * beta) * B.transpose() * C.asDiagonal() * B;
     return D;
+}
+
+void CosseratRod::Internals::holdFor(CosseratRod& rod, double dt) {
+    const size_t n = rod.m_motors.size();
+    rod.m_heldMotor = rod.m_motors;
+    rod.m_heldTwist.assign(n, cga::Twist{});
+    for (const Drive& d : rod.m_drives) {
+        const size_t i = static_cast<size_t>(d.node);
+        const cga::Motor move = d.motion(rod.m_time + dt - d.start);
+        if (!cga::isFinite(move))
+            throw std::runtime_error("CosseratRod::step: the drive of node " + std::to_string(d.node) + " gave a non-finite motor");
+        rod.m_heldMotor[i] = cga::normalised(move * d.from);
+        rod.m_heldTwist[i] = detail::twistOf(detail::logTwist(cga::reverse(rod.m_motors[i]) * rod.m_heldMotor[i]) / dt);
+    }
+}
+
+void CosseratRod::Internals::holdTwist(const CosseratRod& rod, int node, Vec6& V) {
+    const int mask = rod.m_held[static_cast<size_t>(node)];
+    if (!mask) return;
+    const Vec6 held = detail::plucker(rod.m_heldTwist[static_cast<size_t>(node)]);
+    for (int c = 0; c < 6; ++c)
+        if (mask & (1 << c)) V[c] = held[c];
 }
 
 Mat6 CosseratRod::Internals::mass(const CosseratRod& rod, int node) {

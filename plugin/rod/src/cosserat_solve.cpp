@@ -51,15 +51,21 @@ void addSegment(CosseratChainSystem& A, size_t s, const In::Mat12& K, const Mat6
     A.D[s + 1] += K.bottomRightCorner<6, 6>() * right1;
 }
 
-// A clamped node's row and column: the identity, no coupling.
-void clampRows(const CosseratRod& rod, CosseratChainSystem& A, std::vector<Vec6>& rhs) {
-    for (int i = 0; i < rod.nodeCount(); ++i) {
-        if (!rod.isClamped(i)) continue;
-        const size_t k = static_cast<size_t>(i);
-        A.D[k].setIdentity();
-        rhs[k].setZero();
-        if (k > 0) A.L[k - 1].setZero(), A.U[k - 1].setZero();
-        if (k + 1 < A.D.size()) A.U[k].setZero(), A.L[k].setZero();
+// A held component's row and column (a clamp's six, a pin's three linear ones): the identity,
+// no coupling, a zero right side.
+void holdRows(const CosseratRod& rod, CosseratChainSystem& A, std::vector<Vec6>& rhs) {
+    const size_t n = A.D.size();
+    for (size_t k = 0; k < n; ++k) {
+        const int mask = rod.held(static_cast<int>(k));
+        for (int c = 0; c < 6; ++c) {
+            if (!(mask & (1 << c))) continue;
+            A.D[k].row(c).setZero();
+            A.D[k].col(c).setZero();
+            A.D[k](c, c) = 1;
+            rhs[k][c] = 0;
+            if (k > 0) A.L[k - 1].row(c).setZero(), A.U[k - 1].col(c).setZero();
+            if (k + 1 < n) A.U[k].row(c).setZero(), A.L[k].col(c).setZero();
+        }
     }
 }
 
@@ -113,17 +119,17 @@ struct ImplicitIterate {
         const double alpha = rod.settings().material.rayleighAlpha();
         M = M0;
         for (size_t i = 0; i < M.size(); ++i)
-            if (!rod.isClamped(static_cast<int>(i))) M[i] = M0[i] * cga::exp(detail::twistOf(0.5 * dt * V[i]));
+            M[i] = rod.isClamped(static_cast<int>(i)) ? In::heldMotor(rod, static_cast<int>(i))
+                                                      : M0[i] * cga::exp(detail::twistOf(0.5 * dt * V[i]));
         potential = In::wrenches(rod, M, V, W, true, &segments) + loadPotential(rod, M);
         r.resize(V.size());
         for (int i = 0; i < rod.nodeCount(); ++i) {
             const size_t k = static_cast<size_t>(i);
-            if (rod.isClamped(i)) {
-                r[k].setZero();
-                continue;
-            }
             const Mat6 m = In::mass(rod, i);
             r[k] = m * (V[k] - V0[k]) + dt * (In::gyroscopic(rod, i, V[k]) + alpha * (m * V[k]) - W[k]);
+            const int mask = rod.held(i);
+            for (int c = 0; c < 6; ++c)
+                if (mask & (1 << c)) r[k][c] = 0;  // held: V's component is given
             potential += 0.5 * (V[k] - V0[k]).dot(m * (V[k] - V0[k]));
         }
         const double merit = squared(r);
@@ -190,7 +196,10 @@ void In::implicitStep(const CosseratRod& rod, double dt, std::vector<cga::Motor>
                       int& iterations) {
     const size_t n = Mout.size();
     std::vector<Vec6> V0(n), V(n);
-    for (size_t i = 0; i < n; ++i) V0[i] = V[i] = detail::plucker(Tout[i]);  // warm start: V
+    for (size_t i = 0; i < n; ++i) {
+        V0[i] = V[i] = detail::plucker(Tout[i]);  // warm start: V
+        holdTwist(rod, static_cast<int>(i), V[i]);  // a held component is the hold's
+    }
     const std::vector<cga::Motor> M0 = Mout;
     ImplicitIterate it{rod, dt, M0, V0, {}, {}, {}, {}};
     double merit = it.evaluate(V);
@@ -209,15 +218,15 @@ void In::implicitStep(const CosseratRod& rod, double dt, std::vector<cga::Motor>
         it.assemble(V, A);
         std::vector<Vec6> dV = it.r;
         for (Vec6& x : dV) x = -x;
-        clampRows(rod, A, dV);
+        holdRows(rod, A, dV);
         if (!A.solve(dV)) throw std::runtime_error("CosseratRod::step: the implicit step's matrix is singular");
         ++iterations;
         if (!lineSearch(it, V, dV, merit, along(it.r, dV)) && largest(it.r) > tolerance)
             throw std::runtime_error("CosseratRod::step: the implicit step's line search found no descent");
     }
     for (size_t i = 0; i < n; ++i) {
-        Mout[i] = rod.isClamped(static_cast<int>(i)) ? M0[i] : cga::normalised(it.M[i]);
-        Tout[i] = rod.isClamped(static_cast<int>(i)) ? cga::Twist{} : detail::twistOf(V[i]);
+        Mout[i] = rod.isClamped(static_cast<int>(i)) ? it.M[i] : cga::normalised(it.M[i]);
+        Tout[i] = detail::twistOf(V[i]);
     }
 }
 
@@ -240,8 +249,11 @@ struct StaticIterate {
         zero.assign(M.size(), Vec6::Zero());
         potential = In::wrenches(rod, M, zero, W, true, &segments) + loadPotential(rod, M);
         r = W;
-        for (int i = 0; i < rod.nodeCount(); ++i)
-            if (rod.isClamped(i)) r[static_cast<size_t>(i)].setZero();
+        for (int i = 0; i < rod.nodeCount(); ++i) {
+            const int mask = rod.held(i);
+            for (int c = 0; c < 6; ++c)
+                if (mask & (1 << c)) r[static_cast<size_t>(i)][c] = 0;  // a held component's wrench is the hold's
+        }
         const double merit = squared(r);
         return std::isfinite(merit) ? merit : INFINITY;
     }
@@ -256,7 +268,7 @@ CosseratStaticResult CosseratRod::solveStatic(double tolerance, int maxIteration
     CosseratStaticResult result;
     for (cga::Twist& T : m_twists) T = cga::Twist{};
     bool anchored = false;
-    for (char c : m_clamped) anchored = anchored || c;
+    for (int c : m_held) anchored = anchored || c;
     if (!anchored) return result;  // a free rod under load has no equilibrium
     // The tolerance's scale: the largest nodal load (force or torque, gravity's included).
     double loadScale = 0;
@@ -292,7 +304,7 @@ CosseratStaticResult CosseratRod::solveStatic(double tolerance, int maxIteration
             for (int i = 0; i < nodeCount(); ++i)
                 A.D[static_cast<size_t>(i)] += Internals::loadStiffness(*this, i, m_motors[static_cast<size_t>(i)]);
             std::vector<Vec6> dd = it.r;
-            clampRows(*this, A, dd);
+            holdRows(*this, A, dd);
             ++result.iterations;
             // The potential's gradient in d is -W = -r.
             if (!A.solve(dd) || !lineSearch(it, d, dd, merit, -along(it.r, dd))) {

@@ -217,3 +217,55 @@ TEST(CosseratDynamics, SteelRodAtBulletsSubstepSettlesOnItsStaticShape) {
 
 }  // namespace
 }  // namespace cgarods::test
+
+namespace cgarods::test {
+namespace {
+
+// A stiff rod pinned at one end swings as a physical pendulum, T = 2 pi sqrt(2 L / (3 g)) for a
+// small swing (the lumped rod's inertia about the pin is m L^2 / 3 to 0.3% on 10 segments), its
+// pinned end where it was; the implicit step at 1/240 s.
+TEST(CosseratDynamics, ARodPinnedAtAnEndSwingsAsAPendulum) {
+    CosseratSettings s = circularRod(0.5, 10, 0.02, 1e9, 1000);
+    const double start = 0.1;  // rad below the horizontal... from hanging: turned by 0.1 rad about y
+    CosseratRod rod(s, cga::rigidMotion(cga::rotor({0, 1, 0}, M_PI / 2 - start), {0, 0, 0}));
+    rod.pin(0);
+    rod.setGravity({0, 0, -9.81});
+    std::vector<double> crossings;
+    double prev = rod.positions().back().x;
+    const double dt = 1.0 / 240, want = 2 * M_PI * std::sqrt(2 * 0.5 / (3 * 9.81));
+    for (double t = dt; t < 2.2 * want; t += dt) {
+        rod.step(dt, CosseratIntegrator::Implicit);
+        const double x = rod.positions().back().x;
+        if ((prev < 0) != (x < 0)) crossings.push_back(t - dt * x / (x - prev));
+        prev = x;
+        ASSERT_LT(cga::norm(rod.positions().front()), 1e-12) << "the pin holds";
+    }
+    ASSERT_GE(crossings.size(), 3u);
+    const double period = 2 * (crossings.back() - crossings.front()) / static_cast<double>(crossings.size() - 1);
+    EXPECT_NEAR(period, want, 0.01 * want);
+}
+
+// A driven root (a hand dragging a hose along y at 0.5 m/s while turning it about z) is exactly
+// where its motion puts it at every step, and the rod follows without stretching.
+TEST(CosseratDynamics, ADrivenNodeFollowsItsMotion) {
+    CosseratSettings s = circularRod(0.5, 10, 0.02, 1e7, 1000);
+    s.material.setRayleighDamping(2, 0);
+    CosseratRod rod(s);
+    const auto motion = [](double t) { return cga::rigidMotion(cga::rotor({0, 0, 1}, 0.3 * t), {0, 0.5 * t, 0}); };
+    rod.drive(0, motion);
+    for (int k = 1; k <= 60; ++k) {
+        rod.step(1.0 / 60, CosseratIntegrator::Implicit);
+        const cga::Motor want = motion(k / 60.0);  // the root started at the identity
+        const cga::Motor& got = rod.motors().front();
+        ASSERT_LT(cga::norm(cga::location(got) - cga::location(want)), 1e-12) << "step " << k;
+        ASSERT_NEAR(std::abs(got.s * want.s + got.e12 * want.e12 + got.e13 * want.e13 + got.e23 * want.e23), 1, 1e-12);
+    }
+    double stretch = 0;
+    for (int seg = 0; seg < rod.segmentCount(); ++seg) stretch = std::max(stretch, std::abs(rod.strain(seg)[3]));
+    EXPECT_LT(stretch, 1e-3);
+    EXPECT_NEAR(rod.positions().back().y, 0.5, 0.2);  // it came along
+    EXPECT_THROW(rod.drive(0, nullptr), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cgarods::test

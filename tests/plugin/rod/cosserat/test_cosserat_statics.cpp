@@ -96,3 +96,55 @@ TEST(CosseratStatics, AFreeRodIsNotConverged) {
 
 }  // namespace
 }  // namespace cgarods::test
+
+namespace cgarods::test {
+namespace {
+
+// A propped cantilever (clamped at x = 0, pinned at x = L) under a load P at mid-span: the
+// mid-span deflection 7 P L^3 / (768 E I) and the pinned end's slope P L^2 / (32 E I)
+// (Euler-Bernoulli; the slender rod's shear adds 1e-4 of it), 20 segments: the pin holds the
+// location and lets the section turn. The pin holds x as well (beam theory's prop is a roller),
+// so the rod stretches as it sags, which stiffens it by about (w / h)^2: a sag of 1e-4 L on a
+// 1 cm rod keeps that below 1e-4 (at 1e-3 L it was 1.3%).
+TEST(CosseratStatics, ProppedCantileverHasTheBeamTheorysDeflectionAndSlope) {
+    reference::Beam b;
+    b.width = 0.02;
+    b.height = 0.01;
+    CosseratRod rod = cosseratCantilever(b, 20);
+    rod.pin(20);
+    const double EI = b.E * b.inertia();
+    const double P = 1e-4 * 768 * EI / (7 * std::pow(b.length, 3));  // a mid-span sag of 1e-4 L
+    rod.setNodeLoad(10, {0, 0, -P}, {0, 0, 0});
+    const CosseratStaticResult r = rod.solveStatic();
+    ASSERT_TRUE(r.converged) << "residual " << r.residual;
+    const double w = -rod.positions()[10].z, want = 7 * P * std::pow(b.length, 3) / (768 * EI);
+    EXPECT_NEAR(w, want, 0.01 * want);
+    EXPECT_LT(cga::norm(rod.positions()[20] - cga::Vec3{b.length, 0, 0}), 1e-12);  // held
+    // The end's section turned about y by the slope (a positive turn about y takes x to -z).
+    const cga::Rotor R = cga::rotorPart(rod.motors()[20]);
+    const double slope = 2 * std::atan2(R.e13, R.s), wantSlope = P * b.length * b.length / (32 * EI);
+    EXPECT_NEAR(std::abs(slope), wantSlope, 0.01 * wantSlope);
+}
+
+// A load spread on a node set gives each node its share, replacing what they had; a repeated
+// node or an empty set is refused.
+TEST(CosseratStatics, ASetLoadIsSharedByItsNodes) {
+    reference::Beam b;
+    CosseratRod rod = cosseratCantilever(b, 4);
+    rod.setNodeLoad(3, {5, 0, 0}, {0, 0, 0});
+    rod.setLoad({3, 4}, {0, 0, -2}, {0, 1, 0});
+    const CosseratStaticResult r = rod.solveStatic();
+    ASSERT_TRUE(r.converged);
+    // The clamp carries the whole load: as a cantilever with 1 N at x = 3L/4 and at x = L.
+    CosseratRod two = cosseratCantilever(b, 4);
+    two.setNodeLoad(3, {0, 0, -1}, {0, 0.5, 0});
+    two.setNodeLoad(4, {0, 0, -1}, {0, 0.5, 0});
+    ASSERT_TRUE(two.solveStatic().converged);
+    EXPECT_NEAR(rod.positions().back().z, two.positions().back().z, 1e-12);
+    EXPECT_THROW(rod.setLoad({1, 1}, {0, 0, 1}, {}), std::invalid_argument);
+    EXPECT_THROW(rod.setLoad({}, {0, 0, 1}, {}), std::invalid_argument);
+    EXPECT_THROW(rod.setLoad({9}, {0, 0, 1}, {}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cgarods::test

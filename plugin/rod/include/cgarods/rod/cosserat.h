@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cstddef>
+#include <functional>
 #include <vector>
 
 #include "cga/types.h"
@@ -103,11 +104,27 @@ public:
 
     /// Holds a node's whole motor (position and section angle) where it is: a clamp.
     void clamp(int node);
-    bool isClamped(int node) const { return m_clamped.at(static_cast<std::size_t>(node)) != 0; }
+    /// Holds a node's location where it is; its section turns freely (a ball joint).
+    void pin(int node);
+    /// Moves a node's whole motor as motion(t - t0) M(t0) from now on (t0 = time(), M(t0) its
+    /// motor now): a kinematic holder, a hand on a hose. motion(0) is the identity; each step
+    /// takes the node to motion(t + dt - t0) M(t0) with the twist that carries it there. Throws
+    /// on a bad node or an empty function; a step throws if the motion returns a non-finite motor.
+    void drive(int node, std::function<cga::Motor(double)> motion);
+    /// The node's held velocity components, a bit per Plucker component (w then v): 0 free,
+    /// 0x38 pinned, 0x3f clamped or driven.
+    int held(int node) const { return m_held.at(static_cast<std::size_t>(node)); }
+    bool isClamped(int node) const { return held(node) == kAllHeld; }
     /// Uniform gravity, m/s^2 (world).
     void setGravity(const cga::Vec3& g);
     /// A dead load on a node: a world force at the node's location and a world torque, N, N m.
     void setNodeLoad(int node, const cga::Vec3& force, const cga::Vec3& torque);
+    /// A dead load spread evenly on a set of nodes (each gets force / n and torque / n, as pure
+    /// couples at the nodes), replacing their loads. Throws on a bad or repeated node, an empty
+    /// set or a non-finite value.
+    void setLoad(const std::vector<int>& nodes, const cga::Vec3& force, const cga::Vec3& torque);
+    /// Simulated time, s (the sum of the steps).
+    double time() const { return m_time; }
 
     /// One step of dt seconds (> 0). Throws std::runtime_error when the state becomes
     /// non-finite or the implicit step's Newton iteration fails to converge in its budget
@@ -117,11 +134,12 @@ public:
     int lastNewtonIterations() const { return m_lastIterations; }
 
     /// The equilibrium under the loads and gravity: Newton's method with the exact tangent (the
-    /// elastic wrenches' derivative by central differences of the analytic ones) and a line
+    /// elastic wrenches' analytic derivative) and a line
     /// search, the load stepped down where a full step fails. Velocities are zeroed. Converged
     /// when no node's residual force or torque exceeds `tolerance` times the largest nodal load
     /// (1 N or N m without loads), nor 1e-13 of the section's axial stiffness E A (the
-    /// wrenches' round-off). A rod without a clamp has no equilibrium: not converged, untouched.
+    /// wrenches' round-off). A rod held nowhere (no clamp, pin or drive) has no equilibrium:
+    /// not converged, untouched.
     CosseratStaticResult solveStatic(double tolerance = 1e-9, int maxIterations = 200);
 
     /// Elastic energy of the present state, J.
@@ -144,7 +162,20 @@ private:
     double m_length = 0;  // of a segment
     std::vector<cga::Motor> m_motors;
     std::vector<cga::Twist> m_twists;
-    std::vector<char> m_clamped;
+    static constexpr int kAllHeld = 0x3f, kPinned = 0x38;
+    std::vector<int> m_held;  // per node: held Plucker components (held())
+    struct Drive {
+        int node;
+        std::function<cga::Motor(double)> motion;
+        double start;
+        cga::Motor from;
+    };
+    std::vector<Drive> m_drives;
+    // During a step: each held node's motor and body twist at its end (the clamp's own, a
+    // pin's location with a free turn, a drive's target).
+    std::vector<cga::Motor> m_heldMotor;
+    std::vector<cga::Twist> m_heldTwist;
+    double m_time = 0;
     std::vector<double> m_mass;                   // per node, kg
     std::vector<std::array<double, 3>> m_inertia;  // per node, body-diagonal, kg m^2
     std::vector<std::array<double, 6>> m_restStrain;  // per segment, xi_rest / l
