@@ -89,6 +89,22 @@ CosseratRod::CosseratRod(const CosseratSettings& settings, const cga::Motor& pla
     }
 }
 
+CosseratRod CosseratRod::between(const cga::Vec3& a, const cga::Vec3& b, CosseratSettings settings) {
+    finite(a, "CosseratRod::between: a");
+    finite(b, "CosseratRod::between: b");
+    const cga::Vec3 d = b - a;
+    const double length = cga::norm(d);
+    if (!(length > 0)) throw std::invalid_argument("CosseratRod::between: a and b are the same point");
+    settings.length = length;
+    // The body frame's x along d, y horizontal: the turn of x onto d by the heading (about z)
+    // and then the pitch (about the turned y).
+    const cga::Vec3 x = (1.0 / length) * d;
+    const double heading = std::atan2(x.y, x.x), pitch = std::atan2(-x.z, std::hypot(x.x, x.y));
+    const cga::Motor yaw = cga::toMotor(cga::rotor({0, 0, 1}, heading));
+    const cga::Motor tilt = cga::toMotor(cga::rotor({0, 1, 0}, pitch));
+    return CosseratRod(settings, cga::toMotor(cga::translator(a)) * yaw * tilt);
+}
+
 std::vector<cga::Vec3> CosseratRod::positions() const {
     std::vector<cga::Vec3> x;
     for (const cga::Motor& M : m_motors) x.push_back(cga::location(M));

@@ -148,3 +148,48 @@ TEST(CosseratStatics, ASetLoadIsSharedByItsNodes) {
 
 }  // namespace
 }  // namespace cgarods::test
+
+namespace cgarods::test {
+namespace {
+
+// Convergence in segments: the tip deflection under a small tip load (the reference beam)
+// converges at second order (a segment's constant strain is the midpoint rule of the bending
+// moment's integral): with u_n = u + C / n^2, (u_4 - u_16) / (u_8 - u_16) = 5; differences
+// between the rods, not against Timoshenko's value, which the load's 1% sag (its geometric
+// nonlinearity) moves by a little that no refinement removes.
+TEST(CosseratStatics, SecondOrderInSegments) {
+    const reference::Beam b;
+    const double P = 0.01 * b.length / reference::timoshenkoTipDeflection(b, 1.0);
+    double u[3] = {0, 0, 0};
+    const int segments[3] = {4, 8, 16};
+    for (int k = 0; k < 3; ++k) {
+        CosseratRod rod = cosseratCantilever(b, segments[k]);
+        rod.setNodeLoad(rod.nodeCount() - 1, {0, 0, -P}, {0, 0, 0});
+        ASSERT_TRUE(rod.solveStatic().converged);
+        u[k] = -rod.positions().back().z;
+    }
+    const double ratio = (u[0] - u[2]) / (u[1] - u[2]);
+    EXPECT_NEAR(ratio, 5, 0.5) << "deflections " << u[0] << ", " << u[1] << ", " << u[2] << " m (order "
+                               << std::log2(ratio - 1) << ")";
+}
+
+// A rod made between two points: along b - a, its length |b - a|, its first node at a and its
+// last at b, the section's y axis horizontal where the axis is not vertical.
+TEST(CosseratStatics, ARodBetweenTwoPoints) {
+    CosseratSettings s = circularRod(1.0, 8, 0.01, 1e7, 1000);
+    const cga::Vec3 a{0.2, -0.3, 1.0}, b{1.0, 0.5, 0.4};
+    const CosseratRod rod = CosseratRod::between(a, b, s);
+    EXPECT_NEAR(rod.settings().length, cga::norm(b - a), 1e-15);
+    EXPECT_LT(cga::norm(rod.positions().front() - a), 1e-12);
+    EXPECT_LT(cga::norm(rod.positions().back() - b), 1e-12);
+    const cga::Vec3 y = cga::apply(cga::rotorPart(rod.motors().front()), cga::Vec3{0, 1, 0});
+    EXPECT_NEAR(y.z, 0, 1e-12);
+    for (int seg = 0; seg < rod.segmentCount(); ++seg)
+        for (double e : rod.strain(seg)) ASSERT_NEAR(e, 0, 1e-12);  // at rest as made
+    EXPECT_THROW(CosseratRod::between(a, a, s), std::invalid_argument);
+    const CosseratRod up = CosseratRod::between({0, 0, 0}, {0, 0, 2}, s);  // vertical: any y
+    EXPECT_LT(cga::norm(up.positions().back() - cga::Vec3{0, 0, 2}), 1e-12);
+}
+
+}  // namespace
+}  // namespace cgarods::test

@@ -86,6 +86,10 @@ class CosseratRod {
 public:
     /// Throws std::invalid_argument naming a bad setting (length, segments).
     explicit CosseratRod(const CosseratSettings& settings, const cga::Motor& placement = cga::Motor{});
+    /// The usual way a game makes a cable: a straight rod from a to b (its length |b - a|, which
+    /// replaces settings.length), its first node at a, its section's y axis horizontal (any
+    /// horizontal axis for a vertical rod). Throws on a == b or non-finite points.
+    static CosseratRod between(const cga::Vec3& a, const cga::Vec3& b, CosseratSettings settings);
 
     int nodeCount() const { return static_cast<int>(m_motors.size()); }
     int segmentCount() const { return nodeCount() - 1; }
