@@ -19,15 +19,17 @@ struct CosseratRod::Internals {
     using Mat12 = Eigen::Matrix<double, 12, 12>;
 
     /// A segment's state at its nodes' motors and twists: the relative motor, its strain twist
-    /// xi, J = J_r^-1(xi), A = Ad(~M_rel), the stress sigma (elastic and damping), g = J^T sigma
-    /// (the wrench on b is -g, on a A^T g) and the elastic energy. The wrenches and the stiffness
+    /// xi, J = J_r^-1(xi), the stress sigma (elastic and damping), g = J^T sigma (the wrench on b
+    /// is -g, on a A^T g, A = Ad(~M_rel)) and the elastic energy. The wrenches and the stiffness
     /// of one iterate share it.
     struct SegmentState {
         cga::Motor rel;
         Vec6 xi, sigma, g;
-        Mat6 J, A;
+        Mat6 J;
         double energy = 0;
     };
+    /// Adds the segment's wrenches on its nodes: -g on b, g moved to a by the relative motor.
+    static void addWrenches(const SegmentState& state, Vec6& Wa, Vec6& Wb);
     static SegmentState segmentState(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb,
                                      const Vec6& Va, const Vec6& Vb);
     /// The elastic and damping wrenches of segment s on its nodes a = s and b = s + 1 (body
@@ -50,6 +52,9 @@ struct CosseratRod::Internals {
     /// Gravity and the dead load on a node with motor M, in its body frame, and -d/dd of it.
     static Vec6 loadWrench(const CosseratRod& rod, int node, const cga::Motor& M);
     static Mat6 loadStiffness(const CosseratRod& rod, int node, const cga::Motor& M);
+    /// The loads' potential at motors M, -sum_i (m_i g + F_i) . x_i (the dead torques have none:
+    /// the line search's second criterion leaves them out), at a static solve's load step.
+    static double loadPotential(const CosseratRod& rod, const std::vector<cga::Motor>& M);
 
     /// Every node's wrench (elastic, damping and, with `loads`, the loads) at motors M and body
     /// twists V; returns the elastic energy.

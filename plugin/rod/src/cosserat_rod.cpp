@@ -249,9 +249,6 @@ void accelerations(const CosseratRod& rod, const std::vector<Vec6>& W, const std
     }
 }
 
-}  // namespace
-
-namespace {
 [[noreturn]] void nonFinite(size_t node) {
     throw std::runtime_error("CosseratRod::step: the state became non-finite at node " + std::to_string(node) +
                              " (an explicit step above the rod's stable step?); the rod is left at the step's start");

@@ -31,7 +31,6 @@ CosseratRod::Internals::SegmentState CosseratRod::Internals::segmentState(const 
     st.rel = cga::reverse(Ma) * Mb;
     st.xi = detail::logTwist(st.rel);
     st.J = detail::rightJacobianInverse(st.xi);
-    st.A = detail::adjoint(cga::reverse(st.rel));
     const Vec6 C = toVec6(rod.m_stiffness);
     const Vec6 e = st.xi / l - toVec6(rod.m_restStrain[static_cast<size_t>(s)]);
     st.sigma = C.cwiseProduct(e);
@@ -45,11 +44,15 @@ CosseratRod::Internals::SegmentState CosseratRod::Internals::segmentState(const 
     return st;
 }
 
+void CosseratRod::Internals::addWrenches(const SegmentState& st, Vec6& Wa, Vec6& Wb) {
+    Wb -= st.g;
+    Wa += detail::plucker(cga::apply(st.rel, detail::wrenchOf(st.g)));  // motorOnWrench: A^T g
+}
+
 double CosseratRod::Internals::segmentWrenches(const CosseratRod& rod, int s, const cga::Motor& Ma, const cga::Motor& Mb,
                                                const Vec6& Va, const Vec6& Vb, Vec6& Wa, Vec6& Wb) {
     const SegmentState st = segmentState(rod, s, Ma, Mb, Va, Vb);
-    Wb -= st.g;
-    Wa += detail::plucker(cga::apply(st.rel, detail::wrenchOf(st.g)));  // motorOnWrench: A^T g
+    addWrenches(st, Wa, Wb);
     return st.energy;
 }
 
@@ -63,11 +66,12 @@ CosseratRod::Internals::Mat12 CosseratRod::Internals::segmentStiffness(const Cos
     const Vec6 C = toVec6(rod.m_stiffness);
     const Mat6 G = detail::inverseJacobianTransposeDerivative(st.xi, st.sigma) * st.J +
                    st.J.transpose() * (C / rod.m_length).asDiagonal() * st.J;
-    const Mat6 AtGG = st.A.transpose() * (G - detail::bracketOfWrench(st.g));
+    const Mat6 A = detail::adjoint(cga::reverse(st.rel));
+    const Mat6 AtGG = A.transpose() * (G - detail::bracketOfWrench(st.g));
     Mat12 K;
-    K.topLeftCorner<6, 6>() = AtGG * st.A;
+    K.topLeftCorner<6, 6>() = AtGG * A;
     K.topRightCorner<6, 6>() = -AtGG;
-    K.bottomLeftCorner<6, 6>() = -G * st.A;
+    K.bottomLeftCorner<6, 6>() = -G * A;
     K.bottomRightCorner<6, 6>() = G;
     return K;
 }
@@ -157,6 +161,13 @@ Vec6 CosseratRod::Internals::loadWrench(const CosseratRod& rod, int node, const 
     return (Vec6() << t.x, t.y, t.z, f.x, f.y, f.z).finished();
 }
 
+double CosseratRod::Internals::loadPotential(const CosseratRod& rod, const std::vector<cga::Motor>& M) {
+    double p = 0;
+    for (size_t i = 0; i < M.size(); ++i)
+        p -= rod.m_loadScale * cga::dot(rod.m_mass[i] * rod.m_gravity + rod.m_loadForces[i], cga::location(M[i]));
+    return p;
+}
+
 Mat6 CosseratRod::Internals::loadStiffness(const CosseratRod& rod, int node, const cga::Motor& M) {
     // A world vector seen in a frame turned by exp(1/2 d): R^T a -> R^T a + [R^T a]x d_w.
     const Vec6 W = loadWrench(rod, node, M);
@@ -175,8 +186,7 @@ double CosseratRod::Internals::wrenches(const CosseratRod& rod, const std::vecto
     for (int s = 0; s + 1 < n; ++s) {
         const size_t a = static_cast<size_t>(s), b = a + 1;
         const SegmentState st = segmentState(rod, s, M[a], M[b], V[a], V[b]);
-        W[b] -= st.g;
-        W[a] += detail::plucker(cga::apply(st.rel, detail::wrenchOf(st.g)));  // motorOnWrench: A^T g
+        addWrenches(st, W[a], W[b]);
         energy += st.energy;
         if (states) (*states)[a] = st;
     }

@@ -75,20 +75,6 @@ double largest(const std::vector<Vec6>& r) {
     return m;
 }
 
-// The loads' potential at motors M, -sum_i (m_i g + F_i) . x_i (the dead torques have none:
-// the line search's second criterion leaves them out).
-double loadPotential(const CosseratRod& rod, const std::vector<cga::Motor>& M) {
-    double p = 0;
-    for (int i = 0; i < rod.nodeCount(); ++i) {
-        const size_t k = static_cast<size_t>(i);
-        // The body-frame force turned back: the world load, scaled as the static solve's step.
-        const Vec6 W = In::loadWrench(rod, i, M[k]);
-        const cga::Vec3 f = cga::apply(cga::rotorPart(M[k]), cga::Vec3{W[3], W[4], W[5]});
-        p -= cga::dot(f, cga::location(M[k]));
-    }
-    return p;
-}
-
 // The wrenches' round-off, N: a strain near its rest value 1 (the stretch) is known to 1e-16,
 // which E A makes a force (2e-13 N on a slender rod whose load is 2e-4 N); 1e-13 E A.
 double roundOff(const CosseratRod& rod) {
@@ -121,7 +107,7 @@ struct ImplicitIterate {
         for (size_t i = 0; i < M.size(); ++i)
             M[i] = rod.isClamped(static_cast<int>(i)) ? In::heldMotor(rod, static_cast<int>(i))
                                                       : M0[i] * cga::exp(detail::twistOf(0.5 * dt * V[i]));
-        potential = In::wrenches(rod, M, V, W, true, &segments) + loadPotential(rod, M);
+        potential = In::wrenches(rod, M, V, W, true, &segments) + In::loadPotential(rod, M);
         r.resize(V.size());
         for (int i = 0; i < rod.nodeCount(); ++i) {
             const size_t k = static_cast<size_t>(i);
@@ -247,7 +233,7 @@ struct StaticIterate {
         for (size_t i = 0; i < M.size(); ++i)
             if (!rod.isClamped(static_cast<int>(i))) M[i] = M0[i] * cga::exp(detail::twistOf(0.5 * d[i]));
         zero.assign(M.size(), Vec6::Zero());
-        potential = In::wrenches(rod, M, zero, W, true, &segments) + loadPotential(rod, M);
+        potential = In::wrenches(rod, M, zero, W, true, &segments) + In::loadPotential(rod, M);
         r = W;
         for (int i = 0; i < rod.nodeCount(); ++i) {
             const int mask = rod.held(i);
