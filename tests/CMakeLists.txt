@@ -234,7 +234,7 @@ endif()
 # ---- What each label's tests run (cgarods_test_programs) -------------------------------------
 
 add_custom_target(cgarods_tests)
-foreach(_label cga plugin fem warping bullet fcl render parallel stress contact golden)
+foreach(_label cga plugin fem warping cosserat bullet fcl render parallel stress contact golden)
     get_property(_programs GLOBAL PROPERTY CGAROD_TEST_PROGRAMS_${_label})
     add_custom_target(cgarods_tests_${_label})
     if(_programs)

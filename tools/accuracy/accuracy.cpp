@@ -126,12 +126,12 @@ int main(int argc, char** argv) {
         peerSteps = {1e-3};
     }
     if (noPeers) models.clear();
-    // The Cosserat rod (issue 16) on the same beam: segments by step and integrator (Verlet
-    // under its stable step, about 4e-4 s here, set by the section's rotary inertia).
+    // The Cosserat rod (issue 16) on the same beam: segments by step and integrator (Verlet at
+    // 0.9 of its stable step, set by the section's rotary inertia against its shear stiffness).
     std::vector<CosseratChoice> cosserat;
     for (int segments : {5, 10, 20}) {
         for (double dt : {1.0 / 60, 4e-3}) cosserat.push_back({segments, CosseratIntegrator::Implicit, dt});
-        cosserat.push_back({segments, CosseratIntegrator::Verlet, 2e-4});
+        cosserat.push_back({segments, CosseratIntegrator::Verlet, 0, 0.9});
     }
     if (quick) cosserat = {{10, CosseratIntegrator::Implicit, 1.0 / 60}};
     if (cosseratOnly) meshes.clear();

@@ -266,7 +266,10 @@ std::string describe(const CosseratChoice& c) {
                              : c.integrator == CosseratIntegrator::Verlet ? "Verlet IC"
                                                                           : "explicit IC";
     char s[96];
-    std::snprintf(s, sizeof s, "%s dt %.3g ms", integrator, 1e3 * c.dt);
+    if (c.dtFactor > 0)
+        std::snprintf(s, sizeof s, "%s %.2g dt_crit", integrator, c.dtFactor);
+    else
+        std::snprintf(s, sizeof s, "%s dt %.3g ms", integrator, 1e3 * c.dt);
     return s;
 }
 
@@ -294,7 +297,8 @@ Outcome runCosserat(Problem p, const CosseratChoice& choice) {
     s.tip = {rod.nodeCount() - 1};
     o.nodes = rod.nodeCount();
     const double T = duration(p);
-    o.steps = std::lround(std::ceil(T / choice.dt));
+    const double dt = choice.dtFactor > 0 ? choice.dtFactor * rod.maxStableTimeStep() : choice.dt;
+    o.steps = std::lround(std::ceil(T / dt));
     o.dt = T / static_cast<double>(o.steps);
     Reader reader{p, s, {}, {}};
     timedRun(o, reader, T, [&] {

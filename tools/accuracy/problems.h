@@ -53,11 +53,13 @@ struct RodChoice {
 };
 std::string describe(const RodChoice& c);
 
-/// A Cosserat rod of the beam (issue 16): its segments, integrator and step.
+/// A Cosserat rod of the beam (issue 16): its segments, integrator and step: `dt`, or for the
+/// explicit ones `dtFactor` (> 0) times the rod's stable step.
 struct CosseratChoice {
     int segments;
     CosseratIntegrator integrator;
     double dt;
+    double dtFactor = 0;
 };
 std::string describe(const CosseratChoice& c);
 

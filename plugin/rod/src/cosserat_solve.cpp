@@ -216,6 +216,58 @@ void In::implicitStep(const CosseratRod& rod, double dt, std::vector<cga::Motor>
     }
 }
 
+double CosseratRod::maxStableTimeStep() const {
+    // The stiffness blocks at the present motors (symmetrised), scaled by M^-1/2; held
+    // components out.
+    const size_t n = m_motors.size();
+    const std::vector<Vec6> zero(n, Vec6::Zero());
+    std::vector<Vec6> W;
+    std::vector<Internals::SegmentState> segments;
+    Internals::wrenches(*this, m_motors, zero, W, false, &segments);
+    CosseratChainSystem K;
+    K.reset(n);
+    for (size_t s = 0; s + 1 < n; ++s) {
+        Internals::Mat12 Ks = Internals::segmentStiffness(*this, segments[s]);
+        Ks = 0.5 * (Ks + Ks.transpose()).eval();
+        addSegment(K, s, Ks, Mat6::Identity(), Mat6::Identity());
+    }
+    std::vector<Vec6> scale(n);
+    for (size_t i = 0; i < n; ++i) {
+        scale[i] = Internals::mass(*this, static_cast<int>(i)).diagonal().cwiseSqrt().cwiseInverse();
+        for (int c = 0; c < 6; ++c)
+            if (held(static_cast<int>(i)) & (1 << c)) scale[i][c] = 0;
+    }
+    // omega_max^2: the largest eigenvalue of M^-1/2 K M^-1/2 by power iteration from a fixed,
+    // mode-rich start, stopped when the Rayleigh quotient settles (from below), as the
+    // tetrahedral rod's (rod_settings.cpp).
+    std::vector<Vec6> z(n), u(n), y(n);
+    for (size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 6; ++c)
+            z[i][c] = scale[i][c] > 0 ? std::sin(1.0 + 12.9898 * static_cast<double>(6 * i + static_cast<size_t>(c))) : 0.0;
+    double lambda = 0;
+    for (int it = 0; it < 500; ++it) {
+        const double norm = std::sqrt(squared(z));
+        if (!(norm > 0)) return INFINITY;
+        for (size_t i = 0; i < n; ++i) u[i] = scale[i].cwiseProduct(z[i]) / norm;  // M^-1/2 z / |z|
+        for (size_t i = 0; i < n; ++i) {
+            y[i] = K.D[i] * u[i];
+            if (i > 0) y[i] += K.L[i - 1] * u[i - 1];
+            if (i + 1 < n) y[i] += K.U[i] * u[i + 1];
+            y[i] = scale[i].cwiseProduct(y[i]);  // M^-1/2 K M^-1/2 z / |z|
+        }
+        const double next = along(z, y) / norm;  // the Rayleigh quotient
+        z = y;
+        const bool settled = it > 20 && std::abs(next - lambda) <= 1e-6 * std::abs(next);
+        lambda = next;
+        if (settled) break;
+    }
+    if (!(lambda > 0)) return INFINITY;
+    // With Rayleigh damping, central differences' dt < 2 / omega (sqrt(1 + xi^2) - xi).
+    const double omega = std::sqrt(lambda);
+    const double xi = 0.5 * (m_settings.material.rayleighAlpha() / omega + m_settings.material.rayleighBeta() * omega);
+    return 2 / omega * (std::sqrt(1 + xi * xi) - xi);
+}
+
 namespace {
 
 // The static solve's iterate: the motors moved by exp(1/2 d) from a start, and the wrenches

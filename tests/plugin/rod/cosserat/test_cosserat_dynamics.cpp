@@ -37,17 +37,19 @@ reference::Beam slenderBeam() {
     return b;
 }
 
-
-// The linearised rod about its rest state: K (the stiffness blocks at rest) and M (eq. 13 per
-// node) over the free nodes; the bending modes in z, by frequency, their shapes as twists.
+// The bending modes in z of the linearised rod about its rest state, by frequency, their shapes
+// as twists.
 struct Modes {
     std::vector<double> omega;        // rad/s, bending in z only
     std::vector<Eigen::VectorXd> shape;
 };
-Modes bendingModesInZ(const CosseratRod& rod) {
+// The linearised rod about its rest state over its free nodes (node 0 clamped): K, the
+// stiffness blocks at rest, and M, eq. (13) per node.
+void linearised(const CosseratRod& rod, Eigen::MatrixXd& K, Eigen::MatrixXd& M) {
     using In = CosseratRod::Internals;
     const int n = rod.nodeCount(), free = n - 1;
-    Eigen::MatrixXd K = Eigen::MatrixXd::Zero(6 * free, 6 * free), M = K;
+    K = Eigen::MatrixXd::Zero(6 * free, 6 * free);
+    M = K;
     const Vec6 zero = Vec6::Zero();
     for (int s = 0; s + 1 < n; ++s) {
         const In::Mat12 Ks = In::segmentStiffness(rod, s, rod.motors()[static_cast<size_t>(s)],
@@ -60,7 +62,13 @@ Modes bendingModesInZ(const CosseratRod& rod) {
             }
     }
     for (int i = 1; i < n; ++i) M.block<6, 6>(6 * (i - 1), 6 * (i - 1)) = In::mass(rod, i);
-    K = 0.5 * (K + K.transpose()).eval();  // symmetric at rest to the differences' accuracy
+    K = 0.5 * (K + K.transpose()).eval();  // symmetric at rest
+}
+
+Modes bendingModesInZ(const CosseratRod& rod) {
+    const int free = rod.nodeCount() - 1;
+    Eigen::MatrixXd K, M;
+    linearised(rod, K, M);
     Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(K, M);
     Modes modes;
     for (Eigen::Index k = 0; k < eig.eigenvalues().size(); ++k) {
@@ -265,6 +273,34 @@ TEST(CosseratDynamics, ADrivenNodeFollowsItsMotion) {
     EXPECT_LT(stretch, 1e-3);
     EXPECT_NEAR(rod.positions().back().y, 0.5, 0.2);  // it came along
     EXPECT_THROW(rod.drive(0, nullptr), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cgarods::test
+
+namespace cgarods::test {
+namespace {
+
+// The explicit stable step is 2 / omega_max of the linearised rod (all its modes: the dense
+// generalized eigenproblem) to 1%; Verlet at 0.9 of it keeps a swinging rod's energy.
+TEST(CosseratDynamics, StableStepIsABoundThatVerletKeeps) {
+    const reference::Beam b = slenderBeam();
+    CosseratRod rod = cosseratCantilever(b, 10);
+    const int n = rod.nodeCount();
+    Eigen::MatrixXd K, M;
+    linearised(rod, K, M);
+    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> eig(K, M);
+    const double exact = 2 / std::sqrt(eig.eigenvalues().maxCoeff());
+    const double bound = rod.maxStableTimeStep();
+    EXPECT_NEAR(bound, exact, 0.01 * exact);
+    RecordProperty("stable_step_over_exact", figure(bound / exact));
+    // A sagging start released, 0.9 of the bound, 2000 steps: the energy stays.
+    rod.setNodeLoad(n - 1, {0, 0, -1e-3}, {0, 0, 0});
+    ASSERT_TRUE(rod.solveStatic().converged);
+    rod.setNodeLoad(n - 1, {0, 0, 0}, {0, 0, 0});
+    const double E0 = rod.elasticEnergy() + rod.kineticEnergy();
+    for (int k = 0; k < 2000; ++k) rod.step(0.9 * bound, CosseratIntegrator::Verlet);
+    EXPECT_NEAR(rod.elasticEnergy() + rod.kineticEnergy(), E0, 1e-2 * E0);
 }
 
 }  // namespace

@@ -136,6 +136,12 @@ public:
     void step(double dt, CosseratIntegrator integrator);
     /// Newton iterations of the last implicit step.
     int lastNewtonIterations() const { return m_lastIterations; }
+    /// The explicit steps' (IC, Verlet) stable step at the present state, s: 2 / omega_max
+    /// (less Rayleigh damping's share, as the tetrahedral rod's), omega_max^2 the largest
+    /// eigenvalue of M^-1 K by power iteration (K the stiffness blocks at the present motors,
+    /// held components left out), as the tetrahedral rod's. For a slender rod it is set by the
+    /// section's rotary inertia against its shear stiffness, far below a game's substep.
+    double maxStableTimeStep() const;
 
     /// The equilibrium under the loads and gravity: Newton's method with the exact tangent (the
     /// elastic wrenches' analytic derivative) and a line
