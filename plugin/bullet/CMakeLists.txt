@@ -4,6 +4,8 @@
 
 cgarods_add_library(bullet
     src/contact_rules.cpp
+    src/cosserat_body.cpp
+    src/cosserat_world.cpp
     src/penetration.cpp
     src/plugin.cpp
     src/profile.cpp

@@ -31,5 +31,6 @@ cgarods_add_library(rod
     src/cosserat_se3.cpp
     src/cosserat_segment.cpp
     src/cosserat_rod.cpp
-    src/cosserat_solve.cpp)
+    src/cosserat_solve.cpp
+    src/cosserat_couplings.cpp)
 target_link_libraries(cgarods_rod PUBLIC cgarods::cga Eigen3::Eigen)

@@ -22,6 +22,20 @@ inline cga::Rotor toRotor(const btQuaternion& q) {
     return cga::rotor(toVec3(q.getAxis()), angle);
 }
 
+/// The unit quaternion of a unit rotor (the same rotation).
+inline btQuaternion toBt(const cga::Rotor& R) {
+    const std::array<double, 9> m = cga::toMatrix(R);
+    const btMatrix3x3 b{btScalar(m[0]), btScalar(m[1]), btScalar(m[2]), btScalar(m[3]), btScalar(m[4]),
+                        btScalar(m[5]), btScalar(m[6]), btScalar(m[7]), btScalar(m[8])};
+    btQuaternion q;
+    b.getRotation(q);
+    return q;
+}
+
+/// A unit motor as a transform, and back.
+inline btTransform toBt(const cga::Motor& M) { return btTransform(toBt(cga::rotorPart(M)), toBt(cga::location(M))); }
+inline cga::Motor toMotor(const btTransform& T) { return cga::rigidMotion(toRotor(T.getRotation()), toVec3(T.getOrigin())); }
+
 /// Row-major 3 x 3 of a btMatrix3x3.
 inline std::array<double, 9> toArray(const btMatrix3x3& m) {
     std::array<double, 9> a{};

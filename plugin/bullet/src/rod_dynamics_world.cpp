@@ -26,17 +26,33 @@ void RodDynamicsWorld::removeRod(RodBody* rod) {
     btCollisionWorld::removeCollisionObject(rod);
 }
 
+void RodDynamicsWorld::addCosserat(CosseratBody* rod, int group, int mask) {
+    m_cosserat.addRod(rod);  // throws for null or twice, before the world has it
+    addCollisionObject(rod, group, mask);
+}
+
+void RodDynamicsWorld::removeCosserat(CosseratBody* rod) {
+    m_cosserat.removeRod(rod);
+    btCollisionWorld::removeCollisionObject(rod);
+}
+
 void RodDynamicsWorld::removeCollisionObject(btCollisionObject* object) {
     if (RodBody* rod = RodBody::upcast(object)) {
         removeRod(rod);
         return;
     }
+    if (CosseratBody* rod = CosseratBody::upcast(object)) {
+        removeCosserat(rod);
+        return;
+    }
     m_rods.objectRemoved(object);
+    m_cosserat.objectRemoved(object);
     btDiscreteDynamicsWorld::removeCollisionObject(object);
 }
 
 void RodDynamicsWorld::removeRigidBody(btRigidBody* body) {
     m_rods.objectRemoved(body);
+    m_cosserat.objectRemoved(body);
     btDiscreteDynamicsWorld::removeRigidBody(body);
 }
 
@@ -47,6 +63,7 @@ void RodDynamicsWorld::internalSingleStepSimulation(btScalar timeStep) {
 
 void RodDynamicsWorld::solveConstraints(btContactSolverInfo& solverInfo) {
     m_rods.step(solverInfo.m_timeStep, getGravity());
+    m_cosserat.step(solverInfo.m_timeStep, getGravity());
     btDiscreteDynamicsWorld::solveConstraints(solverInfo);
 }
 
@@ -58,7 +75,7 @@ void RodDynamicsWorld::updateActivationState(btScalar timeStep) {
 // --- RodAction -------------------------------------------------------------------------------
 
 RodAction::RodAction(btDiscreteDynamicsWorld* world)
-    : m_world(world ? world : throw std::invalid_argument("RodAction: the world is null")), m_rods(world) {}
+    : m_world(world ? world : throw std::invalid_argument("RodAction: the world is null")), m_rods(world), m_cosserat(world) {}
 
 RodAction::~RodAction() = default;
 
@@ -73,8 +90,19 @@ void RodAction::removeRod(RodBody* rod) {
     m_world->removeCollisionObject(rod);
 }
 
+void RodAction::addCosserat(CosseratBody* rod, int group, int mask) {
+    m_cosserat.addRod(rod);
+    m_world->addCollisionObject(rod, group, mask);
+}
+
+void RodAction::removeCosserat(CosseratBody* rod) {
+    m_cosserat.removeRod(rod);
+    m_world->removeCollisionObject(rod);
+}
+
 void RodAction::updateAction(btCollisionWorld*, btScalar deltaTimeStep) {
     m_rods.step(deltaTimeStep, m_world->getGravity());
+    m_cosserat.step(deltaTimeStep, m_world->getGravity());
     m_rods.updateActivation(deltaTimeStep);
     m_rods.refit(deltaTimeStep);
 }

@@ -4,6 +4,7 @@
 //   cosserat_rod.cpp       construction, state, energies, momenta, the explicit steps
 //   cosserat_segment.cpp   a segment's strain, stress wrenches and their derivatives
 //   cosserat_solve.cpp     the implicit step and the static solve (Newton over the chain)
+//   cosserat_couplings.cpp contacts and holds inside the implicit step
 #pragma once
 
 #include <vector>
@@ -12,6 +13,8 @@
 #include "cosserat_se3.h"
 
 namespace cgarods {
+
+struct CosseratChainSystem;
 
 struct CosseratRod::Internals {
     using Vec6 = detail::Vec6;
@@ -71,10 +74,26 @@ struct CosseratRod::Internals {
     /// A clamped or driven node's motor at the step's end (holdFor).
     static const cga::Motor& heldMotor(const CosseratRod& rod, int node) { return rod.m_heldMotor[static_cast<size_t>(node)]; }
 
-    /// The implicit step (cosserat_solve.cpp) from the rod's state into M, T; its Newton
-    /// iterations into `iterations`. Throws std::runtime_error when it does not converge.
-    static void implicitStep(const CosseratRod& rod, double dt, std::vector<cga::Motor>& M, std::vector<cga::Twist>& T,
-                             int& iterations);
+    /// The implicit step (cosserat_solve.cpp) from the rod's state into M, T with the
+    /// couplings (may be null); its Newton iterations into `iterations`. Throws
+    /// std::runtime_error when it does not converge.
+    static void implicitStep(const CosseratRod& rod, double dt, const CosseratCouplings* couplings,
+                             std::vector<cga::Motor>& M, std::vector<cga::Twist>& T, int& iterations);
+
+    // Contacts and holds in the implicit step (cosserat_couplings.cpp), at end motors M of a
+    // step from M0.
+    /// Throws std::invalid_argument naming the coupling and its bad field.
+    static void checkCouplings(const CosseratRod& rod, const CosseratCouplings& couplings);
+    /// Adds their wrenches on the nodes (body frames) to W; returns their potential.
+    static double couplingWrenches(const CosseratRod& rod, const CosseratCouplings& couplings, double dt,
+                                   const std::vector<cga::Motor>& M0, const std::vector<cga::Motor>& M, std::vector<Vec6>& W);
+    /// Adds their -dW/dd, times each node's move dd/dV, to Newton's matrix.
+    static void addCouplingStiffness(const CosseratRod& rod, const CosseratCouplings& couplings, double dt,
+                                     const std::vector<cga::Motor>& M0, const std::vector<cga::Motor>& M,
+                                     const std::vector<Mat6>& move, CosseratChainSystem& A);
+    /// Writes their results (forces, impulses, end gaps) at the step's end motors M.
+    static void couplingResults(const CosseratRod& rod, CosseratCouplings& couplings, double dt,
+                                const std::vector<cga::Motor>& M0, const std::vector<cga::Motor>& M);
 };
 
 /// A block-tridiagonal system over a chain of n nodes, 6 x 6 blocks: D_i on the diagonal, U_i
@@ -83,6 +102,8 @@ struct CosseratRod::Internals {
 struct CosseratChainSystem {
     std::vector<detail::Mat6> D, U, L;
     void reset(size_t n);
+    /// Adds a 12 x 12 block over nodes s and s + 1, its columns times right0 and right1.
+    void addPair(size_t s, const CosseratRod::Internals::Mat12& K, const detail::Mat6& right0, const detail::Mat6& right1);
     /// Solves in place (b becomes x); false when a pivot block is singular or non-finite.
     bool solve(std::vector<detail::Vec6>& b) const;
 };

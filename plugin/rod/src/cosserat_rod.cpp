@@ -255,13 +255,28 @@ void accelerations(const CosseratRod& rod, const std::vector<Vec6>& W, const std
 }
 }  // namespace
 
-void CosseratRod::step(double dt, CosseratIntegrator integrator) {
+void CosseratRod::step(double dt, CosseratIntegrator integrator) { step(dt, integrator, nullptr); }
+
+void CosseratRod::step(double dt, CosseratIntegrator integrator, CosseratCouplings& couplings) {
+    step(dt, integrator, &couplings);
+}
+
+void CosseratRod::step(double dt, CosseratIntegrator integrator, CosseratCouplings* couplings) {
     positive(dt, "CosseratRod::step: dt");
+    if (couplings && !couplings->empty()) {
+        if (integrator != CosseratIntegrator::Implicit)
+            throw std::invalid_argument("CosseratRod::step: contacts and holds need the implicit integrator");
+        Internals::checkCouplings(*this, *couplings);
+    }
     Internals::holdFor(*this, dt);
     std::vector<cga::Motor> M = m_motors;
     std::vector<cga::Twist> T = m_twists;
     if (integrator == CosseratIntegrator::Implicit) {
-        Internals::implicitStep(*this, dt, M, T, m_lastIterations);
+        const CosseratCouplings* active = couplings && !couplings->empty() ? couplings : nullptr;
+        Internals::implicitStep(*this, dt, active, M, T, m_lastIterations);
+        for (size_t i = 0; i < M.size(); ++i)
+            if (!cga::isFinite(M[i]) || !detail::plucker(T[i]).allFinite()) nonFinite(i);
+        if (active) Internals::couplingResults(*this, *couplings, dt, m_motors, M);
     } else {
         // The paper's steps on the free nodes: eqs. (10), (11) (the twist kicked first, as the
         // tetrahedral rod's: symplectic) and (16)-(18).

@@ -41,15 +41,14 @@ bool CosseratChainSystem::solve(std::vector<Vec6>& b) const {
     return true;
 }
 
-namespace {
-
-// Adds a segment's 12 x 12 block (nodes s, s + 1) times the right factors into the chain.
-void addSegment(CosseratChainSystem& A, size_t s, const In::Mat12& K, const Mat6& right0, const Mat6& right1) {
-    A.D[s] += K.topLeftCorner<6, 6>() * right0;
-    A.U[s] += K.topRightCorner<6, 6>() * right1;
-    A.L[s] += K.bottomLeftCorner<6, 6>() * right0;
-    A.D[s + 1] += K.bottomRightCorner<6, 6>() * right1;
+void CosseratChainSystem::addPair(size_t s, const In::Mat12& K, const Mat6& right0, const Mat6& right1) {
+    D[s] += K.topLeftCorner<6, 6>() * right0;
+    U[s] += K.topRightCorner<6, 6>() * right1;
+    L[s] += K.bottomLeftCorner<6, 6>() * right0;
+    D[s + 1] += K.bottomRightCorner<6, 6>() * right1;
 }
+
+namespace {
 
 // A held component's row and column (a clamp's six, a pin's three linear ones): the identity,
 // no coupling, a zero right side.
@@ -92,6 +91,7 @@ double squared(const std::vector<Vec6>& r) {
 struct ImplicitIterate {
     const CosseratRod& rod;
     double dt;
+    const CosseratCouplings* couplings;  // contacts and holds, or null
     const std::vector<cga::Motor>& M0;
     const std::vector<Vec6>& V0;
     std::vector<cga::Motor> M;
@@ -108,6 +108,7 @@ struct ImplicitIterate {
             M[i] = rod.isClamped(static_cast<int>(i)) ? In::heldMotor(rod, static_cast<int>(i))
                                                       : M0[i] * cga::exp(detail::twistOf(0.5 * dt * V[i]));
         potential = In::wrenches(rod, M, V, W, true, &segments) + In::loadPotential(rod, M);
+        if (couplings) potential += In::couplingWrenches(rod, *couplings, dt, M0, M, W);
         r.resize(V.size());
         for (int i = 0; i < rod.nodeCount(); ++i) {
             const size_t k = static_cast<size_t>(i);
@@ -132,15 +133,16 @@ struct ImplicitIterate {
         for (size_t i = 0; i < n; ++i) move[i] = (dt * dt) * detail::rightJacobian(dt * V[i]);
         for (size_t s = 0; s + 1 < n; ++s) {
             const int seg = static_cast<int>(s);
-            addSegment(A, s, In::segmentStiffness(rod, segments[s]), move[s], move[s + 1]);
+            A.addPair(s, In::segmentStiffness(rod, segments[s]), move[s], move[s + 1]);
             if (rod.settings().material.rayleighBeta() > 0)
-                addSegment(A, s, In::segmentDamping(rod, seg, M[s], M[s + 1]), dt * Mat6::Identity(), dt * Mat6::Identity());
+                A.addPair(s, In::segmentDamping(rod, seg, M[s], M[s + 1]), dt * Mat6::Identity(), dt * Mat6::Identity());
         }
         for (size_t i = 0; i < n; ++i) {
             const int node = static_cast<int>(i);
             A.D[i] += (1 + dt * alpha) * In::mass(rod, node) + dt * In::gyroscopicDerivative(rod, node, V[i]) +
                       In::loadStiffness(rod, node, M[i]) * move[i];
         }
+        if (couplings) In::addCouplingStiffness(rod, *couplings, dt, M0, M, move, A);
     }
 };
 
@@ -178,8 +180,8 @@ double along(const std::vector<Vec6>& g, const std::vector<Vec6>& d) {
 
 }  // namespace
 
-void In::implicitStep(const CosseratRod& rod, double dt, std::vector<cga::Motor>& Mout, std::vector<cga::Twist>& Tout,
-                      int& iterations) {
+void In::implicitStep(const CosseratRod& rod, double dt, const CosseratCouplings* couplings, std::vector<cga::Motor>& Mout,
+                      std::vector<cga::Twist>& Tout, int& iterations) {
     const size_t n = Mout.size();
     std::vector<Vec6> V0(n), V(n);
     for (size_t i = 0; i < n; ++i) {
@@ -187,7 +189,7 @@ void In::implicitStep(const CosseratRod& rod, double dt, std::vector<cga::Motor>
         holdTwist(rod, static_cast<int>(i), V[i]);  // a held component is the hold's
     }
     const std::vector<cga::Motor> M0 = Mout;
-    ImplicitIterate it{rod, dt, M0, V0, {}, {}, {}, {}};
+    ImplicitIterate it{rod, dt, couplings, M0, V0, {}, {}, {}, {}};
     double merit = it.evaluate(V);
     // Converged when no node's residual momentum exceeds 1e-10 of the step's momentum scale:
     // the largest M V at the start and dt W of the first iterate; no lower than dt times the
@@ -229,7 +231,7 @@ double CosseratRod::maxStableTimeStep() const {
     for (size_t s = 0; s + 1 < n; ++s) {
         Internals::Mat12 Ks = Internals::segmentStiffness(*this, segments[s]);
         Ks = 0.5 * (Ks + Ks.transpose()).eval();
-        addSegment(K, s, Ks, Mat6::Identity(), Mat6::Identity());
+        K.addPair(s, Ks, Mat6::Identity(), Mat6::Identity());
     }
     std::vector<Vec6> scale(n);
     for (size_t i = 0; i < n; ++i) {
@@ -337,7 +339,7 @@ CosseratStaticResult CosseratRod::solveStatic(double tolerance, int maxIteration
             A.reset(m_motors.size());
             for (int s = 0; s + 1 < nodeCount(); ++s) {
                 const size_t k = static_cast<size_t>(s);
-                addSegment(A, k, Internals::segmentStiffness(*this, it.segments[k]), Mat6::Identity(), Mat6::Identity());
+                A.addPair(k, Internals::segmentStiffness(*this, it.segments[k]), Mat6::Identity(), Mat6::Identity());
             }
             for (int i = 0; i < nodeCount(); ++i)
                 A.D[static_cast<size_t>(i)] += Internals::loadStiffness(*this, i, m_motors[static_cast<size_t>(i)]);

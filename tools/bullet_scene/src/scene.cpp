@@ -10,6 +10,8 @@ Scene::Scene(double gravity) { world.setGravity(btVector3(0, 0, btScalar(gravity
 Scene::~Scene() {
     for (auto& r : rods)
         if (r->getBroadphaseHandle()) world.removeRod(r.get());
+    for (auto& r : cosserats)
+        if (r->getBroadphaseHandle()) world.removeCosserat(r.get());
     for (auto& b : bodies)
         if (b->isInWorld()) world.removeRigidBody(b.get());
 }
@@ -28,6 +30,12 @@ RodBody* Scene::rod(std::shared_ptr<const RodSettings> settings, const btTransfo
     rods.push_back(std::make_unique<RodBody>(std::move(settings), placement));
     world.addRod(rods.back().get());
     return rods.back().get();
+}
+
+CosseratBody* Scene::cosserat(CosseratRod rod) {
+    cosserats.push_back(std::make_unique<CosseratBody>(std::move(rod)));
+    world.addCosserat(cosserats.back().get());
+    return cosserats.back().get();
 }
 
 void Scene::run(double seconds, double dt, const std::function<void()>& each) {

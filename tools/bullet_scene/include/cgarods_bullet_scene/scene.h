@@ -26,6 +26,7 @@ struct Scene {
     std::vector<std::unique_ptr<btDefaultMotionState>> motions;
     std::vector<std::unique_ptr<btRigidBody>> bodies;
     std::vector<std::unique_ptr<RodBody>> rods;
+    std::vector<std::unique_ptr<CosseratBody>> cosserats;
     std::vector<std::unique_ptr<btTriangleMesh>> meshes;  ///< kept for triangle-mesh shapes
     std::vector<std::vector<btScalar>> heights;           ///< kept for heightfield shapes
 
@@ -51,6 +52,9 @@ struct Scene {
 
     /// A rod body of `settings` placed at `placement`, added to the world.
     RodBody* rod(std::shared_ptr<const RodSettings> settings, const btTransform& placement);
+
+    /// A Cosserat rod's body, added to the world.
+    CosseratBody* cosserat(CosseratRod rod);
 
     /// Steps `seconds` in substeps of `dt` (stepSimulation(dt, 1, dt)); calls each() after every one.
     void run(double seconds, double dt, const std::function<void()>& each = {});

@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "cgarods/bullet/config.h"
+#include "cgarods/bullet/cosserat_body.h"
 #include "cgarods/bullet/rod_body.h"
 #include "cgarods/rod/obstacles.h"
 
@@ -226,6 +227,10 @@ public:
     void addRod(RodBody* rod, int group = btBroadphaseProxy::DefaultFilter, int mask = btBroadphaseProxy::AllFilter);
     /// Removes a rod (also done by removeCollisionObject).
     void removeRod(RodBody* rod);
+    /// Adds a Cosserat rod (cosserat_body.h), stepped in every substep before the rigid solve.
+    /// Throws std::invalid_argument for a null rod or one added already.
+    void addCosserat(CosseratBody* rod, int group = btBroadphaseProxy::DefaultFilter, int mask = btBroadphaseProxy::AllFilter);
+    void removeCosserat(CosseratBody* rod);
     /// Removes any object; a rod or a body that rods are attached to is removed cleanly.
     void removeCollisionObject(btCollisionObject* object) override;
     void removeRigidBody(btRigidBody* body) override;
@@ -234,6 +239,8 @@ public:
     RodBody* getRod(int index) { return m_rods.rods()[static_cast<size_t>(index)]; }
     RodSystem& rodSystem() { return m_rods; }
     const RodSystem& rodSystem() const { return m_rods; }
+    CosseratSystem& cosseratSystem() { return m_cosserat; }
+    const CosseratSystem& cosseratSystem() const { return m_cosserat; }
 
 protected:
     /// Steps the rods (their impulses into the rigid bodies), then Bullet's rigid solve.
@@ -243,6 +250,7 @@ protected:
 
 private:
     RodSystem m_rods;
+    CosseratSystem m_cosserat{this};
 };
 
 /// Rods for an app with its own world class: add it with world->addAction(&action). Staggered
@@ -257,9 +265,16 @@ public:
     void addRod(RodBody* rod, int group = btBroadphaseProxy::DefaultFilter, int mask = btBroadphaseProxy::AllFilter);
     /// Removes a rod from this action and from the world.
     void removeRod(RodBody* rod);
+    /// Adds a Cosserat rod to the world and to this action; removes it from both.
+    void addCosserat(CosseratBody* rod, int group = btBroadphaseProxy::DefaultFilter, int mask = btBroadphaseProxy::AllFilter);
+    void removeCosserat(CosseratBody* rod);
     /// Forgets an object leaving the world (attachments to it, friction anchors).
-    void removeObject(const btCollisionObject* object) { m_rods.objectRemoved(object); }
+    void removeObject(const btCollisionObject* object) {
+        m_rods.objectRemoved(object);
+        m_cosserat.objectRemoved(object);
+    }
     RodSystem& rodSystem() { return m_rods; }
+    CosseratSystem& cosseratSystem() { return m_cosserat; }
 
     void updateAction(btCollisionWorld* world, btScalar deltaTimeStep) override;
     void debugDraw(btIDebugDraw*) override {}
@@ -267,6 +282,7 @@ public:
 private:
     btDiscreteDynamicsWorld* m_world;
     RodSystem m_rods;
+    CosseratSystem m_cosserat;
 };
 
 }  // namespace CGAROD_ABI_NAMESPACE

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "cga/types.h"
+#include "cgarods/rod/cosserat_couplings.h"
 #include "cgarods/rod/material.h"
 
 namespace cgarods {
@@ -134,6 +135,11 @@ public:
     /// non-finite or the implicit step's Newton iteration fails to converge in its budget
     /// (the rod is left at its step's start).
     void step(double dt, CosseratIntegrator integrator);
+    /// The same with contacts and holds (cosserat_couplings.h) in the step, which writes their
+    /// results (forces, impulses) back. Only the implicit integrator takes them (others throw
+    /// std::invalid_argument when there are any); a bad coupling throws std::invalid_argument
+    /// naming it, before anything moves.
+    void step(double dt, CosseratIntegrator integrator, CosseratCouplings& couplings);
     /// Newton iterations of the last implicit step.
     int lastNewtonIterations() const { return m_lastIterations; }
     /// The explicit steps' (IC, Verlet) stable step at the present state, s: 2 / omega_max
@@ -168,6 +174,7 @@ public:
 
 private:
     friend struct Internals;
+    void step(double dt, CosseratIntegrator integrator, CosseratCouplings* couplings);
     CosseratSettings m_settings;
     double m_length = 0;  // of a segment
     std::vector<cga::Motor> m_motors;

@@ -1,0 +1,414 @@
+// The Cosserat rods of a Bullet world (cosserat_body.h): in each substep every rod's contact
+// spheres are asked of Bullet's closest-point algorithms against the objects near it, its
+// attachments become holds, one implicit step takes them all inside its Newton solve
+// (cosserat_couplings.h), and the touched bodies get the opposite impulses.
+#include <BulletCollision/BroadphaseCollision/btBroadphaseInterface.h>
+#include <BulletCollision/CollisionDispatch/btManifoldResult.h>
+#include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
+#include <LinearMath/btTransformUtil.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <unordered_map>
+
+#include "cgarods/bullet/cosserat_body.h"
+#include "cgarods/bullet/rod_body.h"
+#include "convert.h"
+#include "sphere_query.h"
+
+namespace cgarods {
+inline namespace CGAROD_ABI_NAMESPACE {
+
+// What one contact sphere found against one object at the substep's start.
+struct CosseratSystem::Found {
+    btCollisionObject* object;
+    int sphere, segment;
+    double u;
+    btVector3 point, normal;  // on the object; from the object towards the rod
+    double gap;
+    double inverseMass = 0, tangentInverseMass = 0;  // the body's reply, its other contacts' included
+    bool supported = false;  // Bullet has the body resting against the push (contactReplies)
+};
+
+namespace {
+
+// Spheres per segment, spaced at most the radius apart along the rest chord (a gap between
+// neighbours of at most 1 - sqrt(3)/2 = 13% of the radius); the rod's last node has one more.
+int spheresPerSegment(const CosseratBody& body) {
+    return std::max(1, static_cast<int>(std::ceil(body.rod().segmentLength() / body.contactRadius() - 1e-9)));
+}
+
+// The mass of one contact sphere's share of the rod, kg.
+double sphereMass(const CosseratBody& body) {
+    const CosseratRod& rod = body.rod();
+    const CosseratSettings& s = rod.settings();
+    const double total = s.material.density() * s.section.area() * rod.segmentLength() * rod.segmentCount();
+    return total / (rod.segmentCount() * spheresPerSegment(body) + 1);
+}
+
+// Bullet's broadphase filtering of two objects (group against mask, both ways).
+bool filtersPass(const btCollisionObject* a, const btCollisionObject* b) {
+    const btBroadphaseProxy *pa = a->getBroadphaseHandle(), *pb = b->getBroadphaseHandle();
+    if (!pa || !pb) return false;
+    return (pa->m_collisionFilterGroup & pb->m_collisionFilterMask) != 0 &&
+           (pb->m_collisionFilterGroup & pa->m_collisionFilterMask) != 0;
+}
+
+struct NearObjects : btBroadphaseAabbCallback {
+    std::vector<btCollisionObject*> objects;
+    bool process(const btBroadphaseProxy* proxy) override {
+        objects.push_back(static_cast<btCollisionObject*>(proxy->m_clientObject));
+        return true;
+    }
+};
+
+btRigidBody* dynamicBody(const btCollisionObject* object) {
+    btRigidBody* body = const_cast<btRigidBody*>(btRigidBody::upcast(object));
+    return body && body->getInvMass() > 0 && !body->isStaticOrKinematicObject() ? body : nullptr;
+}
+
+// Row-major 3 x 3 helpers for a body's compliance at a point.
+using Mat3 = std::array<double, 9>;
+Mat3 crossMatrix(const btVector3& r) { return {0, -double(r.z()), double(r.y()), double(r.z()), 0, -double(r.x()), -double(r.y()), double(r.x()), 0}; }
+Mat3 product(const Mat3& a, const Mat3& b) {
+    Mat3 c{};
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            for (int k = 0; k < 3; ++k) c[size_t(3 * i + j)] += a[size_t(3 * i + k)] * b[size_t(3 * k + j)];
+    return c;
+}
+
+// A body's velocity over the substep as Bullet's solver will start it: its velocity with the
+// substep's forces (gravity) in, which btSequentialImpulseConstraintSolver adds only in its solve.
+void velocityWithForces(const btRigidBody& body, double dt, btVector3& linear, btVector3& angular) {
+    linear = body.getLinearVelocity();
+    angular = body.getAngularVelocity();
+    if (body.isStaticOrKinematicObject()) return;
+    linear += body.getTotalForce() * (body.getInvMass() * btScalar(dt));
+    angular += body.getInvInertiaTensorWorld() * body.getTotalTorque() * btScalar(dt);
+}
+
+// A dynamic body's mobility at a point r from its centre of mass: the point's velocity per
+// impulse there, 1/m I - [r]x I^-1 [r]x (world, row major).
+Mat3 pointMobility(const btRigidBody& body, const btVector3& r) {
+    const Mat3 R = crossMatrix(r), RIR = product(product(R, toArray(body.getInvInertiaTensorWorld())), R);
+    Mat3 m{};
+    for (size_t k = 0; k < 9; ++k) m[k] = (k % 4 == 0 ? double(body.getInvMass()) : 0.0) - RIR[k];
+    return m;
+}
+
+// The largest of a body's inverse effective masses across the normal n (the mobility's
+// greatest eigenvalue on the tangent plane).
+double tangentInverseMass(const btRigidBody& body, const btVector3& point, const btVector3& n) {
+    const Mat3 m = pointMobility(body, point - body.getCenterOfMassPosition());
+    btVector3 t1, t2;
+    btPlaneSpace1(n, t1, t2);
+    auto form = [&](const btVector3& a, const btVector3& b) {
+        double sum = 0;
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) sum += double(a[i]) * m[size_t(3 * i + j)] * double(b[j]);
+        return sum;
+    };
+    const double a = form(t1, t1), b = form(t1, t2), d = form(t2, t2);
+    return 0.5 * (a + d) + std::sqrt(0.25 * (a - d) * (a - d) + b * b);
+}
+
+// The greatest speed of the rod's nodes, m/s.
+double fastestNode(const CosseratRod& rod) {
+    double v = 0;
+    for (const cga::Twist& V : rod.twists()) v = std::max(v, cga::norm(cga::linear(V)));
+    return v;
+}
+
+}  // namespace
+
+void CosseratSystem::addRod(CosseratBody* rod) {
+    if (!rod) throw std::invalid_argument("CosseratSystem::addRod: the rod is null");
+    if (std::find(m_rods.begin(), m_rods.end(), rod) != m_rods.end())
+        throw std::invalid_argument("CosseratSystem::addRod: the rod is in this world already");
+    m_rods.push_back(rod);
+}
+
+void CosseratSystem::removeRod(CosseratBody* rod) { m_rods.erase(std::remove(m_rods.begin(), m_rods.end(), rod), m_rods.end()); }
+
+void CosseratSystem::objectRemoved(const btCollisionObject* object) {
+    for (CosseratBody* rod : m_rods) {
+        rod->detachAll(object);
+        auto& c = rod->m_contacts;
+        c.erase(std::remove_if(c.begin(), c.end(), [&](const CosseratBodyContact& k) { return k.object == object; }), c.end());
+    }
+}
+
+// The objects near the rod (its nodes' box grown by the radius and what the fastest node covers
+// in the substep), as the broadphase has them, less those it does not touch: itself, other rods
+// (not yet: cosserat_body.h's limits), bodies it is attached to, objects without contact
+// response, and pairs that Bullet's filtering keeps apart.
+void CosseratSystem::collide(CosseratBody& rod, double dt, std::vector<Found>& found) {
+    const double reach = 2 * rod.contactRadius() + fastestNode(rod.rod()) * dt;
+    btVector3 lo(BT_LARGE_FLOAT, BT_LARGE_FLOAT, BT_LARGE_FLOAT), hi = -lo;
+    for (const cga::Motor& M : rod.rod().motors()) {
+        lo.setMin(toBt(cga::location(M)));
+        hi.setMax(toBt(cga::location(M)));
+    }
+    const btVector3 grow{btScalar(reach), btScalar(reach), btScalar(reach)};
+    NearObjects near;
+    m_world->getBroadphase()->aabbTest(lo - grow, hi + grow, near);
+    for (btCollisionObject* object : near.objects) {
+        if (object == &rod || CosseratBody::upcast(object) || RodBody::upcast(object)) continue;
+        if (object->hasContactResponse() == false || !filtersPass(&rod, object)) continue;
+        const bool attached = std::any_of(rod.m_attachments.begin(), rod.m_attachments.end(),
+                                          [&](const CosseratAttachment& a) { return a.body == object; });
+        if (!attached) collideObject(rod, object, dt, found);
+    }
+}
+
+// Every contact sphere within reach of the object's box, by Bullet's closest-point algorithm for
+// a sphere and the object's shape (one algorithm for all the rod's spheres). A sphere finds a
+// contact when within the look-ahead: a quarter radius and what the rod's fastest node and the
+// object close in the substep (a contact not yet touching pushes only if the step closes it).
+void CosseratSystem::collideObject(CosseratBody& rod, btCollisionObject* object, double dt, std::vector<Found>& found) {
+    const double r = rod.contactRadius();
+    btRigidBody* body = btRigidBody::upcast(object);
+    btVector3 lo, hi;
+    object->getCollisionShape()->getAabb(object->getWorldTransform(), lo, hi);
+    const double objectSpeed =
+        body ? double(body->getLinearVelocity().length() + body->getAngularVelocity().length() * (hi - lo).length() * 0.5) : 0.0;
+    const double ahead = 0.25 * r + (fastestNode(rod.rod()) + objectSpeed) * dt;
+    const btVector3 grow(btScalar(r + ahead), btScalar(r + ahead), btScalar(r + ahead));
+    lo -= grow;
+    hi += grow;
+
+    btSphereShape sphere{btScalar(r)};
+    btCollisionObject probe;
+    probe.setCollisionShape(&sphere);
+    btCollisionObjectWrapper probeWrap(nullptr, &sphere, &probe, probe.getWorldTransform(), -1, -1);
+    btCollisionObjectWrapper objectWrap(nullptr, object->getCollisionShape(), object, object->getWorldTransform(), -1, -1);
+    btCollisionAlgorithm* algorithm =
+        m_world->getDispatcher()->findAlgorithm(&probeWrap, &objectWrap, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
+    if (!algorithm) return;
+    const std::vector<cga::Motor>& M = rod.rod().motors();
+    const int perSegment = spheresPerSegment(rod), segments = rod.rod().segmentCount();
+    for (int sphereIndex = 0; sphereIndex <= segments * perSegment; ++sphereIndex) {
+        const int s = std::min(sphereIndex / perSegment, segments - 1);
+        const double u = double(sphereIndex - s * perSegment) / perSegment;
+        const btVector3 c = toBt((1 - u) * cga::location(M[size_t(s)]) + u * cga::location(M[size_t(s) + 1]));
+        if (c.x() < lo.x() || c.y() < lo.y() || c.z() < lo.z() || c.x() > hi.x() || c.y() > hi.y() || c.z() > hi.z()) continue;
+        probe.getWorldTransform().setOrigin(c);
+        detail::NodeQueryResult result(&probeWrap, &objectWrap, btScalar(ahead));
+        algorithm->processCollision(&probeWrap, &objectWrap, m_world->getDispatchInfo(), &result);
+        for (int k = 0; k < result.count(); ++k) {
+            const detail::NodeQueryResult::Hit& h = result.hit(k);
+            found.push_back({object, sphereIndex, s, u, h.pointOnObject, h.normal, double(h.distance)});
+        }
+    }
+    algorithm->~btCollisionAlgorithm();
+    m_world->getDispatcher()->freeCollisionAlgorithm(algorithm);
+}
+
+void CosseratSystem::step(double dt, const btVector3& gravity) {
+    m_errors.clear();
+    // Contacts first for every rod, then each dynamic body's reply at each of its contacts.
+    std::vector<std::vector<Found>> found(m_rods.size());
+    std::unordered_map<const btCollisionObject*, int> shares;  // the holds' sharing of a body
+    for (size_t i = 0; i < m_rods.size(); ++i) {
+        CosseratBody& rod = *m_rods[i];
+        if (!rod.m_error.empty()) continue;
+        collide(rod, dt, found[i]);
+        for (const Found& f : found[i])
+            if (dynamicBody(f.object)) ++shares[f.object];
+        for (const CosseratAttachment& a : rod.m_attachments)
+            if (a.body) ++shares[a.body];
+    }
+    contactReplies(found, dt);
+    for (size_t i = 0; i < m_rods.size(); ++i)
+        if (m_rods[i]->m_error.empty()) stepRod(*m_rods[i], dt, gravity, found[i], shares);
+}
+
+// Each contact's inverse effective mass of the touched body: the body's reply at the contact to
+// the push of all its contacts that will press in this substep (closing over it, or pressing
+// already), each taken to push as hard as this one: sum_j n_i . (1/m - [r_i]x I^-1 [r_j]x) n_j.
+// The rod's step then sees the body as its contacts share it (n contacts on a flat face: n times
+// its mass's reply, no spurious turn), so a body is stopped by its contacts in one substep
+// without being overshot. Its friction's reply is the tangential one times the number pressing.
+// A body that Bullet has touching something that resists the push (a contact of this substep's
+// manifolds whose normal into the body is within 45 degrees of against it: a box on the ground
+// pressed from above) does not yield to it: the contact is as stiff as against a static object,
+// and Bullet's solve of the same substep passes the push on to what supports the body; nor is it
+// taken to fall away under gravity, which that solve takes out of its velocity.
+void CosseratSystem::contactReplies(std::vector<std::vector<Found>>& found, double dt) const {
+    struct Press {
+        Found* f;
+        btVector3 arm;  // (point - centre of mass) x n
+        bool pressing;
+    };
+    std::unordered_map<const btCollisionObject*, std::vector<Press>> byBody;
+    for (size_t i = 0; i < found.size(); ++i) {
+        const CosseratRod& rod = m_rods[i]->rod();
+        for (Found& f : found[i]) {
+            const btRigidBody* body = dynamicBody(f.object);
+            if (!body) continue;
+            const btVector3 r = f.point - body->getCenterOfMassPosition();
+            btVector3 v, w;
+            velocityWithForces(*body, dt, v, w);
+            const cga::Motor& M = rod.motors()[size_t(f.segment + (f.u > 0.5 ? 1 : 0))];
+            const cga::Vec3 vNode = cga::apply(cga::rotorPart(M), cga::linear(rod.twists()[size_t(f.segment + (f.u > 0.5 ? 1 : 0))]));
+            const double closing = f.gap + double(f.normal.dot(toBt(vNode) - v - w.cross(r))) * dt;
+            const CosseratBody::Carried key{f.object, f.sphere, 0};
+            const auto& carried = m_rods[i]->m_carried;
+            auto it = std::lower_bound(carried.begin(), carried.end(), key, CosseratBody::Carried::before);
+            const bool held = it != carried.end() && it->object == f.object && it->sphere == f.sphere && it->force > 0;
+            byBody[f.object].push_back({&f, r.cross(f.normal), closing < 0 || held});
+        }
+    }
+    std::unordered_map<const btCollisionObject*, std::vector<btVector3>> supports;
+    btDispatcher* dispatcher = m_world->getDispatcher();
+    for (int m = 0; m < dispatcher->getNumManifolds(); ++m) {
+        const btPersistentManifold* manifold = dispatcher->getManifoldByIndexInternal(m);
+        for (int k = 0; k < manifold->getNumContacts(); ++k) {
+            const btManifoldPoint& pt = manifold->getContactPoint(k);
+            if (pt.getDistance() > btScalar(1e-3)) continue;
+            if (byBody.count(manifold->getBody0())) supports[manifold->getBody0()].push_back(pt.m_normalWorldOnB);
+            if (byBody.count(manifold->getBody1())) supports[manifold->getBody1()].push_back(-pt.m_normalWorldOnB);
+        }
+    }
+    for (auto& [object, presses] : byBody) {
+        const btRigidBody* body = dynamicBody(object);
+        const btMatrix3x3& I = body->getInvInertiaTensorWorld();
+        const std::vector<btVector3>& under = supports[object];
+        int pressing = 0;
+        for (const Press& p : presses) pressing += p.pressing ? 1 : 0;
+        for (Press& p : presses) {
+            if (std::any_of(under.begin(), under.end(), [&](const btVector3& s) { return s.dot(p.f->normal) > btScalar(M_SQRT1_2); })) {
+                p.f->inverseMass = p.f->tangentInverseMass = 0;
+                p.f->supported = true;
+                continue;
+            }
+            double w = 0;
+            for (const Press& q : presses)
+                if (q.pressing || &q == &p)
+                    w += double(p.f->normal.dot(q.f->normal) * body->getInvMass() + p.arm.dot(I * q.arm));
+            p.f->inverseMass = std::max(w, 0.0);
+            p.f->tangentInverseMass = tangentInverseMass(*body, p.f->point, p.f->normal) * std::max(1, pressing + (p.pressing ? 0 : 1));
+        }
+    }
+}
+
+// One contact of the substep as the rod's step takes it.
+CosseratContact CosseratSystem::contactOf(const CosseratBody& rod, const Found& f, double dt) const {
+    CosseratContact c;
+    c.segment = f.segment;
+    c.u = f.u;
+    c.normal = toVec3(f.normal);
+    c.gap = f.gap;
+    const double m = sphereMass(rod);
+    c.stiffness = rod.m_stiffness > 0 ? rod.m_stiffness : 1e3 * m / (dt * dt);
+    c.damping = rod.m_dampingRatio * 2 * std::sqrt(c.stiffness * m);
+    if (const btRigidBody* body = btRigidBody::upcast(f.object)) {
+        btVector3 v = body->getLinearVelocity(), w = body->getAngularVelocity();
+        if (!f.supported) velocityWithForces(*body, dt, v, w);
+        c.velocity = toVec3(v + w.cross(f.point - body->getCenterOfMassPosition()));
+    }
+    c.inverseMass = f.inverseMass;
+    c.tangentInverseMass = f.tangentInverseMass;
+    c.friction = double(gCalculateCombinedFrictionCallback(&rod, f.object));
+    // A contact found again carries its force, corrected by half its spring times the depth
+    // it has now (an augmented Lagrangian on the measured gap: the body's reply as Bullet's
+    // solve made it, a box held up by the ground included, not as the step predicted it).
+    const CosseratBody::Carried key{f.object, f.sphere, 0};
+    auto it = std::lower_bound(rod.m_carried.begin(), rod.m_carried.end(), key, CosseratBody::Carried::before);
+    if (it != rod.m_carried.end() && it->object == f.object && it->sphere == f.sphere)
+        c.held = std::max(0.0, it->force - 0.5 * c.stiffness * c.gap);
+    return c;
+}
+
+// An attachment as a hold: to where the body's point and frame go over the substep if nothing
+// held it, by a stiff spring (10^6 times the node's mass over the substep squared: 0.05 mm for a
+// 100 kg body on a 12 mm cable's node) in series with the body's compliance there (its mass and
+// inertia: the Schur complement that lets a light body hang on a stiff rod).
+CosseratHold CosseratSystem::holdOf(const CosseratBody& rod, const CosseratAttachment& a, double dt, int share,
+                                    btVector3& lever) const {
+    const btRigidBody* b = a.body;
+    btTransform predicted;
+    btVector3 v, w;
+    velocityWithForces(*b, dt, v, w);
+    btTransformUtil::integrateTransform(b->getWorldTransform(), v, w, btScalar(dt), predicted);
+    const btTransform T = predicted * a.local;
+    CosseratHold h;
+    h.node = a.node;
+    h.target = toVec3(T.getOrigin());
+    h.targetFrame = toRotor(T.getRotation());
+    h.orientation = a.orientation;
+    const CosseratRod& r = rod.rod();
+    const CosseratSettings& s = r.settings();
+    const double nodeMass = s.material.density() * s.section.area() * r.segmentLength();
+    const double nodeInertia = s.material.density() * (s.section.inertiaY() + s.section.inertiaZ()) * r.segmentLength();
+    h.stiffness = 1e6 * nodeMass / (dt * dt);
+    h.angularStiffness = 1e6 * nodeInertia / (dt * dt);
+    lever = T.getOrigin() - predicted.getOrigin();  // a rigid body's transform is its centre of mass's
+    if (dynamicBody(b)) {
+        const double w = dt * dt * std::max(1, share);
+        const Mat3 I = toArray(b->getInvInertiaTensorWorld()), point = pointMobility(*b, lever);
+        const Mat3 coupling = product(crossMatrix(lever), I);  // the point's velocity per torque: -[r]x I^-1
+        for (size_t k = 0; k < 9; ++k) {
+            h.compliance[k] = w * point[k];
+            h.angularCompliance[k] = w * I[k];
+            h.couplingCompliance[k] = -w * coupling[k];
+        }
+    }
+    return h;
+}
+
+void CosseratSystem::stepRod(CosseratBody& rod, double dt, const btVector3& gravity, const std::vector<Found>& found,
+                             const std::unordered_map<const btCollisionObject*, int>& shares) {
+    auto shareOf = [&](const btCollisionObject* o) {
+        auto it = shares.find(o);
+        return it == shares.end() ? 1 : it->second;
+    };
+    if (!rod.m_ownGravity) rod.m_rod.setGravity(toVec3(gravity));
+    CosseratCouplings couplings;
+    for (const Found& f : found) couplings.contacts.push_back(contactOf(rod, f, dt));
+    std::vector<const CosseratAttachment*> held;
+    std::vector<btVector3> levers;
+    for (const CosseratAttachment& a : rod.m_attachments) {
+        if (!a.body) continue;
+        levers.emplace_back();
+        couplings.holds.push_back(holdOf(rod, a, dt, shareOf(a.body), levers.back()));
+        held.push_back(&a);
+    }
+    try {
+        rod.m_rod.step(dt, CosseratIntegrator::Implicit, couplings);
+    } catch (const std::exception& e) {
+        rod.m_error = std::string("Cosserat rod stopped at t = ") + std::to_string(rod.m_rod.time()) + " s: " + e.what();
+        m_errors.push_back(rod.m_error);
+        return;
+    }
+    // The bodies' replies: the opposite impulses where they acted.
+    rod.m_contacts.clear();
+    rod.m_carried.clear();
+    for (size_t k = 0; k < found.size(); ++k) {
+        const Found& f = found[k];
+        const CosseratContact& c = couplings.contacts[k];
+        const btVector3 J = toBt(c.impulse);
+        if (btRigidBody* body = dynamicBody(f.object)) {
+            body->applyImpulse(-J, f.point - body->getCenterOfMassPosition());
+            body->activate();
+        }
+        if (!(c.force > 0)) continue;
+        rod.m_carried.push_back({f.object, f.sphere, c.held});
+        rod.m_contacts.push_back({f.object, f.segment, f.u, f.point, f.normal, f.gap, c.force, J});
+    }
+    std::sort(rod.m_carried.begin(), rod.m_carried.end(), CosseratBody::Carried::before);
+    for (size_t k = 0; k < held.size(); ++k) {
+        btRigidBody* body = held[k]->body;
+        if (!dynamicBody(body)) continue;
+        body->applyImpulse(-toBt(couplings.holds[k].impulse), levers[k]);
+        body->applyTorqueImpulse(-toBt(couplings.holds[k].angularImpulse));
+        body->activate();
+    }
+    rod.refit();
+    m_world->updateSingleAabb(&rod);  // rayTest between substeps sees the rod where it is
+}
+
+}  // namespace CGAROD_ABI_NAMESPACE
+}  // namespace cgarods
