@@ -20,7 +20,7 @@ cgarods_set_sanitizers(rod_bench)
 # The cgarods command and the scene reader it runs (a library for the tests too; not installed).
 find_package(nlohmann_json 3 REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)
-add_library(cgarods_scene STATIC cli/scene.cpp)
+add_library(cgarods_scene STATIC cli/scene.cpp cli/scene_cosserat.cpp)
 target_include_directories(cgarods_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(cgarods_scene PUBLIC cgarods::bullet PRIVATE cgarods_reference nlohmann_json::nlohmann_json)
 if(TARGET cgarods_fcl)

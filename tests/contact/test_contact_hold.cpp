@@ -324,13 +324,15 @@ TEST_P(DemoContact, TruePenetrationWithinItsBound) {
     auto s = Scene::load(file.string());
     double section = INFINITY;
     for (const auto& rod : s->rods()) section = std::min(section, rod->section());
+    for (const auto& rod : s->cosserats()) section = std::min(section, 2 * rod->contactRadius());
     const double bound = section > 0.04 ? 0.05 * section : 0.002;
     expectHolds(GetParam().c_str(), run(*s, 1.0), bound);
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryDemo, DemoContact,
-                         ::testing::Values("ball_hits_rod", "cables", "cantilevers", "fcl_mesh", "hanging_box", "many_rods", "rod_field",
-                                           "rod_on_boxes", "tilted_plane", "twisted_rod"));
+                         ::testing::Values("ball_hits_rod", "cables", "cantilevers", "cosserat_cables", "cosserat_hose", "cosserat_twist",
+                                           "fcl_mesh", "hanging_box", "many_rods", "mixed_rods", "rod_field", "rod_on_boxes", "tilted_plane",
+                                           "twisted_rod"));
 
 }  // namespace
 }  // namespace cgarods::scene

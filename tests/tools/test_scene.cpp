@@ -99,5 +99,59 @@ TEST(Scene, AGoodSceneBuildsWhatItSays) {
     EXPECT_TRUE(s->rodError().empty());
 }
 
+// "model": "cosserat": every bad value named by its path, the rod built as it says.
+TEST(Scene, CosseratRodsNameTheBadPathAndBuildWhatTheySay) {
+    const std::string head = R"({"bodies": [{"name": "crate", "shape": {"type": "box", "half_extents": [0.1, 0.1, 0.1]}, "mass": 1}], "rods": [)";
+    const std::string good = R"({"model": "cosserat", "from": [0, 0, 1], "to": [1, 0, 1], "segments": 10, "section": {"type": "circle", "diameter": 0.02}, "material": {"E": 1e7})";
+    auto with = [&](const std::string& extra) { return head + good + extra + "}]}"; };
+    struct Case {
+        std::string text, expected;
+    } cases[] = {
+        {head + R"({"model": "beam"}]})", "rods[0].model: unknown 'beam' (tetrahedral, cosserat)"},
+        {head + R"({"model": "cosserat", "section": {"type": "circle", "diameter": 0.02}, "material": {"E": 1e7}, "to": [1, 0, 0]}]})",
+         "rods[0].from: missing"},
+        {head + R"({"model": "cosserat", "from": [0, 0, 0], "to": [0, 0, 0], "section": {"type": "circle", "diameter": 0.02}, "material": {"E": 1e7}}]})",
+         "rods[0].to: must not be the same point as \"from\""},
+        {head + R"({"model": "cosserat", "from": [0, 0, 0], "to": [1, 0, 0], "section": {"type": "square"}, "material": {"E": 1e7}}]})",
+         "rods[0].section.type: unknown 'square' (circle, rectangle)"},
+        {head + R"({"model": "cosserat", "from": [0, 0, 0], "to": [1, 0, 0], "section": {"type": "rectangle", "width": 0.02}, "material": {"E": 1e7}}]})",
+         "rods[0].section.height: missing"},
+        {with(R"(, "segments": 0)"), "rods[0].segments: must be in [1, 100000], got 0"},
+        {with(R"(, "clamps": [11])"), "rods[0].clamps[0]: must be in [-11, 10], got 11"},
+        {with(R"(, "pins": [0.5])"), "rods[0].pins[0]: must be an integer node index"},
+        {with(R"(, "attachments": [{"node": -1, "body": "box"}])"), "rods[0].attachments[0].body: no body named 'box'"},
+        {with(R"(, "attachments": [{"node": -1}])"), "rods[0].attachments[0].body: missing"},
+        {with(R"(, "loads": [{"force": [0, 0, 1]}, {"nodes": [3], "force": [1, 0, 0]}])"), "rods[0].loads[1].nodes: node 3 is loaded by rods[0].loads[0] already"},
+        {with(R"(, "loads": [{"nodes": [], "force": [1, 0, 0]}])"), "rods[0].loads[0].nodes: selects no node"},
+        {with(R"(, "motors": [{"node": 2, "axis": [0, 0, 0]}])"), "rods[0].motors[0].axis: must not be zero"},
+        {with(R"(, "mesh": {})"), "rods[0].mesh: unknown key"},
+        {with(R"(, "contact_stiffness": -1)"), "rods[0].contact_stiffness: must be in [0, 1e+12], got -1"},
+    };
+    for (const Case& c : cases) {
+        const std::string m = refusal(c.text);
+        std::printf("refused: %s\n", m.c_str());
+        EXPECT_EQ(m.rfind(c.expected, 0), 0u) << "scene " << c.text << "\n  refused with: " << m << "\n  expected: " << c.expected;
+    }
+    const auto s = Scene::parse(head + R"({"name": "c", "model": "cosserat", "from": [0, 0, 1], "to": [0, 0, 0.5], "segments": 10,
+        "section": {"type": "rectangle", "width": 0.02, "height": 0.01}, "material": {"E": 1e7, "density": 500}, "clamps": [0],
+        "attachments": [{"node": -1, "body": "crate", "orientation": false}], "loads": [{"nodes": [4, 5], "torque": [0, 0, 0.1]}],
+        "friction": 0.3}], "camera": {"follow": "c"}})", ".", "good.json");
+    ASSERT_EQ(s->cosserats().size(), 1u);
+    const CosseratBody& c = *s->cosserats()[0];
+    EXPECT_EQ(s->cosseratNames()[0], "c");
+    EXPECT_EQ(c.rod().nodeCount(), 11);
+    EXPECT_TRUE(c.rod().isClamped(0));
+    ASSERT_EQ(c.attachments().size(), 1u);
+    EXPECT_EQ(c.attachments()[0].node, 10);
+    EXPECT_FALSE(c.attachments()[0].orientation);
+    EXPECT_DOUBLE_EQ(double(c.getFriction()), 0.3);
+    EXPECT_DOUBLE_EQ(c.contactRadius(), 0.005);
+    EXPECT_NEAR(c.rod().positions().back().z, 0.5, 1e-12);
+    EXPECT_EQ(s->camera().followCosserat, 0);
+    for (int i = 0; i < 10; ++i) s->advance();
+    EXPECT_TRUE(s->rodError().empty()) << s->rodError();
+    EXPECT_GT(s->kineticEnergy(), 0);
+}
+
 }  // namespace
 }  // namespace cgarods::scene

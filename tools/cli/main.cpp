@@ -70,8 +70,8 @@ int info(const std::string& file) {
     std::printf("%s\n%s\n", scenePath(file).c_str(), scene->description().c_str());
     std::printf("world: step %.6g s, fixed substep %.6g s (at most %d a step)\n", scene->step(), scene->fixedStep(),
                 scene->maxSubsteps());
-    std::printf("rigid bodies: %zu, FCL obstacles: %d, rods: %zu\n", scene->bodies().size(), scene->obstacleCount(),
-                scene->rods().size());
+    std::printf("rigid bodies: %zu, FCL obstacles: %d, rods: %zu, Cosserat rods: %zu\n", scene->bodies().size(), scene->obstacleCount(),
+                scene->rods().size(), scene->cosserats().size());
     for (size_t k = 0; k < scene->rods().size(); ++k) {
         const cgarods::Rod& rod = scene->rods()[k]->rod();
         const cgarods::RodSettings& s = rod.settings();
@@ -79,6 +79,13 @@ int info(const std::string& file) {
                     rod.nodeCount(), s.mesh().elementCount(), s.mesh().order == cgarods::ElementOrder::Linear ? "linear" : "quadratic",
                     s.totalMass(), rod.maxStableTimeStep(true),
                     static_cast<int>(std::ceil(scene->fixedStep() / (0.9 * rod.maxStableTimeStep(true)))));
+    }
+    for (size_t k = 0; k < scene->cosserats().size(); ++k) {
+        const cgarods::CosseratRod& rod = scene->cosserats()[k]->rod();
+        const cgarods::CosseratSettings& s = rod.settings();
+        std::printf("  Cosserat rod '%s': %d nodes, %d segments, %.4g kg, one implicit step a substep\n",
+                    scene->cosseratNames()[k].c_str(), rod.nodeCount(), rod.segmentCount(),
+                    s.material.density() * s.section.area() * rod.segmentLength() * rod.segmentCount());
     }
     const auto& c = scene->camera();
     std::printf("camera: at (%.3g %.3g %.3g) looking at (%.3g %.3g %.3g), fov %.3g degrees\n", c.position.x, c.position.y,
@@ -114,7 +121,7 @@ CameraView sceneView(const Scene& scene) {
     CameraView view;
     const auto& c = scene.camera();
     view.position = c.position;
-    view.target = c.followRod >= 0 ? scene.rodCentre(c.followRod) : c.target;
+    view.target = c.followRod >= 0 ? scene.rodCentre(c.followRod) : c.followCosserat >= 0 ? scene.cosseratCentre(c.followCosserat) : c.target;
     view.fovDegrees = c.fovDegrees;
     return view;
 }
@@ -387,7 +394,7 @@ int run(const std::string& file, const RunOptions& o) {
                 static_cast<int>(std::lround(scene->time() / scene->step())), scene->step(), wall,
                 wall > 0 ? scene->time() / wall : 0.0);
     std::printf("energy: kinetic %.6g J, elastic %.6g J\n", scene->kineticEnergy(), scene->elasticEnergy());
-    if (deepest.rod)
+    if (deepest.rod || deepest.cosserat)
         std::printf("deepest penetration %.3g mm at t = %.3g s (%s), measured from the geometry every frame (%.2f s, not "
                     "in the wall time)\n",
                     1e3 * deepest.depth, deepestAt, scene->describe(deepest).c_str(), measureSeconds);

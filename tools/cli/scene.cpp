@@ -17,6 +17,8 @@
 
 #include "cgarods/rod/sphere_tree.h"
 #include "cgarods_reference/nodes.h"
+#include "scene_cosserat.h"
+#include "scene_json.h"
 #ifdef CGAROD_SCENE_WITH_FCL
 #include "cgarods/fcl/environment.h"
 #endif
@@ -25,121 +27,7 @@ namespace cgarods::scene {
 
 namespace {
 
-using json = nlohmann::json;
-
-std::string describe(double v) {
-    std::ostringstream s;
-    s << v;
-    return s.str();
-}
-
-// A JSON value with its path; every read is checked, and finish() refuses the keys nobody read.
-class Node {
-public:
-    Node(const json& j, std::string path) : m_j(&j), m_path(std::move(path)) {}
-
-    const std::string& path() const { return m_path; }
-    [[noreturn]] void fail(const std::string& what) const { throw SceneError((m_path.empty() ? "(scene)" : m_path) + ": " + what); }
-
-    std::string child(const std::string& key) const { return m_path.empty() ? key : m_path + "." + key; }
-    bool has(const std::string& key) const {
-        requireObject();
-        return m_j->contains(key);
-    }
-    Node at(const std::string& key) const {
-        requireObject();
-        if (!m_j->contains(key)) Node(*m_j, child(key)).fail("missing");
-        m_used.insert(key);
-        return Node((*m_j)[key], child(key));
-    }
-    void requireObject() const {
-        if (!m_j->is_object()) fail("must be an object");
-    }
-
-    double number(double lo, double hi, bool loOpen = false) const {
-        if (!m_j->is_number()) fail("must be a number");
-        const double v = m_j->get<double>();
-        if (!std::isfinite(v) || (loOpen ? !(v > lo) : !(v >= lo)) || !(v <= hi))
-            fail("must be in " + std::string(loOpen ? "(" : "[") + describe(lo) + ", " + describe(hi) + "], got " + describe(v));
-        return v;
-    }
-    double number(const std::string& key, double fallback, double lo, double hi, bool loOpen = false) const {
-        return has(key) ? at(key).number(lo, hi, loOpen) : fallback;
-    }
-    int integer(const std::string& key, int fallback, int lo, int hi) const {
-        if (!has(key)) return fallback;
-        const Node n = at(key);
-        if (!n.m_j->is_number_integer()) n.fail("must be an integer");
-        const long long v = n.m_j->get<long long>();
-        if (v < lo || v > hi) n.fail("must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v));
-        return static_cast<int>(v);
-    }
-    bool boolean(const std::string& key, bool fallback) const {
-        if (!has(key)) return fallback;
-        const Node n = at(key);
-        if (!n.m_j->is_boolean()) n.fail("must be true or false");
-        return n.m_j->get<bool>();
-    }
-    std::string text() const {
-        if (!m_j->is_string()) fail("must be a string");
-        return m_j->get<std::string>();
-    }
-    std::string text(const std::string& key, const std::string& fallback) const { return has(key) ? at(key).text() : fallback; }
-    std::string choice(const std::string& key, const std::string& fallback, const std::vector<std::string>& options) const {
-        const std::string v = text(key, fallback);
-        for (const std::string& o : options)
-            if (o == v) return v;
-        std::string list;
-        for (const std::string& o : options) list += (list.empty() ? "" : ", ") + o;
-        Node(*m_j, child(key)).fail("unknown '" + v + "' (" + list + ")");
-    }
-    cga::Vec3 vec3(double lo = -1e9, double hi = 1e9) const {
-        if (!m_j->is_array() || m_j->size() != 3) fail("must be an array of 3 numbers");
-        double v[3];
-        for (size_t k = 0; k < 3; ++k) v[k] = Node((*m_j)[k], m_path + "[" + std::to_string(k) + "]").number(lo, hi);
-        return {v[0], v[1], v[2]};
-    }
-    cga::Vec3 vec3(const std::string& key, const cga::Vec3& fallback, double lo = -1e9, double hi = 1e9) const {
-        return has(key) ? at(key).vec3(lo, hi) : fallback;
-    }
-    std::vector<Node> array(const std::string& key) const {
-        std::vector<Node> out;
-        if (!has(key)) return out;
-        const Node n = at(key);
-        if (!n.m_j->is_array()) n.fail("must be an array");
-        for (size_t k = 0; k < n.m_j->size(); ++k) out.emplace_back((*n.m_j)[k], n.m_path + "[" + std::to_string(k) + "]");
-        return out;
-    }
-    void finish() const {
-        requireObject();
-        for (auto it = m_j->begin(); it != m_j->end(); ++it)
-            if (!m_used.count(it.key())) Node(it.value(), child(it.key())).fail("unknown key");
-    }
-    const json& raw() const { return *m_j; }
-
-private:
-    const json* m_j;
-    std::string m_path;
-    mutable std::set<std::string> m_used;
-};
-
-// A rotation: {"axis": [x, y, z], "degrees": a}.
-btQuaternion rotation(const Node& parent) {
-    if (!parent.has("rotation")) return btQuaternion::getIdentity();
-    const Node r = parent.at("rotation");
-    const cga::Vec3 axis = r.vec3("axis", {0, 0, 1});
-    const double degrees = r.number("degrees", 0, -3600, 3600);
-    r.finish();
-    if (!(cga::norm(axis) > 0)) r.at("axis").fail("must not be zero");
-    return btQuaternion(btVector3(btScalar(axis.x), btScalar(axis.y), btScalar(axis.z)).normalized(), btScalar(degrees * M_PI / 180));
-}
-
-btVector3 bt(const cga::Vec3& v) { return btVector3(btScalar(v.x), btScalar(v.y), btScalar(v.z)); }
-
-std::string resolve(const std::string& baseDir, const std::string& file) {
-    const std::filesystem::path p(file);
-    return p.is_absolute() ? file : (std::filesystem::path(baseDir) / p).string();
-}
+using namespace reading;
 
 // A node selector in the rod's mesh coordinates (before placement): a box {"min": [..], "max": [..]}.
 std::vector<int> selectNodes(const Node& n, const TetMesh& mesh) {
@@ -147,27 +35,6 @@ std::vector<int> selectNodes(const Node& n, const TetMesh& mesh) {
     n.finish();
     std::vector<int> out = reference::nodesWhere(mesh, reference::inBox(lo, hi));
     if (out.empty()) n.fail("selects no node of the rod's mesh");
-    return out;
-}
-
-// Each entry's name: its "name", or `prefix` and its index for an unnamed one, made unique
-// against every name the list gives (an unnamed second entry beside a named "body1" becomes
-// "body1_2"). A name given twice is refused where it is given the second time.
-std::vector<std::string> entryNames(const std::vector<Node>& list, const std::string& prefix) {
-    std::set<std::string> given, taken;
-    for (const Node& n : list)
-        if (n.has("name")) {
-            const Node name = n.at("name");
-            if (!given.insert(name.text()).second) name.fail("'" + name.text() + "' is taken");
-        }
-    std::vector<std::string> out;
-    for (size_t k = 0; k < list.size(); ++k) {
-        std::string name = list[k].has("name") ? list[k].at("name").text() : prefix + std::to_string(k);
-        for (int n = 2; !list[k].has("name") && (given.count(name) || taken.count(name)); ++n)
-            name = prefix + std::to_string(k) + "_" + std::to_string(n);
-        taken.insert(name);
-        out.push_back(name);
-    }
     return out;
 }
 
@@ -323,9 +190,21 @@ struct Scene::Impl {
         std::map<std::string, int> names;
         const std::vector<Node> list = root.array("rods");
         const std::vector<std::string> rodNames = entryNames(list, "rod");
+        auto findBody = [&](const Node& n) {
+            const std::string target = n.text();
+            for (size_t k = 0; k < s.m_bodyNames.size(); ++k)
+                if (s.m_bodyNames[k] == target) return s.m_bodies[k].get();
+            n.fail("no body named '" + target + "'");
+        };
         for (size_t k = 0; k < list.size(); ++k) {
             const Node& r = list[k];
             const std::string& name = rodNames[k];
+            if (r.choice("model", "tetrahedral", {"tetrahedral", "cosserat"}) == "cosserat") {
+                names[name] = -1 - static_cast<int>(s.m_cosserats.size());
+                s.m_cosserats.push_back(readCosseratRod(r, findBody));
+                s.m_cosseratNames.push_back(name);
+                continue;
+            }
             const Node m = r.at("mesh");
             TetMesh mesh;
             const std::string type = m.choice("type", "generated", {"generated", "tetgen"});
@@ -353,15 +232,7 @@ struct Scene::Impl {
             } catch (const std::exception& e) {
                 m.fail(e.what());
             }
-            Material material;
-            const Node mat = r.at("material");
-            // Each value through its own path; Material's own checks as the last word.
-            const double E = mat.at("E").number(0, 1e13, true);
-            const double nu = mat.number("nu", 0.3, -0.999, 0.499);
-            const double rho = mat.number("density", 1000, 0, 1e6, true);
-            const double alpha = mat.number("alpha", 0, 0, 1e4), beta = mat.number("beta", 0, 0, 1);
-            mat.finish();
-            material.setYoungsModulus(E).setPoissonRatio(nu).setDensity(rho).setRayleighDamping(alpha, beta);
+            const Material material = reading::material(r.at("material"));
             const std::string integrator = r.choice("integrator", "implicit", {"explicit", "verlet", "implicit"});
             const std::string warping = r.choice("warping", "element", {"none", "vertex", "element"});
             auto settings = std::make_shared<RodSettings>(
@@ -391,13 +262,7 @@ struct Scene::Impl {
             if (!r.boolean("sleeping", true)) rod->setActivationState(DISABLE_DEACTIVATION);
             for (const Node& p : r.array("pins")) rod->rod().pin(selectNodes(p, mesh));
             for (const Node& a : r.array("attachments")) {
-                btRigidBody* body = nullptr;
-                if (a.has("body")) {
-                    const std::string target = a.at("body").text();
-                    for (size_t k = 0; k < s.m_bodyNames.size(); ++k)
-                        if (s.m_bodyNames[k] == target) body = s.m_bodies[k].get();
-                    if (!body) a.at("body").fail("no body named '" + target + "'");
-                }
+                btRigidBody* body = a.has("body") ? findBody(a.at("body")) : nullptr;
                 rod->attach(selectNodes(a.at("nodes"), mesh), body);
                 a.finish();
             }
@@ -430,7 +295,7 @@ struct Scene::Impl {
             if (c.has("follow")) {
                 const std::string target = c.at("follow").text();
                 if (!names.count(target)) c.at("follow").fail("no rod named '" + target + "'");
-                s.m_camera.followRod = names[target];
+                (names[target] >= 0 ? s.m_camera.followRod : s.m_camera.followCosserat) = names[target] >= 0 ? names[target] : -1 - names[target];
             }
             c.finish();
         }
@@ -443,6 +308,8 @@ Scene::~Scene() {
     if (!m_world) return;
     for (auto& rod : m_rods)
         if (rod->getBroadphaseHandle()) m_world->removeRod(rod.get());
+    for (auto& rod : m_cosserats)
+        if (rod->getBroadphaseHandle()) m_world->removeCosserat(rod.get());
     for (auto& body : m_bodies)
         if (body->isInWorld()) m_world->removeRigidBody(body.get());
     m_fcl.reset();
@@ -508,6 +375,7 @@ std::unique_ptr<Scene> Scene::parse(const std::string& text, const std::string& 
     }
     for (auto& body : s->m_bodies) s->m_world->addRigidBody(body.get());
     for (auto& rod : s->m_rods) s->m_world->addRod(rod.get());
+    for (auto& rod : s->m_cosserats) s->m_world->addCosserat(rod.get());
     return s;
 }
 
@@ -524,6 +392,13 @@ cga::Vec3 Scene::rodCentre(int rod) const {
     cga::Vec3 c{0, 0, 0};
     for (const cga::Vec3& x : r.positions()) c = c + x;
     return (1.0 / r.nodeCount()) * c;
+}
+
+cga::Vec3 Scene::cosseratCentre(int rod) const {
+    const std::vector<cga::Vec3> x = m_cosserats.at(static_cast<size_t>(rod))->rod().positions();
+    cga::Vec3 c{0, 0, 0};
+    for (const cga::Vec3& p : x) c = c + p;
+    return (1.0 / double(x.size())) * c;
 }
 
 std::vector<cga::Vec3> Scene::obstacleTriangles() const {
@@ -604,6 +479,7 @@ std::vector<cga::Vec3> Scene::obstacleTriangles() const {
 double Scene::kineticEnergy() const {
     double e = 0;
     for (const auto& rod : m_rods) e += rod->rod().diagnostics().kineticEnergy;
+    for (const auto& rod : m_cosserats) e += rod->rod().kineticEnergy();
     for (const auto& b : m_bodies)
         if (b->getInvMass() > 0) {
             const btVector3 v = b->getLinearVelocity(), w = b->getAngularVelocity();
@@ -616,16 +492,19 @@ double Scene::kineticEnergy() const {
 double Scene::elasticEnergy() const {
     double e = 0;
     for (const auto& rod : m_rods) e += rod->rod().diagnostics().elasticEnergy;
+    for (const auto& rod : m_cosserats) e += rod->rod().elasticEnergy();
     return e;
 }
 
 Penetration Scene::penetration() const { return measurePenetration(*m_world); }
 
 std::string Scene::describe(const Penetration& p) const {
-    if (!p.rod) return "nothing overlaps";
+    if (!p.rod && !p.cosserat) return "nothing overlaps";
     auto nameOf = [&](const btCollisionObject* o) -> std::string {
         for (size_t k = 0; k < m_rods.size(); ++k)
             if (m_rods[k].get() == o) return "rod '" + m_rodNames[k] + "'";
+        for (size_t k = 0; k < m_cosserats.size(); ++k)
+            if (m_cosserats[k].get() == o) return "Cosserat rod '" + m_cosseratNames[k] + "'";
         for (size_t k = 0; k < m_bodies.size(); ++k)
             if (m_bodies[k].get() == o) return "body '" + m_bodyNames[k] + "'";
         return "an object";
@@ -641,12 +520,14 @@ std::string Scene::describe(const Penetration& p) const {
     };
     char at[96];
     std::snprintf(at, sizeof at, " at (%.3f %.3f %.3f)", double(p.point.x()), double(p.point.y()), double(p.point.z()));
-    return nameOf(p.rod) + ": " + p.kind + ", " + (p.obstacle ? obstacleName(p.obstacle) : nameOf(p.object)) + at;
+    return nameOf(p.rod ? static_cast<const btCollisionObject*>(p.rod) : p.cosserat) + ": " + p.kind + ", " + (p.obstacle ? obstacleName(p.obstacle) : nameOf(p.object)) + at;
 }
 
 std::string Scene::rodError() const {
     for (size_t k = 0; k < m_rods.size(); ++k)
         if (m_rods[k]->rod().failed()) return "rod " + std::to_string(k) + ": " + m_rods[k]->rod().error();
+    for (size_t k = 0; k < m_cosserats.size(); ++k)
+        if (!m_cosserats[k]->error().empty()) return "rod '" + m_cosseratNames[k] + "': " + m_cosserats[k]->error();
     return {};
 }
 

@@ -34,6 +34,7 @@ struct Camera {
     cga::Vec3 position{2, -2, 1.5}, target{0, 0, 0.3};
     double fovDegrees = 45;
     int followRod = -1;  ///< the camera's target follows this rod's centre (-1: fixed)
+    int followCosserat = -1;  ///< or this Cosserat rod's
 };
 
 /// What a run records (when it records).
@@ -66,6 +67,9 @@ public:
     const std::vector<std::unique_ptr<RodBody>>& rods() const { return m_rods; }
     /// Each rod's name: the scene's, or "rod<index>" for an unnamed one (unique).
     const std::vector<std::string>& rodNames() const { return m_rodNames; }
+    /// The Cosserat rods ("model": "cosserat") and their names, as the rods'.
+    const std::vector<std::unique_ptr<CosseratBody>>& cosserats() const { return m_cosserats; }
+    const std::vector<std::string>& cosseratNames() const { return m_cosseratNames; }
     const std::vector<std::unique_ptr<btRigidBody>>& bodies() const { return m_bodies; }
     /// Each body's name: the scene's, or "body<index>" for an unnamed one (unique).
     const std::vector<std::string>& bodyNames() const { return m_bodyNames; }
@@ -78,6 +82,7 @@ public:
     std::vector<cga::Vec3> obstacleTriangles() const;
     /// The centre of a rod's nodes (the camera's target when it follows the rod).
     cga::Vec3 rodCentre(int rod) const;
+    cga::Vec3 cosseratCentre(int rod) const;
 
     /// Total kinetic energy of rods and rigid bodies, and the rods' elastic energy, J.
     double kineticEnergy() const;
@@ -107,6 +112,8 @@ private:
     std::vector<std::string> m_bodyNames;
     std::vector<std::unique_ptr<RodBody>> m_rods;
     std::vector<std::string> m_rodNames;
+    std::vector<std::unique_ptr<CosseratBody>> m_cosserats;
+    std::vector<std::string> m_cosseratNames;
     std::shared_ptr<void> m_fcl;  // the FCL environment and its objects, when any
     int m_obstacles = 0;
     std::vector<std::function<void(double)>> m_motors;  // kinematic motions, by time

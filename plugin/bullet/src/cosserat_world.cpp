@@ -324,8 +324,8 @@ CosseratContact CosseratSystem::contactOf(const CosseratBody& rod, const Found& 
 
 // An attachment as a hold: to where the body's point and frame go over the substep if nothing
 // held it, by a stiff spring (10^6 times the node's mass over the substep squared: 0.05 mm for a
-// 100 kg body on a 12 mm cable's node) in series with the body's compliance there (its mass and
-// inertia: the Schur complement that lets a light body hang on a stiff rod).
+// 100 kg body on a 12 mm cable's node) in series with a dynamic body's compliance there (its
+// mass and inertia: the Schur complement that lets a light body hang on a stiff rod).
 CosseratHold CosseratSystem::holdOf(const CosseratBody& rod, const CosseratAttachment& a, double dt, int share,
                                     btVector3& lever) const {
     const btRigidBody* b = a.body;
@@ -343,8 +343,11 @@ CosseratHold CosseratSystem::holdOf(const CosseratBody& rod, const CosseratAttac
     const CosseratSettings& s = r.settings();
     const double nodeMass = s.material.density() * s.section.area() * r.segmentLength();
     const double nodeInertia = s.material.density() * (s.section.inertiaY() + s.section.inertiaZ()) * r.segmentLength();
-    h.stiffness = 1e6 * nodeMass / (dt * dt);
-    h.angularStiffness = 1e6 * nodeInertia / (dt * dt);
+    // In series with a dynamic body's compliance, stiff: the body's mass sets the hold. To a
+    // static or kinematic body, 10^4: 1 N holds to 0.7 um on a 3 cm hose's node at 1/60 s.
+    const double factor = dynamicBody(b) ? 1e6 : 1e4;
+    h.stiffness = factor * nodeMass / (dt * dt);
+    h.angularStiffness = factor * nodeInertia / (dt * dt);
     lever = T.getOrigin() - predicted.getOrigin();  // a rigid body's transform is its centre of mass's
     if (dynamicBody(b)) {
         const double w = dt * dt * std::max(1, share);

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <vector>
 
+#include "cgarods/bullet/cosserat_body.h"
 #include "cgarods/bullet/rod_body.h"
 #include "cgarods/bullet/rod_world.h"
 #include "cgarods/rod/surface_geometry.h"
@@ -324,6 +325,9 @@ Penetration measureAll(const btCollisionWorld& world, const RodSystem* rods) {
     for (int k = 0; k < objects.size(); ++k)
         if (const RodBody* rod = RodBody::upcast(objects[k])) {
             const Penetration p = measureOne(world, rods, *rod);
+            if (p.depth > out.depth) out = p;
+        } else if (const CosseratBody* cable = CosseratBody::upcast(objects[k])) {
+            const Penetration p = measurePenetration(world, *cable);
             if (p.depth > out.depth) out = p;
         }
     return out;

@@ -14,7 +14,9 @@
 #include <sstream>
 
 #include "cgarods/render/renderer.h"
+#include "cgarods/bullet/cosserat_body.h"
 #include "cgarods/bullet/rod_body.h"
+#include "cosserat_tube.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
@@ -349,6 +351,12 @@ void OffscreenRenderer::drawWorld(const btCollisionWorld& world) {
                     push(out, r.position(i), n, c);
                 }
             drawMesh(out, base, true);
+            continue;
+        }
+        if (const CosseratBody* cable = CosseratBody::upcast(object)) {
+            // A Cosserat rod: its tube skinned by the motors, a dark stripe showing the twist.
+            const std::array<float, 3> base{0.20f, 0.55f, 0.80f}, stripe{0.08f, 0.15f, 0.30f};
+            drawMesh(render_detail::cosseratTube(cable->rod(), base, stripe), base, true);
             continue;
         }
         const btRigidBody* body = btRigidBody::upcast(object);

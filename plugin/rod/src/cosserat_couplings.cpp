@@ -53,12 +53,23 @@ ContactForce contactForce(const CosseratContact& c, double dt, const Vec3d& x0, 
     const double kc = c.stiffness + c.damping / dt;
     const double series = 1 + kc * dt * dt * c.inverseMass;
     const double ke = kc / series;
-    const double F = (c.held - c.stiffness * c.gap - kc * delta) / series;
+    // The spring's force u, taken as max(0, u) rounded over |u| < eps = ke 1 um (quadratic
+    // there: force and slope continuous): Newton's iteration on max(0, u) itself can cycle
+    // between a contact pressing and not (a hose dragged over the ground did, for 30 iterations).
+    // The rounding presses at most eps / 4 where the spring is just open.
+    const double u = (c.held - c.stiffness * c.gap - kc * delta) / series, eps = ke * 1e-6;
+    double F = 0, slope = 0;
+    if (u >= eps) {
+        F = u, slope = 1;
+        out.potential = (u * u / 2 + eps * eps / 6) / ke;
+    } else if (u > -eps) {
+        F = (u + eps) * (u + eps) / (4 * eps), slope = (u + eps) / (2 * eps);
+        out.potential = (u + eps) * (u + eps) * (u + eps) / (12 * eps * ke);
+    }
     if (F > 0) {
         out.normal = F;
         out.f = F * n;
-        out.K = ke * n * n.transpose();
-        out.potential = F * F / (2 * ke);
+        out.K = (slope * ke) * n * n.transpose();
     }
     out.endGap = c.gap + delta + dt * dt * c.inverseMass * out.normal;
     // Coulomb's friction on the tangential motion, smoothed below stickSpeed (a spring of
@@ -182,6 +193,15 @@ void In::checkCouplings(const CosseratRod& rod, const CosseratCouplings& couplin
                 bad("holds", k, "angularCompliance", "singular with an infinite stiffness: nothing bounds the torque");
         }
     }
+}
+
+double In::couplingRoundOff(const CosseratCouplings& couplings, const std::vector<cga::Motor>& M) {
+    double out = 0;
+    for (const CosseratContact& c : couplings.contacts)
+        out = std::max(out, c.stiffness * (eig(cga::location(M[static_cast<size_t>(c.segment)])).norm() + 1));
+    for (const CosseratHold& h : couplings.holds)
+        out = std::max(out, holdStiffness(h).cwiseAbs().maxCoeff() * (eig(h.target).norm() + 1));
+    return 1e-14 * out;
 }
 
 double In::couplingWrenches(const CosseratRod&, const CosseratCouplings& couplings, double dt,

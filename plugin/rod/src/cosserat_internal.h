@@ -84,6 +84,9 @@ struct CosseratRod::Internals {
     // step from M0.
     /// Throws std::invalid_argument naming the coupling and its bad field.
     static void checkCouplings(const CosseratRod& rod, const CosseratCouplings& couplings);
+    /// The couplings' round-off in their forces, N: 1e-14 of each spring's stiffness times the
+    /// size of the positions it compares (a stiff hold's k (x - target) cancels digits there).
+    static double couplingRoundOff(const CosseratCouplings& couplings, const std::vector<cga::Motor>& M);
     /// Adds their wrenches on the nodes (body frames) to W; returns their potential.
     static double couplingWrenches(const CosseratRod& rod, const CosseratCouplings& couplings, double dt,
                                    const std::vector<cga::Motor>& M0, const std::vector<cga::Motor>& M, std::vector<Vec6>& W);

@@ -117,7 +117,10 @@ struct ImplicitIterate {
             const int mask = rod.held(i);
             for (int c = 0; c < 6; ++c)
                 if (mask & (1 << c)) r[k][c] = 0;  // held: V's component is given
-            potential += 0.5 * (V[k] - V0[k]).dot(m * (V[k] - V0[k]));
+            // alpha's damping dt alpha M V+ as the gradient of its dissipation potential, so that
+            // the potential and the residual agree on it (the line search takes either: with a
+            // part the potential lacked they alternated, and a dragged hose cycled 30 iterations).
+            potential += 0.5 * (V[k] - V0[k]).dot(m * (V[k] - V0[k])) + 0.5 * dt * alpha * V[k].dot(m * V[k]);
         }
         const double merit = squared(r);
         return std::isfinite(merit) ? merit : INFINITY;
@@ -197,9 +200,15 @@ void In::implicitStep(const CosseratRod& rod, double dt, const CosseratCouplings
     double scale = dt * largest(it.W);
     for (int i = 0; i < rod.nodeCount(); ++i)
         scale = std::max(scale, (mass(rod, i) * V0[static_cast<size_t>(i)]).lpNorm<Eigen::Infinity>());
-    const double tolerance = std::max(1e-10 * scale, dt * roundOff(rod));
+    const double tolerance =
+        std::max(1e-10 * scale, dt * std::max(roundOff(rod), couplings ? In::couplingRoundOff(*couplings, M0) : 0.0));
     CosseratChainSystem A;
     iterations = 0;
+    // A residual that stops falling (by half an iteration) once below 1e-8 of the first has met
+    // round-off: a stiff hold's force k (x - target) cancels digits the tolerance's floor above
+    // does not count (a hose held by a kinematic hand stalled at 7e-10 of its first residual).
+    const double first = largest(it.r);
+    double previous = first, meritBack = -1, meritTwoBack = -1;
     while (largest(it.r) > tolerance) {
         if (iterations == 30)
             throw std::runtime_error("CosseratRod::step: the implicit step's Newton iteration did not converge in 30 iterations");
@@ -209,8 +218,18 @@ void In::implicitStep(const CosseratRod& rod, double dt, const CosseratCouplings
         holdRows(rod, A, dV);
         if (!A.solve(dV)) throw std::runtime_error("CosseratRod::step: the implicit step's matrix is singular");
         ++iterations;
-        if (!lineSearch(it, V, dV, merit, along(it.r, dV)) && largest(it.r) > tolerance)
+        // The line search takes a lower |r|^2 or a lower potential; where a step and its way back
+        // each lower one of them (a friction or contact kink: a dragged hose cycled so for 30
+        // iterations), the iterate returns to its |r|^2 of two iterations back: the next search
+        // then asks for a lower |r|^2 only (slope 0 turns the potential's criterion off).
+        const bool cycling = meritTwoBack > 0 && std::abs(merit - meritTwoBack) <= 1e-2 * meritTwoBack;
+        meritTwoBack = meritBack;
+        meritBack = merit;
+        if (!lineSearch(it, V, dV, merit, cycling ? 0.0 : along(it.r, dV)) && largest(it.r) > tolerance && largest(it.r) > 1e-8 * first)
             throw std::runtime_error("CosseratRod::step: the implicit step's line search found no descent");
+        const double now = largest(it.r);
+        if (now > 0.5 * previous && now <= 1e-8 * first) break;
+        previous = now;
     }
     for (size_t i = 0; i < n; ++i) {
         Mout[i] = rod.isClamped(static_cast<int>(i)) ? it.M[i] : cga::normalised(it.M[i]);

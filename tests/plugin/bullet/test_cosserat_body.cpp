@@ -9,6 +9,7 @@
 
 #include "../rod/cosserat/cosserat_test_rods.h"
 #include "bullet_test_util.h"
+#include "cgarods/bullet/penetration.h"
 #include "cgarods_bullet_scene/scene.h"
 
 namespace cgarods {
@@ -142,6 +143,11 @@ TEST(CosseratBody, ARodSpawnedIntoTheGroundComesOutAndRests) {
     Scene scene;
     btRigidBody* ground = scene.body(scene.shape<btBoxShape>(btVector3(2, 2, 0.5)), 0, btVector3(0, 0, -0.5));
     CosseratBody* body = scene.cosserat(CosseratRod::between({-0.5, 0, 0.01}, {0.5, 0, 0.01}, cable(1.0, 10, 0.03, 1e7, 1000)));
+    // The world's penetration measure (capsules by GJK/EPA) sees the overlap it was made with.
+    const Penetration made = measurePenetration(scene.world);
+    EXPECT_NEAR(made.depth, 0.005, 1e-5);
+    EXPECT_EQ(made.cosserat, body);
+    EXPECT_EQ(made.object, ground);
     double fastest = 0;
     scene.run(2.0, kDt, [&] {
         for (const cga::Twist& V : body->rod().twists()) fastest = std::max(fastest, cga::norm(cga::linear(V)));
@@ -150,6 +156,7 @@ TEST(CosseratBody, ARodSpawnedIntoTheGroundComesOutAndRests) {
     EXPECT_LT(fastest, 0.5);
     for (const cga::Vec3& x : body->rod().positions()) EXPECT_NEAR(x.z, 0.015, 3e-4);
     EXPECT_LT(depthInBox(*body, *ground), 3e-4);
+    EXPECT_NEAR(measurePenetration(scene.world).depth, depthInBox(*body, *ground), 1e-5);
 }
 
 // Bullet's rayTest sees the rod's capsules where the rod is now (its AABB refreshed after each

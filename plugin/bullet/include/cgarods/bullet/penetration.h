@@ -27,11 +27,13 @@ namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
 
 class RodBody;
+class CosseratBody;
 
 /// The deepest overlap found, and where.
 struct Penetration {
     double depth = 0;  ///< m, >= 0 (0: nothing overlaps)
     const RodBody* rod = nullptr;
+    const CosseratBody* cosserat = nullptr;  ///< or the Cosserat rod
     const btCollisionObject* object = nullptr;  ///< the body (or the other rod)
     const void* obstacle = nullptr;             ///< or an obstacle's key (RodContact::obstacle)
     btVector3 point{0, 0, 0};                  ///< world, m
@@ -50,6 +52,10 @@ Penetration measurePenetration(const btCollisionWorld& world, const RodBody& rod
 /// The same with the obstacles of `rods` (the RodSystem of a RodAction on a plain world).
 Penetration measurePenetration(const btCollisionWorld& world, const RodSystem& rods);
 Penetration measurePenetration(const btCollisionWorld& world, const RodSystem& rods, const RodBody& rod);
+/// The deepest overlap of a Cosserat rod with the objects it may touch: each segment's capsule
+/// along its chord against their shapes by GJK/EPA (triangles of meshes, a plane by the
+/// capsule's ends). Included in measurePenetration(world).
+Penetration measurePenetration(const btCollisionWorld& world, const CosseratBody& rod);
 /// The least distance between the rod's surface and an object, m (negative: they overlap that
 /// deep): the gap a resting rod leaves. Convex shapes by GJK against every surface triangle,
 /// planes by the nodes' distance, meshes and heightfields by the nodes' distance to the nearest
