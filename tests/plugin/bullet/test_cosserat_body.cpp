@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "../rod/cosserat/cosserat_test_rods.h"
 #include "bullet_test_util.h"
@@ -64,6 +65,7 @@ void hangBox(double E, double diameter, double rho) {
     const double A = M_PI * diameter * diameter / 4;
     const double stretch = (mb * kG * L + 0.5 * rho * A * kG * L * L) / (E * A);
     const double z = double(load->getCenterOfMassPosition().z());
+    std::printf("  E %g: stretch %.4g mm, analytic %.4g mm\n", E, 1e3 * (2 - L - 0.05 - z), 1e3 * stretch);
     EXPECT_NEAR(z, 2 - L - 0.05 - stretch, 0.02 * stretch + 1e-4) << "E " << E << " stretch " << stretch;
     EXPECT_LT(load->getLinearVelocity().length(), 1e-3) << E;
     const cga::Vec3 end = body->rod().positions().back();
@@ -89,6 +91,7 @@ TEST(CosseratBody, AWeldHoldsTheBoxsOrientation) {
     const double w = 1000 * M_PI * 0.02 * 0.02 / 4 * kG;
     const double expected = (w * L * L * L / 6 + P * L * L / 2 + P * e * L) / EI;
     const double tilt = double(load->getWorldTransform().getRotation().getAngle());
+    std::printf("  weld: the box tilts %.4f rad, the cantilever's %.4f\n", tilt, expected);
     EXPECT_NEAR(tilt, expected, 0.1 * expected + 1e-3);
     EXPECT_LT(load->getAngularVelocity().length(), 1e-2);
 }
@@ -108,6 +111,9 @@ TEST(CosseratBody, ARodRestsOnDynamicBoxes) {
         for (btRigidBody* b : boxes) worst = std::max(worst, depthInBox(*body, *b));
     });
     ASSERT_EQ(body->error(), "");
+    std::printf("  rod on dynamic boxes: deepest %.3f mm (landing), at rest %.3f mm; boxes at z %.4f, %.4f\n", 1e3 * worst,
+                1e3 * std::max(depthInBox(*body, *boxes[0]), depthInBox(*body, *boxes[1])), double(boxes[0]->getCenterOfMassPosition().z()),
+                double(boxes[1]->getCenterOfMassPosition().z()));
     EXPECT_LT(worst, 1e-3);  // never more than 1 mm into a box, landing included
     for (btRigidBody* b : boxes) {
         EXPECT_LT(depthInBox(*body, *b), 2e-4);
@@ -131,6 +137,7 @@ TEST(CosseratBody, ALightBoxRestsOnASteelBar) {
     double worst = -INFINITY;
     scene.run(2.0, kDt, [&] { worst = std::max(worst, depthInBox(*body, *light)); });
     ASSERT_EQ(body->error(), "");
+    std::printf("  50 g box on a steel bar: deepest %.3f mm (landing), at rest %.3f mm\n", 1e3 * worst, 1e3 * depthInBox(*body, *light));
     EXPECT_LT(worst, 2e-3);  // the landing at 1.7 m/s included
     EXPECT_LT(depthInBox(*body, *light), 2e-4);
     EXPECT_NEAR(double(light->getCenterOfMassPosition().z()), 1.01 + 0.05, 1e-3);
