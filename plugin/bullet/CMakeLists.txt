@@ -7,6 +7,7 @@ cgarods_add_library(bullet
     src/cosserat_body.cpp
     src/cosserat_world.cpp
     src/cosserat_penetration.cpp
+    src/cosserat_rod_contacts.cpp
     src/penetration.cpp
     src/plugin.cpp
     src/profile.cpp

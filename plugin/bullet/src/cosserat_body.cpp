@@ -119,6 +119,7 @@ void CosseratBody::reset() {
     m_rod = m_made;
     m_error.clear();
     m_carried.clear();
+    m_pending.clear();
     m_contacts.clear();
     refit();
 }

@@ -11,11 +11,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "cgarods/bullet/cosserat_body.h"
 #include "cgarods/bullet/penetration.h"
 #include "cgarods/bullet/rod_body.h"
 #include "convert.h"
+#include "cosserat_spheres.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
@@ -85,42 +87,76 @@ void shapeDepth(const btCapsuleShapeX& capsule, const btTransform& T, double hal
 // Whether the rod may touch the object (as CosseratSystem::collide decides).
 bool mayTouch(const CosseratBody& rod, const btCollisionObject* o) {
     if (o == &rod || CosseratBody::upcast(o) || RodBody::upcast(o) || !o->hasContactResponse()) return false;
-    const btBroadphaseProxy *pa = rod.getBroadphaseHandle(), *pb = o->getBroadphaseHandle();
-    if (!pa || !pb || !(pa->m_collisionFilterGroup & pb->m_collisionFilterMask) || !(pb->m_collisionFilterGroup & pa->m_collisionFilterMask))
-        return false;
+    if (!detail::filtersPass(&rod, o)) return false;
     return std::none_of(rod.attachments().begin(), rod.attachments().end(), [&](const CosseratAttachment& a) { return a.body == o; });
+}
+
+// A segment's capsule along its chord: the shape, its transform and AABB.
+struct SegmentCapsule {
+    btCapsuleShapeX shape;
+    btTransform T;
+    btVector3 lo, hi;
+    double halfLength;
+    SegmentCapsule(const cga::Vec3& a, const cga::Vec3& b, double r)
+        : shape(btScalar(r), btScalar(cga::norm(b - a))), halfLength(0.5 * cga::norm(b - a)) {
+        const btVector3 d = toBt(b - a);
+        T = btTransform(d.length() > 0 ? shortestArcQuat(btVector3(1, 0, 0), d.normalized()) : btQuaternion::getIdentity(),
+                        toBt(0.5 * (a + b)));
+        shape.getAabb(T, lo, hi);
+    }
+};
+
+std::vector<SegmentCapsule> capsules(const CosseratBody& rod) {
+    const std::vector<cga::Vec3> x = rod.rod().positions();
+    std::vector<SegmentCapsule> out;
+    out.reserve(x.size());
+    for (size_t s = 0; s + 1 < x.size(); ++s) out.emplace_back(x[s], x[s + 1], rod.contactRadius());
+    return out;
+}
+
+// Another Cosserat rod: every pair of segments whose boxes meet, capsule against capsule.
+void rodDepth(const std::vector<SegmentCapsule>& a, const CosseratBody& other, Deepest& out) {
+    const std::vector<SegmentCapsule> b = capsules(other);
+    for (const SegmentCapsule& p : a)
+        for (const SegmentCapsule& q : b)
+            if (TestAabbAgainstAabb2(p.lo, p.hi, q.lo, q.hi)) convexDepth(p.shape, p.T, q.shape, q.T, out);
 }
 
 }  // namespace
 
 Penetration measurePenetration(const btCollisionWorld& world, const CosseratBody& rod) {
     Penetration best;
-    const std::vector<cga::Vec3> x = rod.rod().positions();
-    const double r = rod.contactRadius();
+    const std::vector<SegmentCapsule> segments = capsules(rod);
     const btCollisionObjectArray& objects = world.getCollisionObjectArray();
-    for (size_t s = 0; s + 1 < x.size(); ++s) {
-        const btVector3 a = toBt(x[s]), b = toBt(x[s + 1]);
-        const btVector3 d = b - a;
-        if (!(d.length() > 0)) continue;
-        const btCapsuleShapeX capsule{btScalar(r), d.length()};
-        const btTransform T(shortestArcQuat(btVector3(1, 0, 0), d.normalized()), btScalar(0.5) * (a + b));
-        btVector3 lo, hi;
-        capsule.getAabb(T, lo, hi);
-        for (int k = 0; k < objects.size(); ++k) {
-            const btCollisionObject* o = objects[k];
-            if (!mayTouch(rod, o)) continue;
-            btVector3 olo, ohi;
-            o->getCollisionShape()->getAabb(o->getWorldTransform(), olo, ohi);
-            if (!TestAabbAgainstAabb2(lo, hi, olo, ohi)) continue;
+    auto keep = [&](const Deepest& deepest, const btCollisionObject* o, const char* kind) {
+        if (!(deepest.depth > best.depth)) return;
+        best.depth = deepest.depth;
+        best.cosserat = &rod;
+        best.object = o;
+        best.point = deepest.point;
+        best.kind = kind;
+    };
+    for (int k = 0; k < objects.size(); ++k) {
+        const btCollisionObject* o = objects[k];
+        if (const CosseratBody* other = CosseratBody::upcast(o)) {
+            if (other == &rod || !detail::filtersPass(&rod, other)) continue;
+            btVector3 alo, ahi, blo, bhi;
+            rod.getCollisionShape()->getAabb(rod.getWorldTransform(), alo, ahi);
+            other->getCollisionShape()->getAabb(other->getWorldTransform(), blo, bhi);
+            if (!TestAabbAgainstAabb2(alo, ahi, blo, bhi)) continue;  // the compounds' boxes (refit each substep)
             Deepest deepest;
-            shapeDepth(capsule, T, 0.5 * double(d.length()), o->getCollisionShape(), o->getWorldTransform(), deepest);
-            if (deepest.depth > best.depth) {
-                best.depth = deepest.depth;
-                best.cosserat = &rod;
-                best.object = o;
-                best.point = deepest.point;
-                best.kind = "Cosserat rod segment inside body";
-            }
+            rodDepth(segments, *other, deepest);
+            keep(deepest, o, "Cosserat rod inside Cosserat rod");
+            continue;
+        }
+        if (!mayTouch(rod, o)) continue;
+        btVector3 olo, ohi;
+        o->getCollisionShape()->getAabb(o->getWorldTransform(), olo, ohi);
+        for (const SegmentCapsule& c : segments) {
+            if (!TestAabbAgainstAabb2(c.lo, c.hi, olo, ohi)) continue;
+            Deepest deepest;
+            shapeDepth(c.shape, c.T, c.halfLength, o->getCollisionShape(), o->getWorldTransform(), deepest);
+            keep(deepest, o, "Cosserat rod segment inside body");
         }
     }
     return best;

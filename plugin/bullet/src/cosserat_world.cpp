@@ -15,45 +15,16 @@
 #include "cgarods/bullet/cosserat_body.h"
 #include "cgarods/bullet/rod_body.h"
 #include "convert.h"
+#include "cosserat_spheres.h"
 #include "sphere_query.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
 
-// What one contact sphere found against one object at the substep's start.
-struct CosseratSystem::Found {
-    btCollisionObject* object;
-    int sphere, segment;
-    double u;
-    btVector3 point, normal;  // on the object; from the object towards the rod
-    double gap;
-    double inverseMass = 0, tangentInverseMass = 0;  // the body's reply, its other contacts' included
-    bool supported = false;  // Bullet has the body resting against the push (contactReplies)
-};
+using namespace detail;
+
 
 namespace {
-
-// Spheres per segment, spaced at most the radius apart along the rest chord (a gap between
-// neighbours of at most 1 - sqrt(3)/2 = 13% of the radius); the rod's last node has one more.
-int spheresPerSegment(const CosseratBody& body) {
-    return std::max(1, static_cast<int>(std::ceil(body.rod().segmentLength() / body.contactRadius() - 1e-9)));
-}
-
-// The mass of one contact sphere's share of the rod, kg.
-double sphereMass(const CosseratBody& body) {
-    const CosseratRod& rod = body.rod();
-    const CosseratSettings& s = rod.settings();
-    const double total = s.material.density() * s.section.area() * rod.segmentLength() * rod.segmentCount();
-    return total / (rod.segmentCount() * spheresPerSegment(body) + 1);
-}
-
-// Bullet's broadphase filtering of two objects (group against mask, both ways).
-bool filtersPass(const btCollisionObject* a, const btCollisionObject* b) {
-    const btBroadphaseProxy *pa = a->getBroadphaseHandle(), *pb = b->getBroadphaseHandle();
-    if (!pa || !pb) return false;
-    return (pa->m_collisionFilterGroup & pb->m_collisionFilterMask) != 0 &&
-           (pb->m_collisionFilterGroup & pa->m_collisionFilterMask) != 0;
-}
 
 struct NearObjects : btBroadphaseAabbCallback {
     std::vector<btCollisionObject*> objects;
@@ -112,13 +83,6 @@ double tangentInverseMass(const btRigidBody& body, const btVector3& point, const
     };
     const double a = form(t1, t1), b = form(t1, t2), d = form(t2, t2);
     return 0.5 * (a + d) + std::sqrt(0.25 * (a - d) * (a - d) + b * b);
-}
-
-// The greatest speed of the rod's nodes, m/s.
-double fastestNode(const CosseratRod& rod) {
-    double v = 0;
-    for (const cga::Twist& V : rod.twists()) v = std::max(v, cga::norm(cga::linear(V)));
-    return v;
 }
 
 }  // namespace
@@ -187,12 +151,11 @@ void CosseratSystem::collideObject(CosseratBody& rod, btCollisionObject* object,
     btCollisionAlgorithm* algorithm =
         m_world->getDispatcher()->findAlgorithm(&probeWrap, &objectWrap, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
     if (!algorithm) return;
-    const std::vector<cga::Motor>& M = rod.rod().motors();
-    const int perSegment = spheresPerSegment(rod), segments = rod.rod().segmentCount();
-    for (int sphereIndex = 0; sphereIndex <= segments * perSegment; ++sphereIndex) {
-        const int s = std::min(sphereIndex / perSegment, segments - 1);
-        const double u = double(sphereIndex - s * perSegment) / perSegment;
-        const btVector3 c = toBt((1 - u) * cga::location(M[size_t(s)]) + u * cga::location(M[size_t(s) + 1]));
+    for (int sphereIndex = 0; sphereIndex < sphereCount(rod); ++sphereIndex) {
+        int s;
+        double u;
+        spherePlace(rod, sphereIndex, s, u);
+        const btVector3 c = toBt(sphereCentre(rod, s, u));
         if (c.x() < lo.x() || c.y() < lo.y() || c.z() < lo.z() || c.x() > hi.x() || c.y() > hi.y() || c.z() > hi.z()) continue;
         probe.getWorldTransform().setOrigin(c);
         detail::NodeQueryResult result(&probeWrap, &objectWrap, btScalar(ahead));
@@ -211,10 +174,13 @@ void CosseratSystem::step(double dt, const btVector3& gravity) {
     // Contacts first for every rod, then each dynamic body's reply at each of its contacts.
     std::vector<std::vector<Found>> found(m_rods.size());
     std::unordered_map<const btCollisionObject*, int> shares;  // the holds' sharing of a body
+    for (CosseratBody* rod : m_rods) applyPending(*rod);  // other rods' pushes of the last substep
     for (size_t i = 0; i < m_rods.size(); ++i) {
         CosseratBody& rod = *m_rods[i];
         if (!rod.m_error.empty()) continue;
         collide(rod, dt, found[i]);
+        for (size_t j = 0; j < i; ++j)  // against the rods stepped before it (cosserat_rod_contacts.cpp)
+            if (m_rods[j]->m_error.empty()) collideRods(rod, *m_rods[j], dt, found[i]);
         for (const Found& f : found[i])
             if (dynamicBody(f.object)) ++shares[f.object];
         for (const CosseratAttachment& a : rod.m_attachments)
@@ -309,6 +275,7 @@ CosseratContact CosseratSystem::contactOf(const CosseratBody& rod, const Found& 
         if (!f.supported) velocityWithForces(*body, dt, v, w);
         c.velocity = toVec3(v + w.cross(f.point - body->getCenterOfMassPosition()));
     }
+    if (f.rod) c.velocity = toVec3(otherRodVelocity(f));
     c.inverseMass = f.inverseMass;
     c.tangentInverseMass = f.tangentInverseMass;
     c.friction = double(gCalculateCombinedFrictionCallback(&rod, f.object));
@@ -393,7 +360,9 @@ void CosseratSystem::stepRod(CosseratBody& rod, double dt, const btVector3& grav
         const Found& f = found[k];
         const CosseratContact& c = couplings.contacts[k];
         const btVector3 J = toBt(c.impulse);
-        if (btRigidBody* body = dynamicBody(f.object)) {
+        if (f.rod) {
+            pushOtherRod(f, J);
+        } else if (btRigidBody* body = dynamicBody(f.object)) {
             body->applyImpulse(-J, f.point - body->getCenterOfMassPosition());
             body->activate();
         }

@@ -177,6 +177,21 @@ void CosseratRod::setGravity(const cga::Vec3& g) {
     m_gravity = g;
 }
 
+void CosseratRod::applyImpulse(int node, const cga::Vec3& impulse) {
+    checkNode(node, nodeCount(), "applyImpulse");
+    finite(impulse, "CosseratRod::applyImpulse: impulse");
+    const size_t i = static_cast<size_t>(node);
+    // The body-frame change of the linear velocity, R^T J / m, its held components left.
+    const cga::Rotor R = cga::rotorPart(m_motors[i]);
+    const cga::Vec3 dv = (1.0 / m_mass[i]) * cga::apply(cga::Rotor{R.s, -R.e12, -R.e13, -R.e23}, impulse);
+    cga::Vec3 v = cga::linear(m_twists[i]);
+    const double change[3] = {dv.x, dv.y, dv.z};
+    double* component[3] = {&v.x, &v.y, &v.z};
+    for (int c = 0; c < 3; ++c)
+        if (!(held(node) & (1 << (3 + c)))) *component[c] += change[c];
+    m_twists[i] = cga::twist(cga::angular(m_twists[i]), v);
+}
+
 void CosseratRod::setNodeLoad(int node, const cga::Vec3& force, const cga::Vec3& torque) {
     checkNode(node, nodeCount(), "setNodeLoad");
     finite(force, "CosseratRod::setNodeLoad: force");

@@ -24,10 +24,12 @@ CosseratSettings cable(double length, int segments, double diameter, double E, d
     return test::circularRod(length, segments, diameter, E, rho);
 }
 
-// A rod from a to b clamped at a, in the scene; and a box body (10 cm cube) of mass m at x.
-CosseratBody* clampedRod(Scene& scene, const cga::Vec3& a, const cga::Vec3& b, const CosseratSettings& s) {
+// A rod from a to b clamped at a (and at b with `bothEnds`), in the scene; and a box body (10 cm
+// cube) of mass m at x.
+CosseratBody* clampedRod(Scene& scene, const cga::Vec3& a, const cga::Vec3& b, const CosseratSettings& s, bool bothEnds = false) {
     CosseratRod rod = CosseratRod::between(a, b, s);
     rod.clamp(0);
+    if (bothEnds) rod.clamp(rod.nodeCount() - 1);
     return scene.cosserat(std::move(rod));
 }
 btRigidBody* box(Scene& scene, double m, const btVector3& x) { return scene.body(scene.shape<btBoxShape>(btVector3(0.05, 0.05, 0.05)), m, x); }
@@ -129,10 +131,7 @@ TEST(CosseratBody, ARodRestsOnDynamicBoxes) {
 // compliance in the rod's step keeps the stiff contact stable; the box comes to rest on the bar.
 TEST(CosseratBody, ALightBoxRestsOnASteelBar) {
     Scene scene;
-    CosseratRod rod = CosseratRod::between({-0.5, 0, 1}, {0.5, 0, 1}, cable(1.0, 20, 0.02, 2e11, 7800));
-    rod.clamp(0);
-    rod.clamp(rod.nodeCount() - 1);
-    CosseratBody* body = scene.cosserat(std::move(rod));
+    CosseratBody* body = clampedRod(scene, {-0.5, 0, 1}, {0.5, 0, 1}, cable(1.0, 20, 0.02, 2e11, 7800), true);
     btRigidBody* light = box(scene, 0.05, btVector3(0.02, 0, 1.2));
     double worst = -INFINITY;
     scene.run(2.0, kDt, [&] { worst = std::max(worst, depthInBox(*body, *light)); });
@@ -185,6 +184,54 @@ TEST(CosseratBody, RayTestHitsTheRodWhereItIs) {
     btCollisionWorld::ClosestRayResultCallback miss(btVector3(0.5, 0, 1.5), btVector3(0.5, 0, mid.z + 0.02));
     scene.world.rayTest(miss.m_rayFromWorld, miss.m_rayToWorld, miss);
     EXPECT_FALSE(miss.hasHit());  // nothing left where it was made
+}
+
+// A rod dropped across another clamped at both ends rests on it (measured capsule against
+// capsule, not by the contacts' spheres), and a rod thrown at a free one in zero gravity passes
+// its momentum on.
+TEST(CosseratBody, RodsRestOnEachOtherAndPassMomentum) {
+    {
+        Scene scene;
+        CosseratBody* a = clampedRod(scene, {-0.5, 0, 0.5}, {0.5, 0, 0.5}, cable(1.0, 20, 0.02, 1e9, 1000), true);
+        CosseratBody* b = scene.cosserat(CosseratRod::between({0.02, -0.4, 0.54}, {0.02, 0.4, 0.54}, cable(0.8, 16, 0.02, 1e7, 1000)));
+        double worst = 0;
+        scene.run(2.0, kDt, [&] { worst = std::max(worst, measurePenetration(scene.world).depth); });
+        ASSERT_EQ(a->error(), "");
+        ASSERT_EQ(b->error(), "");
+        const Penetration now = measurePenetration(scene.world);
+        std::printf("  rod on a rod: deepest %.3f mm (landing), at rest %.3f mm\n", 1e3 * worst, 1e3 * now.depth);
+        EXPECT_LT(worst, 1e-3);
+        EXPECT_LT(now.depth, 2e-4);
+        const double z = b->rod().positions()[8].z;
+        EXPECT_NEAR(z, a->rod().positions()[10].z + 0.02, 5e-4);  // on top of it, not through
+    }
+    {
+        Scene scene(0.0);
+        CosseratBody* a = scene.cosserat(CosseratRod::between({0, -0.3, 0.5}, {0, 0.3, 0.5}, cable(0.6, 12, 0.02, 1e7, 1000)));
+        CosseratRod thrown = CosseratRod::between({-0.3, 0, 0.45}, {-0.3, 0, 0.55}, cable(0.1, 4, 0.02, 1e7, 1000));
+        for (int i = 0; i < thrown.nodeCount(); ++i) {  // 1 m/s along +x: its body frame's R^T (1, 0, 0)
+            const cga::Rotor R = cga::rotorPart(thrown.motors()[size_t(i)]);
+            thrown.setNode(i, thrown.motors()[size_t(i)], cga::twist({0, 0, 0}, cga::apply(cga::Rotor{R.s, -R.e12, -R.e13, -R.e23}, {1, 0, 0})));
+        }
+        CosseratBody* b = scene.cosserat(std::move(thrown));
+        const cga::Vec3 p0 = a->rod().linearMomentum() + b->rod().linearMomentum();
+        double worst = 0;
+        scene.run(0.8, kDt, [&] { worst = std::max(worst, measurePenetration(scene.world).depth); });
+        // Until a substep without contact: the last contact's impulse reaches `a` a substep late.
+        for (int k = 0; k < 60 && !b->contacts().empty(); ++k) scene.run(kDt, kDt);
+        ASSERT_TRUE(b->contacts().empty());
+        ASSERT_EQ(a->error(), "");
+        ASSERT_EQ(b->error(), "");
+        const cga::Vec3 pa = a->rod().linearMomentum(), p1 = pa + b->rod().linearMomentum();
+        std::printf("  thrown rod: momentum %.9g -> %.9g N s (%.3g of it passed on), deepest %.3f mm\n", p0.x, p1.x, pa.x / p0.x,
+                    1e3 * worst);
+        // The contacts' impulses pass whole (the later rod's on it, their opposite on the earlier
+        // one); what is lost is the rods' own backward-Euler steps' while they vibrate (a body-
+        // frame momentum balance on turning nodes: 1e-4 in free flight after the hit).
+        EXPECT_NEAR(p1.x, p0.x, 1e-3 * std::abs(p0.x));
+        EXPECT_GT(pa.x, 0.5 * p0.x);  // it was hit
+        EXPECT_LT(worst, 2e-3);
+    }
 }
 
 TEST(CosseratBody, RemovingAnAttachedBodyDetachesIt) {

@@ -31,10 +31,14 @@
 // series with the body's whole 6 x 6 compliance at the point (a weld's torque and force
 // coupled through the lever).
 //
+// Cosserat rods collide with each other: each sphere of one against the other's chords, the rod
+// added later taking the pair's contacts in its step against where the earlier one has just
+// stepped to, the earlier one given the opposite impulses at its next substep (staggered).
+//
 // Limits (issue 16, in progress): a rectangular section collides as spheres of half its smaller
-// side; Cosserat rods do not collide with each other or with tetrahedral rods yet (the pairs are
-// skipped); the rod does not sleep; a rod attached to or touching a body is stepped before the
-// body's solve and does not see its other constraints (the coupling is as a free body's).
+// side; Cosserat rods do not collide with tetrahedral rods or FCL obstacles yet (the pairs are
+// skipped), nor with themselves; the rod does not sleep; a rod attached to or touching a body is
+// stepped before the body's solve and sees its other constraints only as "supported" (above).
 #pragma once
 
 #include <btBulletDynamicsCommon.h>
@@ -43,6 +47,7 @@
 #include <memory>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "cgarods/bullet/config.h"
@@ -157,6 +162,8 @@ private:
         }
     };
     std::vector<Carried> m_carried;
+    // Other rods' contact impulses on this rod's nodes, given at its next substep's start.
+    std::vector<std::pair<int, cga::Vec3>> m_pending;
     std::string m_error;
 };
 
@@ -179,6 +186,10 @@ private:
     struct Found;
     void collide(CosseratBody& rod, double dt, std::vector<Found>& found);
     void collideObject(CosseratBody& rod, btCollisionObject* object, double dt, std::vector<Found>& found);
+    void collideRods(CosseratBody& a, CosseratBody& b, double dt, std::vector<Found>& found) const;
+    static btVector3 otherRodVelocity(const Found& f);
+    static void pushOtherRod(const Found& f, const btVector3& J);
+    static void applyPending(CosseratBody& rod);
     void contactReplies(std::vector<std::vector<Found>>& found, double dt) const;
     CosseratContact contactOf(const CosseratBody& rod, const Found& f, double dt) const;
     CosseratHold holdOf(const CosseratBody& rod, const CosseratAttachment& a, double dt, int share, btVector3& lever) const;

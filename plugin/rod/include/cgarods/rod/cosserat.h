@@ -128,6 +128,12 @@ public:
     /// couples at the nodes), replacing their loads. Throws on a bad or repeated node, an empty
     /// set or a non-finite value.
     void setLoad(const std::vector<int>& nodes, const cga::Vec3& force, const cga::Vec3& torque);
+    /// A world impulse on a node at its location, N s: its linear velocity changes by J / m (a
+    /// held component does not). What another rod's contact gives it between steps. Throws on a
+    /// bad node or a non-finite impulse.
+    void applyImpulse(int node, const cga::Vec3& impulse);
+    /// A node's lumped mass, kg (half a segment's at the ends).
+    double nodeMass(int node) const { return m_mass.at(static_cast<std::size_t>(node)); }
     /// Simulated time, s (the sum of the steps).
     double time() const { return m_time; }
 
