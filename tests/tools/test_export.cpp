@@ -112,7 +112,7 @@ TEST_F(Export, AHeaderAndAFrameAStepReadBack) {
     const fs::path out = scratch() / "run.jsonl";
     std::string log;
     ASSERT_EQ(command("run " + writeScene().string() + " --seconds 0.1 --export " + out.string(), log), 0) << log;
-    EXPECT_NE(log.find("exported 6 frames of 2 rods and 7 bodies to " + out.string()), std::string::npos) << log;
+    EXPECT_NE(log.find("exported 6 frames of 2 rods, 0 Cosserat rods and 7 bodies to " + out.string()), std::string::npos) << log;
     const std::vector<json> lines = readLines(out);
     // The header and a frame at t = 0 and after each of the 5 steps.
     ASSERT_EQ(lines.size(), 7u);
@@ -213,6 +213,48 @@ TEST_F(Export, AHeaderAndAFrameAStepReadBack) {
     const json& q = lines.back()["bodies"][1]["rotation"];
     EXPECT_NEAR(std::atan2(q[3].get<double>(), q[0].get<double>()) * 2, 5 * 0.1, std::max(1e-6, kTol)) << q;
     expectVec(lines[1]["bodies"][1]["position"], 1, 0, 0.3);
+}
+
+// A Cosserat rod: its section in the header, each node's motor (location and unit quaternion,
+// w first, on the last frame's side) in every frame.
+TEST_F(Export, CosseratRodsWriteTheirSectionAndEveryNodesMotor) {
+    const fs::path scene = scratch() / "cosserat.json", out = scratch() / "cosserat.jsonl";
+    {
+        std::ofstream s(scene);
+        s << R"({"world": {"fixed_step": 0.016666666666666666}, "rods": [{"name": "c", "model": "cosserat", "from": [0, 0, 1], "to": [1, 0, 1],
+                 "segments": 8, "section": {"type": "rectangle", "width": 0.02, "height": 0.01}, "material": {"E": 1e6}, "clamps": [0]}]})";
+    }
+    std::string log;
+    ASSERT_EQ(command("run " + scene.string() + " --seconds 0.5 --export " + out.string(), log), 0) << log;
+    EXPECT_NE(log.find("exported 31 frames of 0 rods, 1 Cosserat rods and 0 bodies"), std::string::npos) << log;
+    const std::vector<json> lines = readLines(out);
+    ASSERT_EQ(lines.size(), 32u);
+    const json& c = lines[0].at("cosserat_rods").at(0);
+    EXPECT_EQ(c.at("name"), "c");
+    EXPECT_EQ(c.at("node_count"), 9);
+    EXPECT_EQ(c.at("section"), json({{"type", "rectangle"}, {"width", 0.02}, {"height", 0.01}}));
+    for (size_t f = 1; f < lines.size(); ++f) {
+        const json& motors = lines[f].at("cosserat_rods").at(0).at("motors");
+        ASSERT_EQ(motors.size(), 9u);
+        for (const json& m : motors) {
+            ASSERT_EQ(m.size(), 7u);
+            const double w = m[3], x = m[4], y = m[5], z = m[6];
+            EXPECT_NEAR(w * w + x * x + y * y + z * z, 1.0, 1e-9);
+        }
+        if (f > 1) {  // each node's quaternion on the last frame's side
+            const json& last = lines[f - 1].at("cosserat_rods").at(0).at("motors");
+            for (size_t i = 0; i < 9; ++i) {
+                double dot = 0;
+                for (size_t k = 3; k < 7; ++k) dot += double(motors[i][k]) * double(last[i][k]);
+                EXPECT_GT(dot, 0) << "frame " << f << " node " << i;
+            }
+        }
+    }
+    // The rod sags under gravity: its tip's frame has turned and it is lower; the clamp's has not.
+    const json& end = lines.back().at("cosserat_rods").at(0).at("motors");
+    EXPECT_NEAR(double(end[0][3]), 1.0, 1e-12);
+    EXPECT_LT(double(end[8][3]), 0.999);
+    EXPECT_LT(double(end[8][2]), 0.99);
 }
 
 TEST_F(Export, RefusesAFileItCannotWriteBeforeRunning) {

@@ -403,8 +403,8 @@ int run(const std::string& file, const RunOptions& o) {
                     measureSeconds);
     for (const auto& capture : captures) std::printf("%s\n", capture->summary().c_str());
     if (exporter && exportError.empty())
-        std::printf("exported %d frames of %zu rods and %zu bodies to %s\n", exporter->frames(), scene->rods().size(),
-                    scene->bodies().size(), exporter->file().c_str());
+        std::printf("exported %d frames of %zu rods, %zu Cosserat rods and %zu bodies to %s\n", exporter->frames(), scene->rods().size(),
+                    scene->cosserats().size(), scene->bodies().size(), exporter->file().c_str());
     if (profiler) {
         const int threads = scene->world().rodSystem().threads();
         const int groups = scene->world().rodSystem().lastGroups();

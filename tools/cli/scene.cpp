@@ -644,6 +644,20 @@ FrameExport::FrameExport(const std::string& file, const Scene& scene) : m_file(f
         for (const SurfaceTriangle& t : surfaceTriangles(rod.settings().mesh())) r["triangles"].push_back({t[0], t[1], t[2]});
         header["rods"].push_back(std::move(r));
     }
+    // Cosserat rods: their sections; the frames give each node's motor (the tube is the section
+    // swept along them, its y and z axes the motor's).
+    header["cosserat_rods"] = ordered_json::array();
+    for (size_t k = 0; k < scene.cosserats().size(); ++k) {
+        const CosseratRod& rod = scene.cosserats()[k]->rod();
+        const CosseratSection& section = rod.settings().section;
+        ordered_json r;
+        r["name"] = scene.cosseratNames()[k];
+        r["node_count"] = rod.nodeCount();
+        r["section"] = section.isCircle() ? ordered_json{{"type", "circle"}, {"diameter", section.width()}}
+                                          : ordered_json{{"type", "rectangle"}, {"width", section.width()}, {"height", section.height()}};
+        header["cosserat_rods"].push_back(std::move(r));
+        m_nodeRotations.emplace_back(static_cast<size_t>(rod.nodeCount()), cga::Rotor{});
+    }
     header["bodies"] = ordered_json::array();
     for (size_t k = 0; k < scene.bodies().size(); ++k) {
         ordered_json b;
@@ -673,6 +687,27 @@ void FrameExport::frame(const Scene& scene) {
             nodes.push_back({finite(x[i].x, m_file, what), finite(x[i].y, m_file, what), finite(x[i].z, m_file, what)});
         }
         line["rods"].push_back(std::move(r));
+    }
+    line["cosserat_rods"] = ordered_json::array();
+    for (size_t k = 0; k < scene.cosserats().size(); ++k) {
+        const std::vector<cga::Motor>& M = scene.cosserats()[k]->rod().motors();
+        ordered_json r;
+        r["name"] = scene.cosseratNames()[k];
+        ordered_json& motors = r["motors"] = ordered_json::array();
+        for (size_t i = 0; i < M.size(); ++i) {
+            const auto what = [&] { return at + "Cosserat rod '" + scene.cosseratNames()[k] + "' node " + std::to_string(i); };
+            const cga::Vec3 x = cga::location(M[i]);
+            cga::Rotor R = cga::rotorPart(M[i]);
+            // A rotor's quaternion (w, x, y, z) = (s, -e23, e13, -e12); R and -R are the same turn:
+            // the side of the last frame's, as the bodies'.
+            cga::Rotor& last = m_nodeRotations[k][i];
+            const double side = R.s * last.s + R.e12 * last.e12 + R.e13 * last.e13 + R.e23 * last.e23;
+            if (m_frames == 0 ? R.s < 0 : side < 0) R = {-R.s, -R.e12, -R.e13, -R.e23};
+            last = R;
+            motors.push_back({finite(x.x, m_file, what), finite(x.y, m_file, what), finite(x.z, m_file, what), finite(R.s, m_file, what),
+                              finite(-R.e23, m_file, what), finite(R.e13, m_file, what), finite(-R.e12, m_file, what)});
+        }
+        line["cosserat_rods"].push_back(std::move(r));
     }
     line["bodies"] = ordered_json::array();
     for (size_t k = 0; k < scene.bodies().size(); ++k) {

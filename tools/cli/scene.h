@@ -151,6 +151,7 @@ private:
     std::string m_file;
     std::ofstream m_out;
     std::vector<btQuaternion> m_rotations;  // the last frame's, to keep each one's sign continuous
+    std::vector<std::vector<cga::Rotor>> m_nodeRotations;  // the Cosserat rods' nodes', the same way
     int m_frames = 0;
     int m_errno = 0;  // of the first write that failed
 };
