@@ -151,12 +151,24 @@ void CosseratSystem::collideObject(CosseratBody& rod, btCollisionObject* object,
     btCollisionAlgorithm* algorithm =
         m_world->getDispatcher()->findAlgorithm(&probeWrap, &objectWrap, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
     if (!algorithm) return;
+    // A plane's box is the world: its spheres out of reach are left by their distance to it, not
+    // asked of Bullet (a cable over the ground cost 9% of its scene so).
+    const bool plane = object->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE;
+    btVector3 planeNormal(0, 0, 1);
+    btScalar planeOffset = 0;
+    if (plane) {
+        const auto* p = static_cast<const btStaticPlaneShape*>(object->getCollisionShape());
+        const btTransform& T = object->getWorldTransform();
+        planeNormal = T.getBasis() * p->getPlaneNormal();
+        planeOffset = p->getPlaneConstant() + planeNormal.dot(T.getOrigin());
+    }
     for (int sphereIndex = 0; sphereIndex < sphereCount(rod); ++sphereIndex) {
         int s;
         double u;
         spherePlace(rod, sphereIndex, s, u);
         const btVector3 c = toBt(sphereCentre(rod, s, u));
         if (c.x() < lo.x() || c.y() < lo.y() || c.z() < lo.z() || c.x() > hi.x() || c.y() > hi.y() || c.z() > hi.z()) continue;
+        if (plane && double(planeNormal.dot(c) - planeOffset) - r > 2 * ahead) continue;
         probe.getWorldTransform().setOrigin(c);
         detail::NodeQueryResult result(&probeWrap, &objectWrap, btScalar(ahead));
         algorithm->processCollision(&probeWrap, &objectWrap, m_world->getDispatchInfo(), &result);

@@ -146,7 +146,7 @@ private:
     friend class CosseratSystem;
 
     CosseratRod m_rod, m_made;
-    btCompoundShape m_shape{true, 0};
+    btCompoundShape m_shape{false, 0};  // no AABB tree: it would be rebuilt at every refit, and a ray walks the children
     std::vector<std::unique_ptr<btConvexShape>> m_children;
     double m_radius = 0, m_stiffness = 0, m_dampingRatio = 1;
     bool m_ownGravity = false;
