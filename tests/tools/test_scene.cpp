@@ -144,7 +144,7 @@ TEST(Scene, CosseratRodsNameTheBadPathAndBuildWhatTheySay) {
     ASSERT_EQ(c.attachments().size(), 1u);
     EXPECT_EQ(c.attachments()[0].node, 10);
     EXPECT_FALSE(c.attachments()[0].orientation);
-    EXPECT_DOUBLE_EQ(double(c.getFriction()), 0.3);
+    EXPECT_NEAR(double(c.getFriction()), 0.3, 1e-7);  // a btScalar: float in Bullet's float build
     EXPECT_DOUBLE_EQ(c.contactRadius(), 0.005);
     EXPECT_NEAR(c.rod().positions().back().z, 0.5, 1e-12);
     EXPECT_EQ(s->camera().followCosserat, 0);

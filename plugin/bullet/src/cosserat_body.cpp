@@ -94,6 +94,11 @@ void CosseratBody::detachAll(const btCollisionObject* body) {
                     m_carried.end());
 }
 
+void CosseratBody::setSleepingThreshold(double speed) {
+    if (!(speed >= 0) || !std::isfinite(speed)) throw std::invalid_argument("CosseratBody::setSleepingThreshold: must be finite and >= 0");
+    m_sleepingThreshold = speed;
+}
+
 void CosseratBody::setGravity(const btVector3& gravity) {
     const cga::Vec3 g = toVec3(gravity);
     if (!cga::isFinite(g)) throw std::invalid_argument("CosseratBody::setGravity: the gravity is not finite");
@@ -118,6 +123,7 @@ void CosseratBody::refit(double margin) {
 void CosseratBody::reset() {
     m_rod = m_made;
     m_error.clear();
+    wake();
     m_carried.clear();
     m_pending.clear();
     m_contacts.clear();

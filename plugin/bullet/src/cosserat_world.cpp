@@ -186,21 +186,70 @@ void CosseratSystem::step(double dt, const btVector3& gravity) {
     // Contacts first for every rod, then each dynamic body's reply at each of its contacts.
     std::vector<std::vector<Found>> found(m_rods.size());
     std::unordered_map<const btCollisionObject*, int> shares;  // the holds' sharing of a body
-    for (CosseratBody* rod : m_rods) applyPending(*rod);  // other rods' pushes of the last substep
+    for (CosseratBody* rod : m_rods) {
+        if (!rod->m_pending.empty()) rod->wake();
+        applyPending(*rod);  // other rods' pushes of the last substep
+    }
+    for (CosseratBody* rod : m_rods)
+        if (rod->m_sleeping && wakes(*rod)) rod->wake();
     for (size_t i = 0; i < m_rods.size(); ++i) {
         CosseratBody& rod = *m_rods[i];
-        if (!rod.m_error.empty()) continue;
+        if (!rod.m_error.empty() || rod.m_sleeping) continue;
         collide(rod, dt, found[i]);
         for (size_t j = 0; j < i; ++j)  // against the rods stepped before it (cosserat_rod_contacts.cpp)
-            if (m_rods[j]->m_error.empty()) collideRods(rod, *m_rods[j], dt, found[i]);
+            if (m_rods[j]->m_error.empty()) collideRods(rod, *m_rods[j], dt, found[i]);  // a sleeping one too
         for (const Found& f : found[i])
             if (dynamicBody(f.object)) ++shares[f.object];
         for (const CosseratAttachment& a : rod.m_attachments)
             if (a.body) ++shares[a.body];
     }
     contactReplies(found, dt);
+    m_impulses.clear();
     for (size_t i = 0; i < m_rods.size(); ++i)
-        if (m_rods[i]->m_error.empty()) stepRod(*m_rods[i], dt, gravity, found[i], shares);
+        if (m_rods[i]->m_error.empty() && !m_rods[i]->m_sleeping) {
+            stepRod(*m_rods[i], dt, gravity, found[i], shares);
+            settle(*m_rods[i], dt);
+        }
+    // The bodies' replies after every rod's step (all stepped against the same body velocities).
+    for (const BodyImpulse& b : m_impulses) {
+        b.body->applyImpulse(b.linear, b.at);
+        b.body->applyTorqueImpulse(b.angular);
+        b.body->activate();
+    }
+}
+
+// Whether something that moves has come to a sleeping rod: an awake dynamic body, a moving
+// kinematic one or an awake Cosserat rod in its box (grown by its radius), or a body it is held
+// to that is awake or moving.
+bool CosseratSystem::wakes(const CosseratBody& rod) const {
+    auto moving = [&](const btCollisionObject* o) {
+        if (const CosseratBody* other = CosseratBody::upcast(o)) return other != &rod && !other->m_sleeping;
+        const btRigidBody* body = btRigidBody::upcast(o);
+        if (!body || body->isStaticObject()) return false;
+        if (body->isKinematicObject()) return body->getLinearVelocity().length2() + body->getAngularVelocity().length2() > 0;
+        return body->isActive();
+    };
+    for (const CosseratAttachment& a : rod.m_attachments)
+        if (a.body && moving(a.body)) return true;
+    btVector3 lo, hi;
+    rod.getCollisionShape()->getAabb(rod.getWorldTransform(), lo, hi);
+    const btVector3 grow(btScalar(rod.contactRadius()), btScalar(rod.contactRadius()), btScalar(rod.contactRadius()));
+    NearObjects near;
+    m_world->getBroadphase()->aabbTest(lo - grow, hi + grow, near);
+    return std::any_of(near.objects.begin(), near.objects.end(), moving);
+}
+
+// A rod whose nodes have all been slower than its threshold for Bullet's deactivation time
+// sleeps, its velocities zeroed (as btRigidBody::updateDeactivation and the island manager).
+void CosseratSystem::settle(CosseratBody& rod, double dt) {
+    if (gDisableDeactivation || gDeactivationTime == btScalar(0) || fastestNode(rod.m_rod) >= rod.m_sleepingThreshold) {
+        rod.m_still = 0;
+        return;
+    }
+    rod.m_still += dt;
+    if (rod.m_still <= double(gDeactivationTime)) return;
+    rod.m_sleeping = true;
+    for (int i = 0; i < rod.m_rod.nodeCount(); ++i) rod.m_rod.setNode(i, rod.m_rod.motors()[size_t(i)], cga::Twist{});
 }
 
 // Each contact's inverse effective mass of the touched body: the body's reply at the contact to
@@ -209,6 +258,10 @@ void CosseratSystem::step(double dt, const btVector3& gravity) {
 // The rod's step then sees the body as its contacts share it (n contacts on a flat face: n times
 // its mass's reply, no spurious turn), so a body is stopped by its contacts in one substep
 // without being overshot. Its friction's reply is the tangential one times the number pressing.
+// Every rod's contacts share it: the rods all step against the bodies' velocities of the
+// substep's start and the bodies get their impulses after the last (Jacobi; giving each rod's
+// impulses at once, the later rods saw a body already pushed: a box landing on two bars was
+// stopped over two substeps, and pushed by one bar alone it tipped).
 // A body that Bullet has touching something that resists the push (a contact of this substep's
 // manifolds whose normal into the body is within 45 degrees of against it: a box on the ground
 // pressed from above) does not yield to it: the contact is as stiff as against a static object,
@@ -375,8 +428,7 @@ void CosseratSystem::stepRod(CosseratBody& rod, double dt, const btVector3& grav
         if (f.rod) {
             pushOtherRod(f, J);
         } else if (btRigidBody* body = dynamicBody(f.object)) {
-            body->applyImpulse(-J, f.point - body->getCenterOfMassPosition());
-            body->activate();
+            m_impulses.push_back({body, -J, f.point - body->getCenterOfMassPosition(), btVector3(0, 0, 0)});
         }
         if (!(c.force > 0)) continue;
         rod.m_carried.push_back({f.object, f.sphere, c.held});
@@ -386,9 +438,7 @@ void CosseratSystem::stepRod(CosseratBody& rod, double dt, const btVector3& grav
     for (size_t k = 0; k < held.size(); ++k) {
         btRigidBody* body = held[k]->body;
         if (!dynamicBody(body)) continue;
-        body->applyImpulse(-toBt(couplings.holds[k].impulse), levers[k]);
-        body->applyTorqueImpulse(-toBt(couplings.holds[k].angularImpulse));
-        body->activate();
+        m_impulses.push_back({body, -toBt(couplings.holds[k].impulse), levers[k], -toBt(couplings.holds[k].angularImpulse)});
     }
     rod.refit();
     m_world->updateSingleAabb(&rod);  // rayTest between substeps sees the rod where it is

@@ -127,18 +127,23 @@ TEST(CosseratBody, ARodRestsOnDynamicBoxes) {
     EXPECT_FALSE(body->contacts().empty());
 }
 
-// A light box (50 g) dropped on a steel bar clamped at both ends, at 1/60 s: the box's
-// compliance in the rod's step keeps the stiff contact stable; the box comes to rest on the bar.
-TEST(CosseratBody, ALightBoxRestsOnASteelBar) {
+// A light box (50 g) dropped on two steel bars clamped at both ends, 6 cm apart (a box on one
+// round bar is balanced on a line: float round-off tips it off), at 1/60 s: the box's compliance
+// in the rods' steps keeps the stiff contacts stable; the box comes to rest on the bars.
+TEST(CosseratBody, ALightBoxRestsOnSteelBars) {
     Scene scene;
-    CosseratBody* body = clampedRod(scene, {-0.5, 0, 1}, {0.5, 0, 1}, cable(1.0, 20, 0.02, 2e11, 7800), true);
+    std::vector<CosseratBody*> bars;
+    for (double y : {-0.03, 0.03}) bars.push_back(clampedRod(scene, {-0.5, y, 1}, {0.5, y, 1}, cable(1.0, 20, 0.02, 2e11, 7800), true));
     btRigidBody* light = box(scene, 0.05, btVector3(0.02, 0, 1.2));
+    auto depth = [&] { return std::max(depthInBox(*bars[0], *light), depthInBox(*bars[1], *light)); };
     double worst = -INFINITY;
-    scene.run(2.0, kDt, [&] { worst = std::max(worst, depthInBox(*body, *light)); });
-    ASSERT_EQ(body->error(), "");
-    std::printf("  50 g box on a steel bar: deepest %.3f mm (landing), at rest %.3f mm\n", 1e3 * worst, 1e3 * depthInBox(*body, *light));
+    scene.run(2.0, kDt, [&] { worst = std::max(worst, depth()); });
+    for (const CosseratBody* bar : bars) ASSERT_EQ(bar->error(), "");
+    const btVector3 at = light->getCenterOfMassPosition();
+    std::printf("  50 g box on steel bars: deepest %.3f mm (landing), at rest %.3f mm, the box at (%.4f %.4f %.4f) turned %.4f rad\n",
+                1e3 * worst, 1e3 * depth(), double(at.x()), double(at.y()), double(at.z()), double(light->getOrientation().getAngle()));
     EXPECT_LT(worst, 2e-3);  // the landing at 1.7 m/s included
-    EXPECT_LT(depthInBox(*body, *light), 2e-4);
+    EXPECT_LT(depth(), 2e-4);
     EXPECT_NEAR(double(light->getCenterOfMassPosition().z()), 1.01 + 0.05, 1e-3);
     EXPECT_LT(light->getLinearVelocity().length(), 1e-2);
 }
@@ -232,6 +237,32 @@ TEST(CosseratBody, RodsRestOnEachOtherAndPassMomentum) {
         EXPECT_GT(pa.x, 0.5 * p0.x);  // it was hit
         EXPECT_LT(worst, 2e-3);
     }
+}
+
+// A rod at rest on the ground falls asleep (it is not stepped: it stays where it was) and a box
+// dropped on it wakes it: the rod holds the box up as an awake one does.
+TEST(CosseratBody, ARestingRodSleepsAndABodyWakesIt) {
+    Scene scene;
+    scene.body(scene.shape<btBoxShape>(btVector3(2, 2, 0.5)), 0, btVector3(0, 0, -0.5));
+    CosseratBody* body = scene.cosserat(CosseratRod::between({-0.5, 0, 0.02}, {0.5, 0, 0.02}, cable(1.0, 10, 0.03, 1e7, 1000)));
+    double slept = -1;
+    scene.run(4.0, kDt, [&] {
+        if (slept < 0 && body->isSleeping()) slept = body->rod().time();
+    });
+    ASSERT_EQ(body->error(), "");
+    std::printf("  asleep at t = %.3f s\n", slept);
+    EXPECT_GT(slept, 2.0);  // Bullet's deactivation time still first
+    EXPECT_LT(slept, 3.5);
+    const double asleepAt = body->rod().time();
+    const std::vector<cga::Vec3> before = body->rod().positions();
+    scene.run(0.5, kDt);
+    EXPECT_EQ(body->rod().time(), asleepAt);  // not stepped
+    EXPECT_EQ(body->rod().positions()[5].z, before[5].z);
+    btRigidBody* load = box(scene, 0.5, btVector3(0, 0, 0.2));
+    scene.run(2.0, kDt);
+    EXPECT_GT(body->rod().time(), asleepAt);  // woken by the falling box
+    EXPECT_NEAR(double(load->getCenterOfMassPosition().z()), 0.03 + 0.05, 1e-3);  // on the rod, not through it
+    EXPECT_LT(depthInBox(*body, *load), 3e-4);
 }
 
 TEST(CosseratBody, RemovingAnAttachedBodyDetachesIt) {

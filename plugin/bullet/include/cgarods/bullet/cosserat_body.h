@@ -123,6 +123,22 @@ public:
     void detachAll(const btCollisionObject* body);
     const std::vector<CosseratAttachment>& attachments() const { return m_attachments; }
 
+    // --- Sleeping -----------------------------------------------------------------------------
+
+    /// The rod sleeps (is not stepped, nor its contacts found) after Bullet's deactivation time
+    /// (gDeactivationTime, 2 s; never with gDisableDeactivation) with no node faster than this,
+    /// m/s, >= 0. Usually 0.01; that is the default. It wakes when an awake dynamic body, a moving
+    /// kinematic one or an awake Cosserat rod comes into its box, when a body it is attached to
+    /// moves, or when another rod's contact pushes it.
+    void setSleepingThreshold(double speed);
+    double sleepingThreshold() const { return m_sleepingThreshold; }
+    bool isSleeping() const { return m_sleeping; }
+    /// Wakes the rod (its still time starts again).
+    void wake() {
+        m_sleeping = false;
+        m_still = 0;
+    }
+
     // --- Gravity -----------------------------------------------------------------------------
 
     /// The rod's own gravity in place of the world's, m/s^2 (world). Throws if not finite.
@@ -148,8 +164,8 @@ private:
     CosseratRod m_rod, m_made;
     btCompoundShape m_shape{false, 0};  // no AABB tree: it would be rebuilt at every refit, and a ray walks the children
     std::vector<std::unique_ptr<btConvexShape>> m_children;
-    double m_radius = 0, m_stiffness = 0, m_dampingRatio = 1;
-    bool m_ownGravity = false;
+    double m_radius = 0, m_stiffness = 0, m_dampingRatio = 1, m_sleepingThreshold = 0.01, m_still = 0;
+    bool m_ownGravity = false, m_sleeping = false;
     std::vector<CosseratAttachment> m_attachments;
     std::vector<CosseratBodyContact> m_contacts;
     // The carried force of each contact (object, sphere) of the last substep.
@@ -190,6 +206,8 @@ private:
     static btVector3 otherRodVelocity(const Found& f);
     static void pushOtherRod(const Found& f, const btVector3& J);
     static void applyPending(CosseratBody& rod);
+    bool wakes(const CosseratBody& rod) const;
+    static void settle(CosseratBody& rod, double dt);
     void contactReplies(std::vector<std::vector<Found>>& found, double dt) const;
     CosseratContact contactOf(const CosseratBody& rod, const Found& f, double dt) const;
     CosseratHold holdOf(const CosseratBody& rod, const CosseratAttachment& a, double dt, int share, btVector3& lever) const;
@@ -199,6 +217,12 @@ private:
     btCollisionWorld* m_world;
     std::vector<CosseratBody*> m_rods;
     std::vector<std::string> m_errors;
+    // The substep's impulses on rigid bodies, given after every rod has stepped.
+    struct BodyImpulse {
+        btRigidBody* body;
+        btVector3 linear, at, angular;
+    };
+    std::vector<BodyImpulse> m_impulses;
 };
 
 }  // namespace CGAROD_ABI_NAMESPACE
