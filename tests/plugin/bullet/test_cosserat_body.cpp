@@ -239,30 +239,33 @@ TEST(CosseratBody, RodsRestOnEachOtherAndPassMomentum) {
     }
 }
 
-// A rod at rest on the ground falls asleep (it is not stepped: it stays where it was) and a box
-// dropped on it wakes it: the rod holds the box up as an awake one does.
-TEST(CosseratBody, ARestingRodSleepsAndABodyWakesIt) {
+// Two rods at rest on the ground fall asleep (they are not stepped: they stay where they were)
+// and a box dropped across both wakes them: they hold it up as awake ones do (across both: a box
+// on one round rod is balanced on a line and tips off).
+TEST(CosseratBody, RestingRodsSleepAndABodyWakesThem) {
     Scene scene;
     scene.body(scene.shape<btBoxShape>(btVector3(2, 2, 0.5)), 0, btVector3(0, 0, -0.5));
-    CosseratBody* body = scene.cosserat(CosseratRod::between({-0.5, 0, 0.02}, {0.5, 0, 0.02}, cable(1.0, 10, 0.03, 1e7, 1000)));
+    std::vector<CosseratBody*> rods;
+    for (double y : {-0.03, 0.03})
+        rods.push_back(scene.cosserat(CosseratRod::between({-0.5, y, 0.02}, {0.5, y, 0.02}, cable(1.0, 10, 0.03, 1e7, 1000))));
     double slept = -1;
     scene.run(4.0, kDt, [&] {
-        if (slept < 0 && body->isSleeping()) slept = body->rod().time();
+        if (slept < 0 && rods[0]->isSleeping() && rods[1]->isSleeping()) slept = rods[0]->rod().time();
     });
-    ASSERT_EQ(body->error(), "");
+    for (const CosseratBody* rod : rods) ASSERT_EQ(rod->error(), "");
     std::printf("  asleep at t = %.3f s\n", slept);
     EXPECT_GT(slept, 2.0);  // Bullet's deactivation time still first
     EXPECT_LT(slept, 3.5);
-    const double asleepAt = body->rod().time();
-    const std::vector<cga::Vec3> before = body->rod().positions();
+    const double asleepAt = rods[0]->rod().time();
+    const std::vector<cga::Vec3> before = rods[0]->rod().positions();
     scene.run(0.5, kDt);
-    EXPECT_EQ(body->rod().time(), asleepAt);  // not stepped
-    EXPECT_EQ(body->rod().positions()[5].z, before[5].z);
+    EXPECT_EQ(rods[0]->rod().time(), asleepAt);  // not stepped
+    EXPECT_EQ(rods[0]->rod().positions()[5].z, before[5].z);
     btRigidBody* load = box(scene, 0.5, btVector3(0, 0, 0.2));
     scene.run(2.0, kDt);
-    EXPECT_GT(body->rod().time(), asleepAt);  // woken by the falling box
-    EXPECT_NEAR(double(load->getCenterOfMassPosition().z()), 0.03 + 0.05, 1e-3);  // on the rod, not through it
-    EXPECT_LT(depthInBox(*body, *load), 3e-4);
+    for (const CosseratBody* rod : rods) EXPECT_GT(rod->rod().time(), asleepAt);  // woken by the falling box
+    EXPECT_NEAR(double(load->getCenterOfMassPosition().z()), 0.03 + 0.05, 1e-3);  // on the rods, not through them
+    for (const CosseratBody* rod : rods) EXPECT_LT(depthInBox(*rod, *load), 3e-4);
 }
 
 TEST(CosseratBody, RemovingAnAttachedBodyDetachesIt) {
