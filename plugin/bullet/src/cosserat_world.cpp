@@ -23,7 +23,6 @@ inline namespace CGAROD_ABI_NAMESPACE {
 
 using namespace detail;
 
-
 namespace {
 
 struct NearObjects : btBroadphaseAabbCallback {
@@ -87,6 +86,14 @@ double tangentInverseMass(const btRigidBody& body, const btVector3& point, const
 
 }  // namespace
 
+// The force a contact (object, sphere) pressing in the last substep carried out of it, N; -1
+// when it did not press then.
+double CosseratSystem::carriedForce(const CosseratBody& rod, const Found& f) {
+    const CosseratBody::Carried key{f.object, f.sphere, 0};
+    auto it = std::lower_bound(rod.m_carried.begin(), rod.m_carried.end(), key, CosseratBody::Carried::before);
+    return it != rod.m_carried.end() && it->object == f.object && it->sphere == f.sphere ? it->force : -1.0;
+}
+
 void CosseratSystem::addRod(CosseratBody* rod) {
     if (!rod) throw std::invalid_argument("CosseratSystem::addRod: the rod is null");
     if (std::find(m_rods.begin(), m_rods.end(), rod) != m_rods.end())
@@ -105,9 +112,9 @@ void CosseratSystem::objectRemoved(const btCollisionObject* object) {
 }
 
 // The objects near the rod (its nodes' box grown by the radius and what the fastest node covers
-// in the substep), as the broadphase has them, less those it does not touch: itself, other rods
-// (not yet: cosserat_body.h's limits), bodies it is attached to, objects without contact
-// response, and pairs that Bullet's filtering keeps apart.
+// in the substep), as the broadphase has them, less those it does not touch here: itself, other
+// rods (Cosserat ones: cosserat_rod_contacts.cpp; tetrahedral ones not yet), bodies it is
+// attached to, objects without contact response, and pairs that Bullet's filtering keeps apart.
 void CosseratSystem::collide(CosseratBody& rod, double dt, std::vector<Found>& found) {
     const double reach = 2 * rod.contactRadius() + fastestNode(rod.rod()) * dt;
     btVector3 lo(BT_LARGE_FLOAT, BT_LARGE_FLOAT, BT_LARGE_FLOAT), hi = -lo;
@@ -285,11 +292,7 @@ void CosseratSystem::contactReplies(std::vector<std::vector<Found>>& found, doub
             const cga::Motor& M = rod.motors()[size_t(f.segment + (f.u > 0.5 ? 1 : 0))];
             const cga::Vec3 vNode = cga::apply(cga::rotorPart(M), cga::linear(rod.twists()[size_t(f.segment + (f.u > 0.5 ? 1 : 0))]));
             const double closing = f.gap + double(f.normal.dot(toBt(vNode) - v - w.cross(r))) * dt;
-            const CosseratBody::Carried key{f.object, f.sphere, 0};
-            const auto& carried = m_rods[i]->m_carried;
-            auto it = std::lower_bound(carried.begin(), carried.end(), key, CosseratBody::Carried::before);
-            const bool held = it != carried.end() && it->object == f.object && it->sphere == f.sphere && it->force > 0;
-            byBody[f.object].push_back({&f, r.cross(f.normal), closing < 0 || held});
+            byBody[f.object].push_back({&f, r.cross(f.normal), closing < 0 || carriedForce(*m_rods[i], f) > 0});
         }
     }
     std::unordered_map<const btCollisionObject*, std::vector<btVector3>> supports;
@@ -347,10 +350,8 @@ CosseratContact CosseratSystem::contactOf(const CosseratBody& rod, const Found& 
     // A contact found again carries its force, corrected by half its spring times the depth
     // it has now (an augmented Lagrangian on the measured gap: the body's reply as Bullet's
     // solve made it, a box held up by the ground included, not as the step predicted it).
-    const CosseratBody::Carried key{f.object, f.sphere, 0};
-    auto it = std::lower_bound(rod.m_carried.begin(), rod.m_carried.end(), key, CosseratBody::Carried::before);
-    if (it != rod.m_carried.end() && it->object == f.object && it->sphere == f.sphere)
-        c.held = std::max(0.0, it->force - 0.5 * c.stiffness * c.gap);
+    const double carried = carriedForce(rod, f);
+    if (carried >= 0) c.held = std::max(0.0, carried - 0.5 * c.stiffness * c.gap);
     return c;
 }
 

@@ -54,9 +54,9 @@ ContactForce contactForce(const CosseratContact& c, double dt, const Vec3d& x0, 
     const double series = 1 + kc * dt * dt * c.inverseMass;
     const double ke = kc / series;
     // The spring's force u, taken as max(0, u) rounded over |u| < eps = ke 1 um (quadratic
-    // there: force and slope continuous): Newton's iteration on max(0, u) itself can cycle
-    // between a contact pressing and not (a hose dragged over the ground did, for 30 iterations).
-    // The rounding presses at most eps / 4 where the spring is just open.
+    // there: force and slope continuous, so Newton's matrix has no jump where a contact starts
+    // or stops pressing; the cycling a dragged hose showed was the line search's, see
+    // cosserat_solve.cpp). The rounding presses at most eps / 4 where the spring is just open.
     const double u = (c.held - c.stiffness * c.gap - kc * delta) / series, eps = ke * 1e-6;
     double F = 0, slope = 0;
     if (u >= eps) {

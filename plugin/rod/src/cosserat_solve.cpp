@@ -118,8 +118,8 @@ struct ImplicitIterate {
             for (int c = 0; c < 6; ++c)
                 if (mask & (1 << c)) r[k][c] = 0;  // held: V's component is given
             // alpha's damping dt alpha M V+ as the gradient of its dissipation potential, so that
-            // the potential and the residual agree on it (the line search takes either: with a
-            // part the potential lacked they alternated, and a dragged hose cycled 30 iterations).
+            // the potential and the residual agree on it (the line search takes either criterion;
+            // the gyroscopic term and the log's Jacobian stay where they disagree).
             potential += 0.5 * (V[k] - V0[k]).dot(m * (V[k] - V0[k])) + 0.5 * dt * alpha * V[k].dot(m * V[k]);
         }
         const double merit = squared(r);

@@ -27,7 +27,8 @@
 // Lagrangian: half of k times the depth measured at each substep's start is added), so a
 // resting load sits at the surface. Friction is Coulomb's with Bullet's combined friction of
 // the two objects, the body's tangential reply in series. The touched body gets the opposite
-// impulse at the contact point, so momentum passes exactly. An attachment is a stiff spring in
+// impulse at the contact point, so momentum passes exactly. A rod at rest sleeps
+// (setSleepingThreshold). An attachment is a stiff spring in
 // series with the body's whole 6 x 6 compliance at the point (a weld's torque and force
 // coupled through the lever).
 //
@@ -37,8 +38,10 @@
 //
 // Limits (issue 16, in progress): a rectangular section collides as spheres of half its smaller
 // side; Cosserat rods do not collide with tetrahedral rods or FCL obstacles yet (the pairs are
-// skipped), nor with themselves; the rod does not sleep; a rod attached to or touching a body is
-// stepped before the body's solve and sees its other constraints only as "supported" (above).
+// skipped), nor with themselves; the rods step on one thread; a rod attached to or touching a
+// body is stepped before the body's solve and sees its other constraints only as "supported"
+// (above). Every rod steps against the bodies' velocities of the substep's start; the bodies get
+// all the rods' impulses after the last one.
 #pragma once
 
 #include <btBulletDynamicsCommon.h>
@@ -209,6 +212,7 @@ private:
     bool wakes(const CosseratBody& rod) const;
     static void settle(CosseratBody& rod, double dt);
     void contactReplies(std::vector<std::vector<Found>>& found, double dt) const;
+    static double carriedForce(const CosseratBody& rod, const Found& f);
     CosseratContact contactOf(const CosseratBody& rod, const Found& f, double dt) const;
     CosseratHold holdOf(const CosseratBody& rod, const CosseratAttachment& a, double dt, int share, btVector3& lever) const;
     void stepRod(CosseratBody& rod, double dt, const btVector3& gravity, const std::vector<Found>& found,
