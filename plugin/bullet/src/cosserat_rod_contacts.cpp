@@ -37,11 +37,6 @@ bool inBox(const cga::Vec3& x, const cga::Vec3& lo, const cga::Vec3& hi) {
     return x.x >= lo.x && x.y >= lo.y && x.z >= lo.z && x.x <= hi.x && x.y <= hi.y && x.z <= hi.z;
 }
 
-// A node's world velocity.
-cga::Vec3 nodeVelocity(const CosseratRod& rod, size_t i) {
-    return cga::apply(cga::rotorPart(rod.motors()[i]), cga::linear(rod.twists()[i]));
-}
-
 }  // namespace
 
 void CosseratSystem::collideRods(CosseratBody& a, CosseratBody& b, double dt, std::vector<Found>& found) const {

@@ -48,6 +48,11 @@ inline bool filtersPass(const btCollisionObject* a, const btCollisionObject* b) 
            (pb->m_collisionFilterGroup & pa->m_collisionFilterMask) != 0;
 }
 
+// A node's world velocity, m/s.
+inline cga::Vec3 nodeVelocity(const CosseratRod& rod, size_t i) {
+    return cga::apply(cga::rotorPart(rod.motors()[i]), cga::linear(rod.twists()[i]));
+}
+
 // The greatest speed of the rod's nodes, m/s.
 inline double fastestNode(const CosseratRod& rod) {
     double v = 0;

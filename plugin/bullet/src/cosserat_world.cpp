@@ -289,8 +289,7 @@ void CosseratSystem::contactReplies(std::vector<std::vector<Found>>& found, doub
             const btVector3 r = f.point - body->getCenterOfMassPosition();
             btVector3 v, w;
             velocityWithForces(*body, dt, v, w);
-            const cga::Motor& M = rod.motors()[size_t(f.segment + (f.u > 0.5 ? 1 : 0))];
-            const cga::Vec3 vNode = cga::apply(cga::rotorPart(M), cga::linear(rod.twists()[size_t(f.segment + (f.u > 0.5 ? 1 : 0))]));
+            const cga::Vec3 vNode = nodeVelocity(rod, size_t(f.segment + (f.u > 0.5 ? 1 : 0)));
             const double closing = f.gap + double(f.normal.dot(toBt(vNode) - v - w.cross(r))) * dt;
             byBody[f.object].push_back({&f, r.cross(f.normal), closing < 0 || carriedForce(*m_rods[i], f) > 0});
         }
