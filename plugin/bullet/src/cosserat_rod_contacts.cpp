@@ -42,6 +42,16 @@ bool inBox(const cga::Vec3& x, const cga::Vec3& lo, const cga::Vec3& hi) {
 void CosseratSystem::collideRods(CosseratBody& a, CosseratBody& b, double dt, std::vector<Found>& found) const {
     const double ra = a.contactRadius(), rb = b.contactRadius();
     const double ahead = 0.25 * std::min(ra, rb) + (fastestNode(a.rod()) + fastestNode(b.rod())) * dt;
+    {
+        // The shapes' boxes first (kept by each rod's refit: a pair far apart costs two box
+        // lookups, not a pass over both rods' motors), grown by more than the nodes' test below.
+        btVector3 lo[2], hi[2];
+        a.getCollisionShape()->getAabb(a.getWorldTransform(), lo[0], hi[0]);
+        b.getCollisionShape()->getAabb(b.getWorldTransform(), lo[1], hi[1]);
+        const btScalar grow = static_cast<btScalar>(ahead + ra + rb);
+        for (int c = 0; c < 3; ++c)
+            if (lo[0][c] - grow > hi[1][c] || lo[1][c] - grow > hi[0][c]) return;
+    }
     cga::Vec3 alo, ahi, blo, bhi;
     nodeBox(a.rod(), ra + ahead, alo, ahi);
     nodeBox(b.rod(), rb, blo, bhi);

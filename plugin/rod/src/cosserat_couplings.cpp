@@ -117,7 +117,9 @@ Mat6 holdStiffness(const CosseratHold& h) {
     C << matrixOf(h.angularCompliance), coupling.transpose(), coupling, matrixOf(h.compliance);
     if (std::isfinite(h.angularStiffness)) C.topLeftCorner<3, 3>() += (1 / h.angularStiffness) * Mat3d::Identity();
     if (std::isfinite(h.stiffness)) C.bottomRightCorner<3, 3>() += (1 / h.stiffness) * Mat3d::Identity();
-    return C.inverse();
+    Mat6 inverse;
+    if (!detail::invertByBlocks(C, inverse)) inverse.setConstant(NAN);  // singular: checkCouplings refuses it
+    return inverse;
 }
 
 // The hold's angle: the rotation vector of R_node R_target^T (world).
@@ -133,9 +135,9 @@ struct HoldForce {
     double potential = 0;
 };
 
-HoldForce holdForce(const CosseratHold& h, const cga::Motor& M) {
+HoldForce holdForce(const CosseratHold& h, const Mat6& K, const cga::Motor& M) {
     HoldForce out;
-    out.K = holdStiffness(h);
+    out.K = K;
     Vec6 x;
     x << (h.orientation ? holdAngle(h, M) : Vec3d::Zero()), eig(cga::location(M)) - eig(h.target);
     const Vec6 w = -out.K * x;
@@ -195,16 +197,23 @@ void In::checkCouplings(const CosseratRod& rod, const CosseratCouplings& couplin
     }
 }
 
-double In::couplingRoundOff(const CosseratCouplings& couplings, const std::vector<cga::Motor>& M) {
+double In::couplingRoundOff(const CosseratCouplings& couplings, const std::vector<Mat6>& holdK, const std::vector<cga::Motor>& M) {
     double out = 0;
     for (const CosseratContact& c : couplings.contacts)
         out = std::max(out, c.stiffness * (eig(cga::location(M[static_cast<size_t>(c.segment)])).norm() + 1));
-    for (const CosseratHold& h : couplings.holds)
-        out = std::max(out, holdStiffness(h).cwiseAbs().maxCoeff() * (eig(h.target).norm() + 1));
+    for (size_t k = 0; k < couplings.holds.size(); ++k)
+        out = std::max(out, holdK[k].cwiseAbs().maxCoeff() * (eig(couplings.holds[k].target).norm() + 1));
     return 1e-14 * out;
 }
 
-double In::couplingWrenches(const CosseratRod&, const CosseratCouplings& couplings, double dt,
+std::vector<Mat6> In::holdStiffnesses(const CosseratCouplings& couplings) {
+    std::vector<Mat6> out;
+    out.reserve(couplings.holds.size());
+    for (const CosseratHold& h : couplings.holds) out.push_back(holdStiffness(h));
+    return out;
+}
+
+double In::couplingWrenches(const CosseratCouplings& couplings, const std::vector<Mat6>& holdK, double dt,
                             const std::vector<cga::Motor>& M0, const std::vector<cga::Motor>& M, std::vector<Vec6>& W) {
     double potential = 0;
     for (const CosseratContact& c : couplings.contacts) {
@@ -214,9 +223,10 @@ double In::couplingWrenches(const CosseratRod&, const CosseratCouplings& couplin
         W[a].tail<3>() += rotation(M[a]).transpose() * ((1 - c.u) * cf.f);
         W[b].tail<3>() += rotation(M[b]).transpose() * (c.u * cf.f);
     }
-    for (const CosseratHold& h : couplings.holds) {
+    for (size_t k = 0; k < couplings.holds.size(); ++k) {
+        const CosseratHold& h = couplings.holds[k];
         const size_t i = static_cast<size_t>(h.node);
-        const HoldForce hf = holdForce(h, M[i]);
+        const HoldForce hf = holdForce(h, holdK[k], M[i]);
         potential += hf.potential;
         const Mat3d Rt = rotation(M[i]).transpose();
         W[i].head<3>() += Rt * hf.tau;
@@ -225,7 +235,7 @@ double In::couplingWrenches(const CosseratRod&, const CosseratCouplings& couplin
     return potential;
 }
 
-void In::addCouplingStiffness(const CosseratRod&, const CosseratCouplings& couplings, double dt,
+void In::addCouplingStiffness(const CosseratCouplings& couplings, const std::vector<Mat6>& holdK, double dt,
                               const std::vector<cga::Motor>& M0, const std::vector<cga::Motor>& M,
                               const std::vector<Mat6>& move, CosseratChainSystem& A) {
     for (const CosseratContact& c : couplings.contacts) {
@@ -242,9 +252,10 @@ void In::addCouplingStiffness(const CosseratRod&, const CosseratCouplings& coupl
         }
         A.addPair(s, K, move[s], move[s + 1]);
     }
-    for (const CosseratHold& h : couplings.holds) {
+    for (size_t k = 0; k < couplings.holds.size(); ++k) {
+        const CosseratHold& h = couplings.holds[k];
         const size_t i = static_cast<size_t>(h.node);
-        const HoldForce hf = holdForce(h, M[i]);
+        const HoldForce hf = holdForce(h, holdK[k], M[i]);
         const Mat3d R = rotation(M[i]), Rt = R.transpose();
         // d theta = R dw near the target (the angle's Jacobian taken as the identity: Newton's
         // matrix, not the residual, is approximate there) and dx = R dv; the world force and
@@ -268,7 +279,7 @@ void In::couplingResults(const CosseratRod&, CosseratCouplings& couplings, doubl
         c.impulse = {J.x(), J.y(), J.z()};
     }
     for (CosseratHold& h : couplings.holds) {
-        const HoldForce hf = holdForce(h, M[static_cast<size_t>(h.node)]);
+        const HoldForce hf = holdForce(h, holdStiffness(h), M[static_cast<size_t>(h.node)]);
         h.impulse = {dt * hf.f.x(), dt * hf.f.y(), dt * hf.f.z()};
         h.angularImpulse = {dt * hf.tau.x(), dt * hf.tau.y(), dt * hf.tau.z()};
     }

@@ -20,15 +20,15 @@ struct CosseratRod::Internals {
     using Vec6 = detail::Vec6;
     using Mat6 = detail::Mat6;
     using Mat12 = Eigen::Matrix<double, 12, 12>;
+    using NewtonMatrix = CosseratRod::NewtonMatrix;
 
     /// A segment's state at its nodes' motors and twists: the relative motor, its strain twist
-    /// xi, J = J_r^-1(xi), the stress sigma (elastic and damping), g = J^T sigma (the wrench on b
+    /// xi, the stress sigma (elastic and damping), g = J^T sigma (J = J_r^-1(xi); the wrench on b
     /// is -g, on a A^T g, A = Ad(~M_rel)) and the elastic energy. The wrenches and the stiffness
     /// of one iterate share it.
     struct SegmentState {
         cga::Motor rel;
         Vec6 xi, sigma, g;
-        Mat6 J;
         double energy = 0;
     };
     /// Adds the segment's wrenches on its nodes: -g on b, g moved to a by the relative motor.
@@ -49,6 +49,7 @@ struct CosseratRod::Internals {
 
     /// The node's generalized mass, eq. (13): diag(I, m 1) in its body frame.
     static Mat6 mass(const CosseratRod& rod, int node);
+    static Vec6 massDiagonal(const CosseratRod& rod, int node);
     /// The Newton-Euler terms of a body frame, (w x I w; m w x v), and their derivative in V.
     static Vec6 gyroscopic(const CosseratRod& rod, int node, const Vec6& V);
     static Mat6 gyroscopicDerivative(const CosseratRod& rod, int node, const Vec6& V);
@@ -75,10 +76,13 @@ struct CosseratRod::Internals {
     static const cga::Motor& heldMotor(const CosseratRod& rod, int node) { return rod.m_heldMotor[static_cast<size_t>(node)]; }
 
     /// The implicit step (cosserat_solve.cpp) from the rod's state into M, T with the
-    /// couplings (may be null); its Newton iterations into `iterations`. Throws
-    /// std::runtime_error when it does not converge.
-    static void implicitStep(const CosseratRod& rod, double dt, const CosseratCouplings* couplings,
-                             std::vector<cga::Motor>& M, std::vector<cga::Twist>& T, int& iterations);
+    /// couplings (may be null); its Newton iterations and the Newton matrices it factorised
+    /// into the rod's counts (m_lastIterations, m_lastMatrices), the matrix kept in the rod for
+    /// the next step. Throws std::runtime_error when it does not converge.
+    static void implicitStep(CosseratRod& rod, double dt, const CosseratCouplings* couplings, std::vector<cga::Motor>& M,
+                             std::vector<cga::Twist>& T);
+    /// Forgets the kept Newton matrix (the state or the holds changed from outside a step).
+    static void forgetNewtonMatrix(CosseratRod& rod) { rod.m_newton.matrix.reset(); }
 
     // Contacts and holds in the implicit step (cosserat_couplings.cpp), at end motors M of a
     // step from M0.
@@ -86,12 +90,17 @@ struct CosseratRod::Internals {
     static void checkCouplings(const CosseratRod& rod, const CosseratCouplings& couplings);
     /// The couplings' round-off in their forces, N: 1e-14 of each spring's stiffness times the
     /// size of the positions it compares (a stiff hold's k (x - target) cancels digits there).
-    static double couplingRoundOff(const CosseratCouplings& couplings, const std::vector<cga::Motor>& M);
-    /// Adds their wrenches on the nodes (body frames) to W; returns their potential.
-    static double couplingWrenches(const CosseratRod& rod, const CosseratCouplings& couplings, double dt,
+    static double couplingRoundOff(const CosseratCouplings& couplings, const std::vector<Mat6>& holdK,
+                                   const std::vector<cga::Motor>& M);
+    /// Each hold's 6 x 6 stiffness (its springs in series with the body's compliance): fixed
+    /// over a step's iterations.
+    static std::vector<Mat6> holdStiffnesses(const CosseratCouplings& couplings);
+    /// Adds their wrenches on the nodes (body frames) to W; returns their potential. holdK:
+    /// holdStiffnesses(couplings).
+    static double couplingWrenches(const CosseratCouplings& couplings, const std::vector<Mat6>& holdK, double dt,
                                    const std::vector<cga::Motor>& M0, const std::vector<cga::Motor>& M, std::vector<Vec6>& W);
     /// Adds their -dW/dd, times each node's move dd/dV, to Newton's matrix.
-    static void addCouplingStiffness(const CosseratRod& rod, const CosseratCouplings& couplings, double dt,
+    static void addCouplingStiffness(const CosseratCouplings& couplings, const std::vector<Mat6>& holdK, double dt,
                                      const std::vector<cga::Motor>& M0, const std::vector<cga::Motor>& M,
                                      const std::vector<Mat6>& move, CosseratChainSystem& A);
     /// Writes their results (forces, impulses, end gaps) at the step's end motors M.
@@ -109,6 +118,27 @@ struct CosseratChainSystem {
     void addPair(size_t s, const CosseratRod::Internals::Mat12& K, const detail::Mat6& right0, const detail::Mat6& right1);
     /// Solves in place (b becomes x); false when a pivot block is singular or non-finite.
     bool solve(std::vector<detail::Vec6>& b) const;
+};
+
+/// A CosseratChainSystem's block LU, kept to solve for many right sides: the pivots' inverses
+/// D'_i^-1 (D'_i = D_i - L_{i-1} D'_{i-1}^-1 U_{i-1}), D'_i^-1 U_i and L_i.
+struct CosseratChainFactor {
+    std::vector<detail::Mat6> inverse, upper, lower;
+    /// False when a pivot block is singular or non-finite.
+    bool factorise(const CosseratChainSystem& A);
+    /// Solves in place; false when the solution is non-finite.
+    bool solve(std::vector<detail::Vec6>& b) const;
+};
+
+/// The implicit step's Newton matrix kept from step to step: its factor, and what it was made
+/// for (the step dt, the couplings' nodes and kinds: a step with others makes a new one; holds,
+/// gravity and loads set between steps forget it); and the last step's change of each node's
+/// twist (the next step's first iterate).
+struct CosseratRod::NewtonMatrix {
+    CosseratChainFactor factor;
+    std::vector<int> key;
+    double dt = 0;
+    std::vector<detail::Vec6> lastChange;
 };
 
 }  // namespace cgarods

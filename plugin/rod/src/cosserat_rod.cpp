@@ -58,6 +58,9 @@ CosseratRod::CosseratRod(const CosseratSettings& settings, const cga::Motor& pla
     positive(settings.length, "CosseratSettings.length");
     if (settings.segments < 1)
         throw std::invalid_argument("CosseratSettings.segments must be >= 1, got " + std::to_string(settings.segments));
+    if (!(settings.newtonTolerance > 0 && settings.newtonTolerance <= 1e-2))
+        throw std::invalid_argument("CosseratSettings.newtonTolerance must be in (0, 0.01], got " +
+                                    std::to_string(settings.newtonTolerance));
     if (!cga::isFinite(placement)) throw std::invalid_argument("CosseratRod: placement must be finite");
     const int n = settings.segments + 1;
     m_length = settings.length / settings.segments;
@@ -127,6 +130,7 @@ void CosseratRod::setNode(int node, const cga::Motor& M, const cga::Twist& V) {
     if (!p.allFinite()) throw std::invalid_argument("CosseratRod::setNode: twist must be finite");
     m_motors[static_cast<size_t>(node)] = cga::normalised(M);
     m_twists[static_cast<size_t>(node)] = V;
+    Internals::forgetNewtonMatrix(*this);
 }
 
 namespace {
@@ -140,12 +144,14 @@ void CosseratRod::clamp(int node) {
     forgetDrive(m_drives, node);
     m_held[static_cast<size_t>(node)] = kAllHeld;
     m_twists[static_cast<size_t>(node)] = cga::Twist{};
+    Internals::forgetNewtonMatrix(*this);
 }
 
 void CosseratRod::pin(int node) {
     checkNode(node, nodeCount(), "pin");
     forgetDrive(m_drives, node);
     m_held[static_cast<size_t>(node)] = kPinned;
+    Internals::forgetNewtonMatrix(*this);
     cga::Twist& T = m_twists[static_cast<size_t>(node)];
     T = cga::twist(cga::angular(T), {0, 0, 0});
 }
@@ -156,6 +162,7 @@ void CosseratRod::drive(int node, std::function<cga::Motor(double)> motion) {
     forgetDrive(m_drives, node);
     m_held[static_cast<size_t>(node)] = kAllHeld;
     m_drives.push_back({node, std::move(motion), m_time, m_motors[static_cast<size_t>(node)]});
+    Internals::forgetNewtonMatrix(*this);
 }
 
 void CosseratRod::setLoad(const std::vector<int>& nodes, const cga::Vec3& force, const cga::Vec3& torque) {
@@ -174,6 +181,7 @@ void CosseratRod::setLoad(const std::vector<int>& nodes, const cga::Vec3& force,
 
 void CosseratRod::setGravity(const cga::Vec3& g) {
     finite(g, "CosseratRod::setGravity: g");
+    if (g.x != m_gravity.x || g.y != m_gravity.y || g.z != m_gravity.z) Internals::forgetNewtonMatrix(*this);
     m_gravity = g;
 }
 
@@ -198,6 +206,7 @@ void CosseratRod::setNodeLoad(int node, const cga::Vec3& force, const cga::Vec3&
     finite(torque, "CosseratRod::setNodeLoad: torque");
     m_loadForces[static_cast<size_t>(node)] = force;
     m_loadTorques[static_cast<size_t>(node)] = torque;
+    Internals::forgetNewtonMatrix(*this);
 }
 
 double CosseratRod::elasticEnergy() const {
@@ -288,7 +297,12 @@ void CosseratRod::step(double dt, CosseratIntegrator integrator, CosseratCouplin
     std::vector<cga::Twist> T = m_twists;
     if (integrator == CosseratIntegrator::Implicit) {
         const CosseratCouplings* active = couplings && !couplings->empty() ? couplings : nullptr;
-        Internals::implicitStep(*this, dt, active, M, T, m_lastIterations);
+        try {
+            Internals::implicitStep(*this, dt, active, M, T);
+        } catch (...) {
+            Internals::forgetNewtonMatrix(*this);  // made at a failed step's iterates
+            throw;
+        }
         for (size_t i = 0; i < M.size(); ++i)
             if (!cga::isFinite(M[i]) || !detail::plucker(T[i]).allFinite()) nonFinite(i);
         if (active) Internals::couplingResults(*this, *couplings, dt, m_motors, M);

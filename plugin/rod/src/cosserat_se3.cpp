@@ -68,6 +68,75 @@ Mat6 rightJacobianInverse(const Vec6& xi) {
     return out;
 }
 
+namespace {
+
+// Q(rho, theta) x and Q(rho, theta)^T x by cross products (barfootQ's terms; P = rho^,
+// T = theta^ are skew, so (T P)^T = P T, (T P T)^T = -T P T, (T T P)^T = -P T T, ...).
+Vec3 barfootQTimes(const Vec3& rho, const Vec3& theta, const Coefficients& k, const Vec3& x, bool transposed) {
+    auto P = [&](const Vec3& y) { return rho.cross(y); };
+    auto T = [&](const Vec3& y) { return theta.cross(y); };
+    const Vec3 Px = P(x), Tx = T(x), TPx = T(Px), PTx = P(Tx), TPTx = T(PTx);
+    const Vec3 TTPx = T(TPx), PTTx = P(T(Tx)), TPTTx = T(PTTx), TTPTx = T(TPTx);
+    const double sign = transposed ? -1.0 : 1.0;
+    return sign * 0.5 * Px + k.b * (TPx + PTx + sign * TPTx) + sign * k.c * (TTPx + PTTx - 3 * TPTx) + k.d * (TPTTx + TTPTx);
+}
+
+}  // namespace
+
+Vec6 rightJacobianInverseTimes(const Vec6& xi, const Vec6& x) {
+    // [[Jinv, 0], [-Jinv Q Jinv, Jinv]] x, Jinv = 1 + W/2 + e W^2, Q = Q(-v, -w).
+    const Vec3 w = xi.head<3>(), v = xi.tail<3>();
+    const Coefficients k = coefficients(w.squaredNorm());
+    auto Jinv = [&](const Vec3& y) {
+        const Vec3 wy = w.cross(y);
+        return Vec3(y + 0.5 * wy + k.e * w.cross(wy));
+    };
+    const Vec3 top = Jinv(x.head<3>());
+    Vec6 out;
+    out << top, Jinv(x.tail<3>() - barfootQTimes(-v, -w, k, top, false));
+    return out;
+}
+
+Vec6 rightJacobianInverseTransposeTimes(const Vec6& xi, const Vec6& y) {
+    // [[Jinv^T, -(Jinv Q Jinv)^T], [0, Jinv^T]] y, Jinv^T = 1 - W/2 + e W^2.
+    const Vec3 w = xi.head<3>(), v = xi.tail<3>();
+    const Coefficients k = coefficients(w.squaredNorm());
+    auto JinvT = [&](const Vec3& z) {
+        const Vec3 wz = w.cross(z);
+        return Vec3(z - 0.5 * wz + k.e * w.cross(wz));
+    };
+    const Vec3 bottom = JinvT(y.tail<3>());
+    Vec6 out;
+    out << JinvT(y.head<3>() - barfootQTimes(-v, -w, k, bottom, true)), bottom;
+    return out;
+}
+
+bool invertByBlocks(const Mat6& D, Mat6& out) {
+    const Mat3 P = D.topLeftCorner<3, 3>(), Q = D.topRightCorner<3, 3>(), R = D.bottomLeftCorner<3, 3>();
+    auto wellPosed = [](const Mat3& m, double det) {
+        const double size = m.cwiseAbs().maxCoeff();
+        return std::isfinite(det) && std::abs(det) > 1e-12 * size * size * size;
+    };
+    const double detP = P.determinant();
+    if (wellPosed(P, detP)) {
+        const Mat3 Pinv = P.inverse(), PinvQ = Pinv * Q;
+        const Mat3 S = D.bottomRightCorner<3, 3>() - R * PinvQ;
+        const double detS = S.determinant();
+        if (wellPosed(S, detS)) {
+            const Mat3 Sinv = S.inverse(), RPinv = R * Pinv;
+            out.topRightCorner<3, 3>() = -PinvQ * Sinv;
+            out.topLeftCorner<3, 3>() = Pinv - out.topRightCorner<3, 3>() * RPinv;
+            out.bottomLeftCorner<3, 3>() = -Sinv * RPinv;
+            out.bottomRightCorner<3, 3>() = Sinv;
+            return out.allFinite();
+        }
+    }
+    const Eigen::PartialPivLU<Mat6> lu(D);
+    if (!(std::abs(lu.determinant()) > 0)) return false;
+    out = lu.inverse();
+    return out.allFinite();
+}
+
 Mat6 adjoint(const cga::Motor& M) {
     const std::array<double, 9> r = cga::toMatrix(cga::rotorPart(M));
     const Mat3 R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(r.data());

@@ -37,6 +37,16 @@ Mat6 rightJacobian(const Vec6& xi);
 /// Its inverse, the derivative of the log: log(M exp(1/2 d)) = 1/2 (xi + J_r^-1(xi) d) to
 /// first order for M = exp(1/2 xi).
 Mat6 rightJacobianInverse(const Vec6& xi);
+/// J_r^-1(xi) x and J_r^-1(xi)^T y without the matrix (cross products only): what a residual
+/// needs of the log's derivative, a fifth of the matrix's cost.
+Vec6 rightJacobianInverseTimes(const Vec6& xi, const Vec6& x);
+Vec6 rightJacobianInverseTransposeTimes(const Vec6& xi, const Vec6& y);
+/// A 6 x 6 matrix's inverse by its 3 x 3 blocks [P Q; R S] (turn; move): P^-1 and the Schur
+/// complement's inverse in closed form, a third of a pivoted LU's cost, for the blocks the rod
+/// inverts (a mass plus a stiffness; a compliance), whose P and complement are far from
+/// singular; pivoted LU where either's determinant is below 1e-12 of its scale's cube. False
+/// when singular or non-finite.
+bool invertByBlocks(const Mat6& D, Mat6& out);
 /// Ad_M as a matrix: plucker(apply(M, T)) = adjoint(M) plucker(T), [[R, 0], [t^ R, R]] for
 /// M = T(t) R. The co-adjoint on a wrench (apply(M, W)) is adjoint(~M)^T.
 Mat6 adjoint(const cga::Motor& M);

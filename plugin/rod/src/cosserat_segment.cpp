@@ -30,16 +30,16 @@ CosseratRod::Internals::SegmentState CosseratRod::Internals::segmentState(const 
     SegmentState st;
     st.rel = cga::reverse(Ma) * Mb;
     st.xi = detail::logTwist(st.rel);
-    st.J = detail::rightJacobianInverse(st.xi);
     const Vec6 C = toVec6(rod.m_stiffness);
     const Vec6 e = st.xi / l - toVec6(rod.m_restStrain[static_cast<size_t>(s)]);
     st.sigma = C.cwiseProduct(e);
     if (const double beta = rod.m_settings.material.rayleighBeta(); beta > 0) {
         // de/dt = J_r^-1 (V_b - Ad(~M_rel) V_a) / l: a's twist seen in b's frame (motorOnTwist).
-        const Vec6 rate = st.J * (Vb - detail::plucker(cga::apply(cga::reverse(st.rel), detail::twistOf(Va)))) / l;
+        const Vec6 rate =
+            detail::rightJacobianInverseTimes(st.xi, Vb - detail::plucker(cga::apply(cga::reverse(st.rel), detail::twistOf(Va)))) / l;
         st.sigma += beta * C.cwiseProduct(rate);
     }
-    st.g = st.J.transpose() * st.sigma;  // dE / d(d_b)
+    st.g = detail::rightJacobianInverseTransposeTimes(st.xi, st.sigma);  // dE / d(d_b)
     st.energy = 0.5 * l * e.dot(C.cwiseProduct(e));
     return st;
 }
@@ -64,8 +64,9 @@ double CosseratRod::Internals::segmentWrenches(const CosseratRod& rod, int s, co
 // against the strain's.
 CosseratRod::Internals::Mat12 CosseratRod::Internals::segmentStiffness(const CosseratRod& rod, const SegmentState& st) {
     const Vec6 C = toVec6(rod.m_stiffness);
-    const Mat6 G = detail::inverseJacobianTransposeDerivative(st.xi, st.sigma) * st.J +
-                   st.J.transpose() * (C / rod.m_length).asDiagonal() * st.J;
+    const Mat6 J = detail::rightJacobianInverse(st.xi);
+    const Mat6 G =
+        detail::inverseJacobianTransposeDerivative(st.xi, st.sigma) * J + J.transpose() * (C / rod.m_length).asDiagonal() * J;
     const Mat6 A = detail::adjoint(cga::reverse(st.rel));
     const Mat6 AtGG = A.transpose() * (G - detail::bracketOfWrench(st.g));
     Mat12 K;
@@ -122,12 +123,14 @@ void CosseratRod::Internals::holdTwist(const CosseratRod& rod, int node, Vec6& V
         if (mask & (1 << c)) V[c] = held[c];
 }
 
-Mat6 CosseratRod::Internals::mass(const CosseratRod& rod, int node) {
+Vec6 CosseratRod::Internals::massDiagonal(const CosseratRod& rod, int node) {
     const size_t i = static_cast<size_t>(node);
     Vec6 d;
     d << rod.m_inertia[i][0], rod.m_inertia[i][1], rod.m_inertia[i][2], rod.m_mass[i], rod.m_mass[i], rod.m_mass[i];
-    return d.asDiagonal();
+    return d;
 }
+
+Mat6 CosseratRod::Internals::mass(const CosseratRod& rod, int node) { return massDiagonal(rod, node).asDiagonal(); }
 
 Vec6 CosseratRod::Internals::gyroscopic(const CosseratRod& rod, int node, const Vec6& V) {
     const size_t i = static_cast<size_t>(node);
@@ -157,7 +160,9 @@ Vec6 CosseratRod::Internals::loadWrench(const CosseratRod& rod, int node, const 
     const cga::Rotor Rinv{R.s, -R.e12, -R.e13, -R.e23};
     const double scale = rod.m_loadScale;  // a static solve's load step
     const cga::Vec3 f = cga::apply(Rinv, scale * (rod.m_mass[i] * rod.m_gravity + rod.m_loadForces[i]));
-    const cga::Vec3 t = cga::apply(Rinv, scale * rod.m_loadTorques[i]);
+    const cga::Vec3& torque = rod.m_loadTorques[i];
+    const bool turning = torque.x != 0 || torque.y != 0 || torque.z != 0;  // most nodes carry none
+    const cga::Vec3 t = turning ? cga::apply(Rinv, scale * torque) : cga::Vec3{0, 0, 0};
     return (Vec6() << t.x, t.y, t.z, f.x, f.y, f.z).finished();
 }
 

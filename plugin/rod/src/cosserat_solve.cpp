@@ -4,6 +4,7 @@
 // the chain in O(N) (CosseratChainSystem). The linear algebra is plain Eigen; the motors move by
 // the motor exponential (eq. 11) and the strains come from the motor log (cosserat_segment.cpp).
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 
 #include "cosserat_internal.h"
@@ -20,25 +21,37 @@ void CosseratChainSystem::reset(size_t n) {
     L.assign(n > 0 ? n - 1 : 0, Mat6::Zero());
 }
 
-bool CosseratChainSystem::solve(std::vector<Vec6>& b) const {
-    const size_t n = D.size();
-    std::vector<Eigen::PartialPivLU<Mat6>> pivots(n);
-    std::vector<Mat6> upper(n);  // D'_i^-1 U_i
+bool CosseratChainFactor::factorise(const CosseratChainSystem& A) {
+    const size_t n = A.D.size();
+    inverse.resize(n);
+    upper.resize(n > 0 ? n - 1 : 0);
+    lower = A.L;
     for (size_t i = 0; i < n; ++i) {
-        Mat6 Di = D[i];
-        if (i > 0) {
-            Di -= L[i - 1] * upper[i - 1];
-            b[i] -= L[i - 1] * b[i - 1];
-        }
-        pivots[i].compute(Di);
-        if (!(std::abs(pivots[i].determinant()) > 0) || !Di.allFinite()) return false;
-        b[i] = pivots[i].solve(b[i]);
-        if (i + 1 < n) upper[i] = pivots[i].solve(U[i]);
+        Mat6 Di = A.D[i];
+        if (i > 0) Di.noalias() -= A.L[i - 1] * upper[i - 1];
+        if (!Di.allFinite() || !detail::invertByBlocks(Di, inverse[i])) return false;
+        if (i + 1 < n) upper[i].noalias() = inverse[i] * A.U[i];
     }
-    for (size_t i = n - 1; i-- > 0;) b[i] -= upper[i] * b[i + 1];
+    return true;
+}
+
+bool CosseratChainFactor::solve(std::vector<Vec6>& b) const {
+    const size_t n = inverse.size();
+    Vec6 t;
+    for (size_t i = 0; i < n; ++i) {
+        if (i > 0) b[i].noalias() -= lower[i - 1] * b[i - 1];
+        t.noalias() = inverse[i] * b[i];
+        b[i] = t;
+    }
+    for (size_t i = n - 1; i-- > 0;) b[i].noalias() -= upper[i] * b[i + 1];
     for (const Vec6& x : b)
         if (!x.allFinite()) return false;
     return true;
+}
+
+bool CosseratChainSystem::solve(std::vector<Vec6>& b) const {
+    CosseratChainFactor factor;
+    return factor.factorise(*this) && factor.solve(b);
 }
 
 void CosseratChainSystem::addPair(size_t s, const In::Mat12& K, const Mat6& right0, const Mat6& right1) {
@@ -94,6 +107,7 @@ struct ImplicitIterate {
     const CosseratCouplings* couplings;  // contacts and holds, or null
     const std::vector<cga::Motor>& M0;
     const std::vector<Vec6>& V0;
+    std::vector<Mat6> holdK;  // the holds' stiffness (holdStiffnesses)
     std::vector<cga::Motor> M;
     std::vector<Vec6> W, r;
     std::vector<In::SegmentState> segments;  // the iterate's (assemble's stiffness)
@@ -108,19 +122,19 @@ struct ImplicitIterate {
             M[i] = rod.isClamped(static_cast<int>(i)) ? In::heldMotor(rod, static_cast<int>(i))
                                                       : M0[i] * cga::exp(detail::twistOf(0.5 * dt * V[i]));
         potential = In::wrenches(rod, M, V, W, true, &segments) + In::loadPotential(rod, M);
-        if (couplings) potential += In::couplingWrenches(rod, *couplings, dt, M0, M, W);
+        if (couplings) potential += In::couplingWrenches(*couplings, holdK, dt, M0, M, W);
         r.resize(V.size());
         for (int i = 0; i < rod.nodeCount(); ++i) {
             const size_t k = static_cast<size_t>(i);
-            const Mat6 m = In::mass(rod, i);
-            r[k] = m * (V[k] - V0[k]) + dt * (In::gyroscopic(rod, i, V[k]) + alpha * (m * V[k]) - W[k]);
+            const Vec6 m = In::massDiagonal(rod, i), dV = V[k] - V0[k];
+            r[k] = m.cwiseProduct(dV) + dt * (In::gyroscopic(rod, i, V[k]) + alpha * m.cwiseProduct(V[k]) - W[k]);
             const int mask = rod.held(i);
             for (int c = 0; c < 6; ++c)
                 if (mask & (1 << c)) r[k][c] = 0;  // held: V's component is given
             // alpha's damping dt alpha M V+ as the gradient of its dissipation potential, so that
             // the potential and the residual agree on it (the line search takes either criterion;
             // the gyroscopic term and the log's Jacobian stay where they disagree).
-            potential += 0.5 * (V[k] - V0[k]).dot(m * (V[k] - V0[k])) + 0.5 * dt * alpha * V[k].dot(m * V[k]);
+            potential += 0.5 * dV.dot(m.cwiseProduct(dV)) + 0.5 * dt * alpha * V[k].dot(m.cwiseProduct(V[k]));
         }
         const double merit = squared(r);
         return std::isfinite(merit) ? merit : INFINITY;
@@ -145,7 +159,7 @@ struct ImplicitIterate {
             A.D[i] += (1 + dt * alpha) * In::mass(rod, node) + dt * In::gyroscopicDerivative(rod, node, V[i]) +
                       In::loadStiffness(rod, node, M[i]) * move[i];
         }
-        if (couplings) In::addCouplingStiffness(rod, *couplings, dt, M0, M, move, A);
+        if (couplings) In::addCouplingStiffness(*couplings, holdK, dt, M0, M, move, A);
     }
 };
 
@@ -183,27 +197,96 @@ double along(const std::vector<Vec6>& g, const std::vector<Vec6>& d) {
 
 }  // namespace
 
-void In::implicitStep(const CosseratRod& rod, double dt, const CosseratCouplings* couplings, std::vector<cga::Motor>& Mout,
-                      std::vector<cga::Twist>& Tout, int& iterations) {
-    const size_t n = Mout.size();
-    std::vector<Vec6> V0(n), V(n);
-    for (size_t i = 0; i < n; ++i) {
-        V0[i] = V[i] = detail::plucker(Tout[i]);  // warm start: V
-        holdTwist(rod, static_cast<int>(i), V[i]);  // a held component is the hold's
+namespace {
+
+// What a kept Newton matrix was made for besides dt: the couplings' nodes and kinds (a contact's
+// segment, a hold's node and whether it holds the frame). Holds, gravity and loads set from
+// outside a step forget the matrix (forgetNewtonMatrix).
+std::vector<int> couplingKey(const CosseratCouplings* couplings) {
+    std::vector<int> key;
+    if (!couplings) return key;
+    key.reserve(couplings->contacts.size() + couplings->holds.size() + 1);
+    for (const CosseratContact& c : couplings->contacts) key.push_back(c.segment);
+    key.push_back(-1);
+    for (const CosseratHold& h : couplings->holds) key.push_back(2 * h.node + (h.orientation ? 1 : 0));
+    return key;
+}
+
+// A kept matrix is made anew when an iteration with it shrank the residual by less than this:
+// the full Newton iteration's quadratic rate would have, near a solution, and a matrix of an
+// earlier step then costs more iterations than a new one. 0.15, 0.25 and 0.4 cost the same to
+// 4% (instructions counted by callgrind over the swinging 100-segment rod and cosserat_cables).
+constexpr double kSlowContraction = 0.25;
+
+// Newton's matrix, kept in the rod from step to step (a simplified Newton iteration: Hairer and
+// Wanner, Solving ODEs II, IV.8) and made anew at the present iterate when it was made for
+// another dt or other couplings, converges slowly or gives no descent. The converged step is
+// the same backward Euler step, to the same tolerance, as full Newton's.
+struct KeptMatrix {
+    std::shared_ptr<In::NewtonMatrix>& kept;
+    std::vector<int> key;
+    double dt;
+    bool current = false;  // made at the present iterate
+    int made = 0;
+
+    bool serves() const { return kept && kept->dt == dt && kept->key == key; }
+    void remake(const CosseratRod& rod, const ImplicitIterate& it, const std::vector<Vec6>& V) {
+        if (!kept) kept = std::make_shared<In::NewtonMatrix>();
+        CosseratChainSystem A;
+        it.assemble(V, A);
+        std::vector<Vec6> none(V.size(), Vec6::Zero());
+        holdRows(rod, A, none);
+        if (!kept->factor.factorise(A)) throw std::runtime_error("CosseratRod::step: the implicit step's matrix is singular");
+        kept->key = key;
+        kept->dt = dt;
+        current = true;
+        ++made;
     }
-    const std::vector<cga::Motor> M0 = Mout;
-    ImplicitIterate it{rod, dt, couplings, M0, V0, {}, {}, {}, {}};
-    double merit = it.evaluate(V);
-    // Converged when no node's residual momentum exceeds 1e-10 of the step's momentum scale:
-    // the largest M V at the start and dt W of the first iterate; no lower than dt times the
-    // wrenches' round-off (solveStatic's floor).
+};
+
+// The first iterate: V moved on by the last step's change of it (a constant acceleration),
+// which starts Newton an order of dt nearer a smooth motion's solution than V itself. The change
+// leaves out what came between the steps (another rod's impulses), as V has it. Not with
+// contacts: their force's kink at zero is a motion's turn, and a rod landing end first from the
+// predicted twists crawled past the 30 iterations' budget (from V: within 22).
+void firstIterate(const CosseratRod& rod, const In::NewtonMatrix* kept, double dt, const CosseratCouplings* couplings,
+                  const std::vector<Vec6>& V0, std::vector<Vec6>& V) {
+    const bool contacts = couplings && !couplings->contacts.empty();
+    for (size_t i = 0; i < V0.size(); ++i) {
+        V[i] = V0[i];
+        if (!contacts && kept && kept->dt == dt && kept->lastChange.size() == V0.size()) V[i] += kept->lastChange[i];
+        In::holdTwist(rod, static_cast<int>(i), V[i]);  // a held component is the hold's
+    }
+}
+
+// Converged when no node's residual momentum exceeds newtonTolerance of the step's momentum
+// scale: the largest M V at the start and dt W of the first iterate; no lower than dt times the
+// wrenches' round-off (solveStatic's floor).
+double stepTolerance(const CosseratRod& rod, double dt, const CosseratCouplings* couplings, const ImplicitIterate& it,
+                     const std::vector<Vec6>& V0) {
     double scale = dt * largest(it.W);
     for (int i = 0; i < rod.nodeCount(); ++i)
-        scale = std::max(scale, (mass(rod, i) * V0[static_cast<size_t>(i)]).lpNorm<Eigen::Infinity>());
-    const double tolerance =
-        std::max(1e-10 * scale, dt * std::max(roundOff(rod), couplings ? In::couplingRoundOff(*couplings, M0) : 0.0));
-    CosseratChainSystem A;
+        scale = std::max(scale, (In::mass(rod, i) * V0[static_cast<size_t>(i)]).lpNorm<Eigen::Infinity>());
+    const double floor = std::max(roundOff(rod), couplings ? In::couplingRoundOff(*couplings, it.holdK, it.M0) : 0.0);
+    return std::max(rod.settings().newtonTolerance * scale, dt * floor);
+}
+
+}  // namespace
+
+void In::implicitStep(CosseratRod& rod, double dt, const CosseratCouplings* couplings, std::vector<cga::Motor>& Mout,
+                      std::vector<cga::Twist>& Tout) {
+    const size_t n = Mout.size();
+    std::vector<Vec6> V0(n), V(n);
+    for (size_t i = 0; i < n; ++i) V0[i] = detail::plucker(Tout[i]);
+    const std::vector<cga::Motor> M0 = Mout;
+    ImplicitIterate it{rod, dt, couplings, M0, V0, couplings ? holdStiffnesses(*couplings) : std::vector<Mat6>{}, {}, {}, {}, {}};
+    KeptMatrix matrix{rod.m_newton.matrix, couplingKey(couplings), dt};
+    firstIterate(rod, matrix.kept.get(), dt, couplings, V0, V);
+    double merit = it.evaluate(V);
+    const double tolerance = stepTolerance(rod, dt, couplings, it, V0);
+    int& iterations = rod.m_lastIterations;
     iterations = 0;
+    if (!matrix.serves()) matrix.remake(rod, it, V);
     // A residual that stops falling (by half an iteration) once below 1e-8 of the first has met
     // round-off: a stiff hold's force k (x - target) cancels digits the tolerance's floor above
     // does not count (a hose held by a kinematic hand stalled at 7e-10 of its first residual).
@@ -212,26 +295,36 @@ void In::implicitStep(const CosseratRod& rod, double dt, const CosseratCouplings
     while (largest(it.r) > tolerance) {
         if (iterations == 30)
             throw std::runtime_error("CosseratRod::step: the implicit step's Newton iteration did not converge in 30 iterations");
-        it.assemble(V, A);
-        std::vector<Vec6> dV = it.r;
+        std::vector<Vec6> dV = it.r;  // held components are zero in r
         for (Vec6& x : dV) x = -x;
-        holdRows(rod, A, dV);
-        if (!A.solve(dV)) throw std::runtime_error("CosseratRod::step: the implicit step's matrix is singular");
-        ++iterations;
+        const bool solved = matrix.kept->factor.solve(dV);
+        if (!solved && matrix.current) throw std::runtime_error("CosseratRod::step: the implicit step's matrix is singular");
         // The line search takes a lower |r|^2 or a lower potential; where a step and its way back
         // each lower one of them (a friction or contact kink: a dragged hose cycled so for 30
         // iterations), the iterate returns to its |r|^2 of two iterations back: the next search
         // then asks for a lower |r|^2 only (slope 0 turns the potential's criterion off).
         const bool cycling = meritTwoBack > 0 && std::abs(merit - meritTwoBack) <= 1e-2 * meritTwoBack;
+        const double meritBefore = merit;
+        const bool descended = solved && lineSearch(it, V, dV, merit, cycling ? 0.0 : along(it.r, dV));
+        if (solved) ++iterations;
+        if (!descended && !matrix.current) {
+            matrix.remake(rod, it, V);  // an earlier iterate's matrix gave no descent: this iterate's
+            continue;
+        }
         meritTwoBack = meritBack;
-        meritBack = merit;
-        if (!lineSearch(it, V, dV, merit, cycling ? 0.0 : along(it.r, dV)) && largest(it.r) > tolerance && largest(it.r) > 1e-8 * first)
-            throw std::runtime_error("CosseratRod::step: the implicit step's line search found no descent");
+        meritBack = meritBefore;
         const double now = largest(it.r);
+        if (!descended && now > tolerance && now > 1e-8 * first)
+            throw std::runtime_error("CosseratRod::step: the implicit step's line search found no descent");
         if (now > 0.5 * previous && now <= 1e-8 * first) break;
+        matrix.current = false;
+        if (now > tolerance && now > kSlowContraction * previous) matrix.remake(rod, it, V);
         previous = now;
     }
+    rod.m_lastMatrices = matrix.made;
+    matrix.kept->lastChange.resize(n);
     for (size_t i = 0; i < n; ++i) {
+        matrix.kept->lastChange[i] = V[i] - V0[i];
         Mout[i] = rod.isClamped(static_cast<int>(i)) ? it.M[i] : cga::normalised(it.M[i]);
         Tout[i] = detail::twistOf(V[i]);
     }
@@ -325,6 +418,7 @@ CosseratStaticResult CosseratRod::solveStatic(double tolerance, int maxIteration
         throw std::invalid_argument("CosseratRod::solveStatic: tolerance must be finite and > 0");
     if (maxIterations < 1) throw std::invalid_argument("CosseratRod::solveStatic: maxIterations must be >= 1");
     CosseratStaticResult result;
+    Internals::forgetNewtonMatrix(*this);
     for (cga::Twist& T : m_twists) T = cga::Twist{};
     bool anchored = false;
     for (int c : m_held) anchored = anchored || c;

@@ -39,6 +39,11 @@ TEST(CosseratSe3, RightJacobianInverseIsTheLogsDerivative) {
             ASSERT_LT((fd - want).norm(), 1e-7 * (1 + want.norm())) << "angle scale " << angular << " trial " << trial;
             const Mat6 I = detail::rightJacobian(xi) * detail::rightJacobianInverse(xi);
             ASSERT_LT((I - Mat6::Identity()).norm(), 1e-12) << "angle scale " << angular;
+            // The matrix-free products the residual uses are the matrix's.
+            const Vec6 y = randomVec6(rng, 1, 1);
+            ASSERT_LT((detail::rightJacobianInverseTimes(xi, d) - want).norm(), 1e-13 * (1 + want.norm()));
+            const Vec6 wantT = detail::rightJacobianInverse(xi).transpose() * y;
+            ASSERT_LT((detail::rightJacobianInverseTransposeTimes(xi, y) - wantT).norm(), 1e-13 * (1 + wantT.norm()));
         }
 }
 
@@ -189,6 +194,11 @@ TEST(CosseratModel, RefusesBadSettings) {
     s = beamSettings(4);
     s.length = -1;
     EXPECT_THROW(CosseratRod{s}, std::invalid_argument);
+    for (double tolerance : {0.0, -1e-6, 0.1, static_cast<double>(NAN)}) {
+        s = beamSettings(4);
+        s.newtonTolerance = tolerance;
+        EXPECT_THROW(CosseratRod{s}, std::invalid_argument) << tolerance;
+    }
     EXPECT_THROW(CosseratSection::circle(0), std::invalid_argument);
     EXPECT_THROW(CosseratSection::rectangle(0.1, NAN), std::invalid_argument);
     CosseratRod rod(beamSettings(4));

@@ -11,6 +11,7 @@
 #include <array>
 #include <cstddef>
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "cga/types.h"
@@ -60,6 +61,12 @@ struct CosseratSettings {
     /// E, nu, density and Rayleigh damping: alpha on the generalized mass (1/s), beta on the
     /// section's stiffness as a strain-rate damping (s).
     Material material;
+    /// The implicit step's convergence: no node's residual momentum above this fraction of
+    /// the step's momentum scale (the largest nodal momentum at its start, or impulse dt W of
+    /// its first iterate); in (0, 1e-2]. At the default 1e-6 the accuracy sweep's errors are
+    /// those of 1e-10 to their six printed digits and the Bullet tests' figures to four or
+    /// more, for a third fewer iterations.
+    double newtonTolerance = 1e-6;
 };
 
 /// How a Cosserat rod steps in time.
@@ -148,6 +155,10 @@ public:
     void step(double dt, CosseratIntegrator integrator, CosseratCouplings& couplings);
     /// Newton iterations of the last implicit step.
     int lastNewtonIterations() const { return m_lastIterations; }
+    /// Newton matrices assembled and factorised in the last implicit step: 0 when the one kept
+    /// from earlier steps served throughout (a simplified Newton iteration, as implicit
+    /// Runge-Kutta codes reuse their Jacobian: Hairer and Wanner, Solving ODEs II, IV.8).
+    int lastNewtonMatrices() const { return m_lastMatrices; }
     /// The explicit steps' (IC, Verlet) stable step at the present state, s: 2 / omega_max
     /// (less Rayleigh damping's share, as the tetrahedral rod's), omega_max^2 the largest
     /// eigenvalue of M^-1 K by power iteration (K the stiffness blocks at the present motors,
@@ -207,6 +218,23 @@ private:
     std::vector<cga::Vec3> m_loadForces, m_loadTorques;
     double m_loadScale = 1;  // the loads' share in a static solve's load step
     int m_lastIterations = 0;
+    int m_lastMatrices = 0;
+    // The implicit step's factorised Newton matrix, kept from step to step while it serves
+    // (cosserat_solve.cpp); a copy of the rod starts without one.
+    struct NewtonMatrix;
+    struct NewtonMatrixSlot {
+        std::shared_ptr<NewtonMatrix> matrix;
+        NewtonMatrixSlot() = default;
+        NewtonMatrixSlot(const NewtonMatrixSlot&) {}
+        NewtonMatrixSlot& operator=(const NewtonMatrixSlot&) {
+            matrix.reset();
+            return *this;
+        }
+        NewtonMatrixSlot(NewtonMatrixSlot&&) noexcept = default;
+        NewtonMatrixSlot& operator=(NewtonMatrixSlot&&) noexcept = default;
+        ~NewtonMatrixSlot() = default;
+    };
+    NewtonMatrixSlot m_newton;
 };
 
 }  // namespace cgarods
