@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "convert.h"
+#include "cosserat_spheres.h"
 
 namespace cgarods {
 inline namespace CGAROD_ABI_NAMESPACE {
@@ -118,6 +119,18 @@ void CosseratBody::refit(double margin) {
     }
     m_shape.recalculateLocalAabb();
     m_shape.setMargin(btScalar(margin));
+    boxNodes();
+}
+
+void CosseratBody::boxNodes() {
+    m_nodesMin = {INFINITY, INFINITY, INFINITY};
+    m_nodesMax = {-INFINITY, -INFINITY, -INFINITY};
+    for (const cga::Motor& M : m_rod.motors()) {
+        const cga::Vec3 x = cga::location(M);
+        m_nodesMin = {std::min(m_nodesMin.x, x.x), std::min(m_nodesMin.y, x.y), std::min(m_nodesMin.z, x.z)};
+        m_nodesMax = {std::max(m_nodesMax.x, x.x), std::max(m_nodesMax.y, x.y), std::max(m_nodesMax.z, x.z)};
+    }
+    m_fastest = detail::fastestNode(m_rod);
 }
 
 void CosseratBody::reset() {

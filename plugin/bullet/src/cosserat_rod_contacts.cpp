@@ -20,19 +20,6 @@ using namespace detail;
 
 namespace {
 
-// The rod's nodes' box, grown by `grow`.
-void nodeBox(const CosseratRod& rod, double grow, cga::Vec3& lo, cga::Vec3& hi) {
-    lo = {INFINITY, INFINITY, INFINITY};
-    hi = {-INFINITY, -INFINITY, -INFINITY};
-    for (const cga::Motor& M : rod.motors()) {
-        const cga::Vec3 x = cga::location(M);
-        lo = {std::min(lo.x, x.x), std::min(lo.y, x.y), std::min(lo.z, x.z)};
-        hi = {std::max(hi.x, x.x), std::max(hi.y, x.y), std::max(hi.z, x.z)};
-    }
-    lo = lo - cga::Vec3{grow, grow, grow};
-    hi = hi + cga::Vec3{grow, grow, grow};
-}
-
 bool inBox(const cga::Vec3& x, const cga::Vec3& lo, const cga::Vec3& hi) {
     return x.x >= lo.x && x.y >= lo.y && x.z >= lo.z && x.x <= hi.x && x.y <= hi.y && x.z <= hi.z;
 }
@@ -41,29 +28,21 @@ bool inBox(const cga::Vec3& x, const cga::Vec3& lo, const cga::Vec3& hi) {
 
 void CosseratSystem::collideRods(CosseratBody& a, CosseratBody& b, double dt, std::vector<Found>& found) const {
     const double ra = a.contactRadius(), rb = b.contactRadius();
-    const double ahead = 0.25 * std::min(ra, rb) + (fastestNode(a.rod()) + fastestNode(b.rod())) * dt;
-    {
-        // The shapes' boxes first (kept by each rod's refit: a pair far apart costs two box
-        // lookups, not a pass over both rods' motors), grown by more than the nodes' test below.
-        btVector3 lo[2], hi[2];
-        a.getCollisionShape()->getAabb(a.getWorldTransform(), lo[0], hi[0]);
-        b.getCollisionShape()->getAabb(b.getWorldTransform(), lo[1], hi[1]);
-        const btScalar grow = static_cast<btScalar>(ahead + ra + rb);
-        for (int c = 0; c < 3; ++c)
-            if (lo[0][c] - grow > hi[1][c] || lo[1][c] - grow > hi[0][c]) return;
-    }
-    cga::Vec3 alo, ahi, blo, bhi;
-    nodeBox(a.rod(), ra + ahead, alo, ahi);
-    nodeBox(b.rod(), rb, blo, bhi);
+    const double ahead = 0.25 * std::min(ra, rb) + (a.m_fastest + b.m_fastest) * dt;
+    // The nodes' boxes, kept by each rod (boxNodes, at the substep's start and after its step),
+    // grown by the radii and the look-ahead.
+    const cga::Vec3 growA{ra + ahead, ra + ahead, ra + ahead}, growB{rb, rb, rb};
+    const cga::Vec3 alo = a.m_nodesMin - growA, ahi = a.m_nodesMax + growA;
+    const cga::Vec3 blo = b.m_nodesMin - growB, bhi = b.m_nodesMax + growB;
     if (alo.x > bhi.x || alo.y > bhi.y || alo.z > bhi.z || blo.x > ahi.x || blo.y > ahi.y || blo.z > ahi.z) return;
     if (!filtersPass(&a, &b)) return;
-    const std::vector<cga::Vec3> x = b.rod().positions();
+    const std::vector<cga::Vec3> x = b.rod().positions(), xa = a.rod().positions();
     const cga::Vec3 grow{ra + ahead, ra + ahead, ra + ahead};
     for (int k = 0; k < sphereCount(a); ++k) {
         int s;
         double u;
         spherePlace(a, k, s, u);
-        const cga::Vec3 c = sphereCentre(a, s, u);
+        const cga::Vec3 c = (1 - u) * xa[size_t(s)] + u * xa[size_t(s) + 1];
         if (!inBox(c, blo - grow, bhi + grow)) continue;
         // The nearest point of b's chords.
         double best = INFINITY, bestT = 0;

@@ -27,11 +27,6 @@ inline void spherePlace(const CosseratBody& body, int k, int& s, double& u) {
     u = double(k - s * per) / per;
 }
 
-inline cga::Vec3 sphereCentre(const CosseratBody& body, int s, double u) {
-    const std::vector<cga::Motor>& M = body.rod().motors();
-    return (1 - u) * cga::location(M[size_t(s)]) + u * cga::location(M[size_t(s) + 1]);
-}
-
 // The mass of one contact sphere's share of the rod, kg.
 inline double sphereMass(const CosseratBody& body) {
     const CosseratRod& rod = body.rod();

@@ -150,16 +150,10 @@ void CosseratSystem::collideObject(CosseratBody& rod, btCollisionObject* object,
     lo -= grow;
     hi += grow;
 
-    btSphereShape sphere{btScalar(r)};
-    btCollisionObject probe;
-    probe.setCollisionShape(&sphere);
-    btCollisionObjectWrapper probeWrap(nullptr, &sphere, &probe, probe.getWorldTransform(), -1, -1);
-    btCollisionObjectWrapper objectWrap(nullptr, object->getCollisionShape(), object, object->getWorldTransform(), -1, -1);
-    btCollisionAlgorithm* algorithm =
-        m_world->getDispatcher()->findAlgorithm(&probeWrap, &objectWrap, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
-    if (!algorithm) return;
-    // A plane's box is the world: its spheres out of reach are left by their distance to it, not
-    // asked of Bullet (a cable over the ground cost 9% of its scene so).
+    // A plane's box is the world: a rod out of its reach is left by its nodes' distance to it,
+    // and so is each sphere out of reach, not asked of Bullet (a cable over the ground cost 9%
+    // of its scene so, and the cables' scene 6% a sphere at a time).
+    const std::vector<cga::Vec3> x = rod.rod().positions();
     const bool plane = object->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE;
     btVector3 planeNormal(0, 0, 1);
     btScalar planeOffset = 0;
@@ -168,12 +162,23 @@ void CosseratSystem::collideObject(CosseratBody& rod, btCollisionObject* object,
         const btTransform& T = object->getWorldTransform();
         planeNormal = T.getBasis() * p->getPlaneNormal();
         planeOffset = p->getPlaneConstant() + planeNormal.dot(T.getOrigin());
+        double nearest = INFINITY;
+        for (const cga::Vec3& xi : x) nearest = std::min(nearest, double(planeNormal.dot(toBt(xi)) - planeOffset));
+        if (nearest - r > 2 * ahead) return;
     }
+    btSphereShape sphere{btScalar(r)};
+    btCollisionObject probe;
+    probe.setCollisionShape(&sphere);
+    btCollisionObjectWrapper probeWrap(nullptr, &sphere, &probe, probe.getWorldTransform(), -1, -1);
+    btCollisionObjectWrapper objectWrap(nullptr, object->getCollisionShape(), object, object->getWorldTransform(), -1, -1);
+    btCollisionAlgorithm* algorithm =
+        m_world->getDispatcher()->findAlgorithm(&probeWrap, &objectWrap, nullptr, BT_CLOSEST_POINT_ALGORITHMS);
+    if (!algorithm) return;
     for (int sphereIndex = 0; sphereIndex < sphereCount(rod); ++sphereIndex) {
         int s;
         double u;
         spherePlace(rod, sphereIndex, s, u);
-        const btVector3 c = toBt(sphereCentre(rod, s, u));
+        const btVector3 c = toBt((1 - u) * x[size_t(s)] + u * x[size_t(s) + 1]);
         if (c.x() < lo.x() || c.y() < lo.y() || c.z() < lo.z() || c.x() > hi.x() || c.y() > hi.y() || c.z() > hi.z()) continue;
         if (plane && double(planeNormal.dot(c) - planeOffset) - r > 2 * ahead) continue;
         probe.getWorldTransform().setOrigin(c);
@@ -196,6 +201,7 @@ void CosseratSystem::step(double dt, const btVector3& gravity) {
     for (CosseratBody* rod : m_rods) {
         if (!rod->m_pending.empty()) rod->wake();
         applyPending(*rod);  // other rods' pushes of the last substep
+        rod->boxNodes();     // where the rod is (an app may have moved it through rod())
     }
     for (CosseratBody* rod : m_rods)
         if (rod->m_sleeping && wakes(*rod)) rod->wake();

@@ -167,6 +167,9 @@ private:
     CosseratRod m_rod, m_made;
     btCompoundShape m_shape{false, 0};  // no AABB tree: it would be rebuilt at every refit, and a ray walks the children
     std::vector<std::unique_ptr<btConvexShape>> m_children;
+    cga::Vec3 m_nodesMin{0, 0, 0}, m_nodesMax{0, 0, 0};  // the nodes' box (boxNodes)
+    double m_fastest = 0;                                 // its fastest node's speed, m/s (boxNodes)
+    void boxNodes();
     double m_radius = 0, m_stiffness = 0, m_dampingRatio = 1, m_sleepingThreshold = 0.01, m_still = 0;
     bool m_ownGravity = false, m_sleeping = false;
     std::vector<CosseratAttachment> m_attachments;
