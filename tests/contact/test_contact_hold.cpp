@@ -329,6 +329,17 @@ TEST_P(DemoContact, TruePenetrationWithinItsBound) {
     expectHolds(GetParam().c_str(), run(*s, 1.0), bound);
 }
 
+// cosserat_twist past its loop: the rod turned and brought in for 8 s keeps stepping (its
+// Newton iteration started from twists extrapolated over the last two steps found another root
+// of a step at 5.7 s, twice the elastic energy, and failed there).
+TEST(DemoContact, CosseratTwistKeepsSteppingForEightSeconds) {
+    auto s = Scene::load((std::filesystem::path(CGAROD_DEMO_DIR) / "cosserat_twist.json").string());
+    const Figures f = run(*s, 8.0);
+    report("cosserat_twist, 8 s", f);
+    EXPECT_EQ(f.error, "");
+    EXPECT_LT(f.deepest, 0.002);
+}
+
 INSTANTIATE_TEST_SUITE_P(EveryDemo, DemoContact,
                          ::testing::Values("ball_hits_rod", "cables", "cantilevers", "cosserat_cables", "cosserat_hose", "cosserat_twist",
                                            "fcl_mesh", "hanging_box", "many_rods", "mixed_rods", "rod_field", "rod_on_boxes", "tilted_plane",

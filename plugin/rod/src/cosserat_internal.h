@@ -132,13 +132,13 @@ struct CosseratChainFactor {
 
 /// The implicit step's Newton matrix kept from step to step: its factor, and what it was made
 /// for (the step dt, the couplings' nodes and kinds: a step with others makes a new one; holds,
-/// gravity and loads set between steps forget it); and the last two steps' changes of each
-/// node's twist (the next step's first iterate).
+/// gravity and loads set between steps forget it); and the last step's change of each node's
+/// twist (the next step's first iterate).
 struct CosseratRod::NewtonMatrix {
     CosseratChainFactor factor;
     std::vector<int> key;
     double dt = 0;
-    std::vector<detail::Vec6> lastChange, changeBefore;
+    std::vector<detail::Vec6> lastChange;
 };
 
 }  // namespace cgarods

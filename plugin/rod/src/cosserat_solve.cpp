@@ -5,7 +5,6 @@
 // the motor exponential (eq. 11) and the strains come from the motor log (cosserat_segment.cpp).
 #include <cmath>
 #include <memory>
-#include <utility>
 #include <stdexcept>
 
 #include "cosserat_internal.h"
@@ -245,25 +244,23 @@ struct KeptMatrix {
     }
 };
 
-// The first iterate: V moved on by the change the last two steps' changes of it extrapolate to
-// (by the last one alone after one step), which starts Newton nearer a smooth motion's solution
-// than V: over cosserat_cables' first 6 s, 2.38 iterations a step from V, 2.17 from the last
-// change, 1.70 from the extrapolated one. The changes leave out what came between the steps
-// (another rod's impulses), as V has it. Not with contacts: their force's kink at zero is a
-// motion's turn, and a rod landing end first from the predicted twists crawled past the 30
-// iterations' budget (from V: within 22).
+// The first iterate: V moved on by the last step's change of it (a constant acceleration),
+// which starts Newton nearer a smooth motion's solution than V: over cosserat_cables' first 6 s,
+// 2.38 iterations a step from V, 2.17 from V plus the last change. Not further: extrapolating
+// the last two changes (1.70 iterations) led cosserat_twist's buckling rod to another root of
+// the step at 5.7 s, twice the elastic energy, and Newton failed there (from V, from V plus the
+// last change, at every tolerance from 1e-5 to 1e-10, the same end state to six digits). The
+// change leaves out what came between the steps (another rod's impulses), as V has it. Not with
+// contacts: their force's kink at zero is a motion's turn, and a rod landing end first from the
+// predicted twists crawled past the 30 iterations' budget (from V: within 22).
 void firstIterate(const CosseratRod& rod, const In::NewtonMatrix* kept, double dt, const CosseratCouplings* couplings,
                   const std::vector<Vec6>& V0, std::vector<Vec6>& V) {
     const size_t n = V0.size();
     const bool contacts = couplings && !couplings->contacts.empty();
     const bool last = !contacts && kept && kept->dt == dt && kept->lastChange.size() == n;
-    const bool before = last && kept->changeBefore.size() == n;
     for (size_t i = 0; i < n; ++i) {
         V[i] = V0[i];
-        if (before)
-            V[i] += 2 * kept->lastChange[i] - kept->changeBefore[i];
-        else if (last)
-            V[i] += kept->lastChange[i];
+        if (last) V[i] += kept->lastChange[i];
         In::holdTwist(rod, static_cast<int>(i), V[i]);  // a held component is the hold's
     }
 }
@@ -331,7 +328,6 @@ void In::implicitStep(CosseratRod& rod, double dt, const CosseratCouplings* coup
         previous = now;
     }
     rod.m_lastMatrices = matrix.made;
-    std::swap(matrix.kept->changeBefore, matrix.kept->lastChange);
     matrix.kept->lastChange.resize(n);
     for (size_t i = 0; i < n; ++i) {
         matrix.kept->lastChange[i] = V[i] - V0[i];
