@@ -340,6 +340,22 @@ TEST(DemoContact, CosseratTwistKeepsSteppingForEightSeconds) {
     EXPECT_LT(f.deepest, 0.002);
 }
 
+// cosserat_hose without friction (rod and bodies) for its 6 s: Newton's iteration across the
+// contacts' on/off kinks with nothing to smooth them keeps converging (it once cycled for its
+// 30 iterations and stopped the hose at 1.6 s).
+TEST(DemoContact, AFrictionlessHoseKeepsStepping) {
+    const std::filesystem::path file = std::filesystem::path(CGAROD_DEMO_DIR) / "cosserat_hose.json";
+    std::ifstream in(file);
+    nlohmann::json j = nlohmann::json::parse(in);
+    for (auto& rod : j["rods"]) rod["friction"] = 0;
+    for (auto& body : j["bodies"]) body["friction"] = 0;
+    auto s = Scene::parse(j.dump(), file.parent_path().string(), "hose.json");
+    const Figures f = run(*s, 6.0);
+    report("frictionless cosserat_hose, 6 s", f);
+    EXPECT_EQ(f.error, "");
+    EXPECT_LT(f.deepest, 0.002);
+}
+
 INSTANTIATE_TEST_SUITE_P(EveryDemo, DemoContact,
                          ::testing::Values("ball_hits_rod", "cables", "cantilevers", "cosserat_cables", "cosserat_hose", "cosserat_twist",
                                            "fcl_mesh", "hanging_box", "many_rods", "mixed_rods", "rod_field", "rod_on_boxes", "tilted_plane",
