@@ -6,6 +6,7 @@ cgarods_add_library(bullet
     src/contact_rules.cpp
     src/cosserat_body.cpp
     src/cosserat_world.cpp
+    src/cosserat_parallel.cpp
     src/cosserat_penetration.cpp
     src/cosserat_rod_contacts.cpp
     src/penetration.cpp

@@ -5,6 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <fstream>
+#include <iterator>
+#include <stdexcept>
 #include <string>
 
 #include "scene_hash.h"
@@ -50,6 +53,62 @@ TEST(Parallel, RodFieldIsBitIdenticalForOneTwoAndFourThreads) {
         EXPECT_EQ(many.threads, threads);
         EXPECT_EQ(many.hash, one.hash) << threads << " threads";
     }
+}
+
+// Cosserat rods on threads (CosseratSystem::setThreads): the 32 cables of cosserat_cables, each
+// alone, and a scene where a rod lands across a clamped one (those two step one after another)
+// beside a cable holding a box: every node's motor and every body's transform after the frames
+// hashed, the same for 1, 2 and 4 threads.
+namespace {
+
+std::uint64_t cosseratHash(cgarods::scene::Scene& scene) {
+    cgarods::scene::StateHash hash;
+    hash.h = cgarods::scene::hashState(scene);
+    for (const auto& rod : scene.cosserats())
+        for (const cga::Motor& M : rod->rod().motors())
+            for (double c : {M.s, M.e12, M.e13, M.e23, M.e1inf, M.e2inf, M.e3inf, M.e123inf}) hash.add(c);
+    return hash.h;
+}
+
+std::uint64_t runCosserat(const std::string& text, int threads, int frames, std::string& error) {
+    auto scene = Scene::parse(text, ".", "cosserat.json");
+    scene->world().cosseratSystem().setThreads(threads);
+    EXPECT_EQ(scene->world().cosseratSystem().threads(), threads);
+    for (int f = 0; f < frames; ++f) scene->advance();
+    error = scene->rodError();
+    return cosseratHash(*scene);
+}
+
+}  // namespace
+
+TEST(Parallel, CosseratRodsAreBitIdenticalForOneTwoAndFourThreads) {
+    std::string cables;
+    {
+        std::ifstream in(std::string(CGAROD_DEMO_DIR) + "/cosserat_cables.json");
+        cables.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    const std::string crossing = R"({"world": {"fixed_step": 0.016666666666666666},
+      "bodies": [{"name": "box", "shape": {"type": "box", "half_extents": [0.04, 0.04, 0.04]}, "mass": 0.2,
+                  "position": [1.0, 0, 0.46], "velocity": [0.3, 0.1, 0]}],
+      "rods": [
+        {"name": "bar", "model": "cosserat", "from": [-0.5, 0, 0.5], "to": [0.5, 0, 0.5], "segments": 20,
+         "section": {"type": "circle", "diameter": 0.02}, "material": {"E": 1e9, "density": 1000}, "clamps": [0, -1]},
+        {"name": "dropped", "model": "cosserat", "from": [0.02, -0.4, 0.54], "to": [0.02, 0.4, 0.54], "segments": 16,
+         "section": {"type": "circle", "diameter": 0.02}, "material": {"E": 1e7, "density": 1000}},
+        {"name": "cable", "model": "cosserat", "from": [1.0, 0, 1.5], "to": [1.0, 0, 0.5], "segments": 20,
+         "section": {"type": "circle", "diameter": 0.012}, "material": {"E": 5e6, "density": 1100, "alpha": 1},
+         "clamps": [0], "attachments": [{"node": -1, "body": "box"}]}]})";
+    for (const std::string& text : {cables, crossing}) {
+        std::string error;
+        const std::uint64_t one = runCosserat(text, 1, 40, error);
+        ASSERT_TRUE(error.empty()) << error;
+        for (int threads : {2, 4}) {
+            EXPECT_EQ(runCosserat(text, threads, 40, error), one) << threads << " threads";
+            EXPECT_TRUE(error.empty()) << error;
+        }
+    }
+    auto scene = Scene::parse(crossing, ".", "cosserat.json");
+    EXPECT_THROW(scene->world().cosseratSystem().setThreads(-1), std::invalid_argument);
 }
 
 TEST(Parallel, RefusesANegativeThreadCount) {

@@ -244,6 +244,7 @@ private:
 int run(const std::string& file, const RunOptions& o) {
     const auto scene = Scene::load(scenePath(file));
     scene->world().rodSystem().setThreads(o.threads);
+    scene->world().cosseratSystem().setThreads(o.threads);
     const double seconds = o.seconds >= 0 ? o.seconds : 5.0;
     const int frames = static_cast<int>(std::lround(seconds / scene->step()));
     // The files first: one that cannot be written stops the command before anything is made.

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "cga/elements.h"
 #include "cgarods/bullet/cosserat_body.h"
 
 namespace cgarods {

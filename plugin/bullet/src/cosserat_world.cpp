@@ -217,18 +217,24 @@ void CosseratSystem::step(double dt, const btVector3& gravity) {
             if (a.body) ++shares[a.body];
     }
     contactReplies(found, dt);
-    m_impulses.clear();
-    for (size_t i = 0; i < m_rods.size(); ++i)
-        if (m_rods[i]->m_error.empty() && !m_rods[i]->m_sleeping) {
-            stepRod(*m_rods[i], dt, gravity, found[i], shares);
-            settle(*m_rods[i], dt);
-        }
-    // The bodies' replies after every rod's step (all stepped against the same body velocities).
-    for (const BodyImpulse& b : m_impulses) {
-        b.body->applyImpulse(b.linear, b.at);
-        b.body->applyTorqueImpulse(b.angular);
-        b.body->activate();
+    std::vector<RodOutcome> outcomes(m_rods.size());
+    stepRods(dt, gravity, found, shares, outcomes);  // cosserat_parallel.cpp
+    // In the rods' order whatever thread stepped them: the errors, the rods' pushes on the rods
+    // they touched (applied at those rods' next step), the AABBs (rayTest between substeps sees
+    // each rod where it is), and the bodies' replies after every rod's step (all stepped against
+    // the same body velocities).
+    for (size_t i = 0; i < m_rods.size(); ++i) {
+        RodOutcome& out = outcomes[i];
+        if (!out.error.empty()) m_errors.push_back(out.error);
+        for (const auto& [f, J] : out.pushes) pushOtherRod(*f, J);
+        if (m_rods[i]->m_error.empty() && !m_rods[i]->m_sleeping) m_world->updateSingleAabb(m_rods[i]);
     }
+    for (const RodOutcome& out : outcomes)
+        for (const BodyImpulse& b : out.impulses) {
+            b.body->applyImpulse(b.linear, b.at);
+            b.body->applyTorqueImpulse(b.angular);
+            b.body->activate();
+        }
 }
 
 // Whether something that moves has come to a sleeping rod: an awake dynamic body, a moving
@@ -401,7 +407,7 @@ CosseratHold CosseratSystem::holdOf(const CosseratBody& rod, const CosseratAttac
 }
 
 void CosseratSystem::stepRod(CosseratBody& rod, double dt, const btVector3& gravity, const std::vector<Found>& found,
-                             const std::unordered_map<const btCollisionObject*, int>& shares) {
+                             const std::unordered_map<const btCollisionObject*, int>& shares, RodOutcome& out) const {
     auto shareOf = [&](const btCollisionObject* o) {
         auto it = shares.find(o);
         return it == shares.end() ? 1 : it->second;
@@ -421,7 +427,7 @@ void CosseratSystem::stepRod(CosseratBody& rod, double dt, const btVector3& grav
         rod.m_rod.step(dt, CosseratIntegrator::Implicit, couplings);
     } catch (const std::exception& e) {
         rod.m_error = std::string("Cosserat rod stopped at t = ") + std::to_string(rod.m_rod.time()) + " s: " + e.what();
-        m_errors.push_back(rod.m_error);
+        out.error = rod.m_error;
         return;
     }
     // The bodies' replies: the opposite impulses where they acted.
@@ -432,9 +438,9 @@ void CosseratSystem::stepRod(CosseratBody& rod, double dt, const btVector3& grav
         const CosseratContact& c = couplings.contacts[k];
         const btVector3 J = toBt(c.impulse);
         if (f.rod) {
-            pushOtherRod(f, J);
+            out.pushes.emplace_back(&f, J);
         } else if (btRigidBody* body = dynamicBody(f.object)) {
-            m_impulses.push_back({body, -J, f.point - body->getCenterOfMassPosition(), btVector3(0, 0, 0)});
+            out.impulses.push_back({body, -J, f.point - body->getCenterOfMassPosition(), btVector3(0, 0, 0)});
         }
         if (!(c.force > 0)) continue;
         rod.m_carried.push_back({f.object, f.sphere, c.held});
@@ -444,10 +450,9 @@ void CosseratSystem::stepRod(CosseratBody& rod, double dt, const btVector3& grav
     for (size_t k = 0; k < held.size(); ++k) {
         btRigidBody* body = held[k]->body;
         if (!dynamicBody(body)) continue;
-        m_impulses.push_back({body, -toBt(couplings.holds[k].impulse), levers[k], -toBt(couplings.holds[k].angularImpulse)});
+        out.impulses.push_back({body, -toBt(couplings.holds[k].impulse), levers[k], -toBt(couplings.holds[k].angularImpulse)});
     }
     rod.refit();
-    m_world->updateSingleAabb(&rod);  // rayTest between substeps sees the rod where it is
 }
 
 }  // namespace CGAROD_ABI_NAMESPACE

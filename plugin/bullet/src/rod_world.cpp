@@ -75,12 +75,7 @@ void RodSystem::removeObstacles(RodObstacles* obstacles) {
     m_obstacles.erase(std::remove(m_obstacles.begin(), m_obstacles.end(), obstacles), m_obstacles.end());
 }
 
-void RodSystem::setThreads(int threads) {
-    if (threads < 0) throw std::invalid_argument("RodSystem::setThreads: threads must be >= 0 (0: one per hardware thread)");
-    if (threads == 0) threads = tbb::info::default_concurrency();
-    if (threads == this->threads()) return;
-    m_pool = threads > 1 ? std::make_unique<Pool>(threads) : nullptr;
-}
+void RodSystem::setThreads(int threads) { detail::setPoolThreads(m_pool, threads, "RodSystem::setThreads"); }
 
 int RodSystem::threads() const { return m_pool ? m_pool->arena.max_concurrency() : 1; }
 

@@ -192,7 +192,10 @@ private:
 /// The Cosserat rods of one Bullet world (used by RodDynamicsWorld and RodAction).
 class CosseratSystem {
 public:
-    explicit CosseratSystem(btCollisionWorld* world) : m_world(world) {}
+    explicit CosseratSystem(btCollisionWorld* world);
+    ~CosseratSystem();
+    CosseratSystem(const CosseratSystem&) = delete;
+    CosseratSystem& operator=(const CosseratSystem&) = delete;
     void addRod(CosseratBody* rod);
     void removeRod(CosseratBody* rod);
     /// Forgets an object leaving the world (attachments to it, carried contact forces).
@@ -203,6 +206,13 @@ public:
     void step(double dt, const btVector3& gravity);
     /// Messages of rods that stopped during the last step (also in CosseratBody::error()).
     const std::vector<std::string>& errors() const { return m_errors; }
+    /// Steps the rods that touch no other Cosserat rod in a substep on this many threads (1, the
+    /// default: the calling thread; 0: one per hardware thread), then the others one after
+    /// another in their order; the bodies' impulses, the rods' pushes on each other and their
+    /// AABBs after, in the rods' order: the same bits for any number of threads. Throws
+    /// std::invalid_argument below 0.
+    void setThreads(int threads);
+    int threads() const;
 
 private:
     struct Found;
@@ -218,18 +228,27 @@ private:
     static double carriedForce(const CosseratBody& rod, const Found& f);
     CosseratContact contactOf(const CosseratBody& rod, const Found& f, double dt) const;
     CosseratHold holdOf(const CosseratBody& rod, const CosseratAttachment& a, double dt, int share, btVector3& lever) const;
-    void stepRod(CosseratBody& rod, double dt, const btVector3& gravity, const std::vector<Found>& found,
-                 const std::unordered_map<const btCollisionObject*, int>& shares);
-
-    btCollisionWorld* m_world;
-    std::vector<CosseratBody*> m_rods;
-    std::vector<std::string> m_errors;
-    // The substep's impulses on rigid bodies, given after every rod has stepped.
+    // What one rod's step gives the others and the bodies, kept until every rod has stepped.
     struct BodyImpulse {
         btRigidBody* body;
         btVector3 linear, at, angular;
     };
-    std::vector<BodyImpulse> m_impulses;
+    struct RodOutcome {
+        std::vector<BodyImpulse> impulses;
+        std::vector<std::pair<const Found*, btVector3>> pushes;  // on other Cosserat rods
+        std::string error;
+    };
+    // Touches nothing but the rod and `out` (CosseratSystem::step may call it on many threads).
+    void stepRod(CosseratBody& rod, double dt, const btVector3& gravity, const std::vector<Found>& found,
+                 const std::unordered_map<const btCollisionObject*, int>& shares, RodOutcome& out) const;
+    void stepRods(double dt, const btVector3& gravity, const std::vector<std::vector<Found>>& found,
+                  const std::unordered_map<const btCollisionObject*, int>& shares, std::vector<RodOutcome>& outcomes);
+
+    btCollisionWorld* m_world;
+    std::vector<CosseratBody*> m_rods;
+    std::vector<std::string> m_errors;
+    struct Pool;
+    std::unique_ptr<Pool> m_pool;
 };
 
 }  // namespace CGAROD_ABI_NAMESPACE
