@@ -116,15 +116,10 @@ void CosseratSystem::objectRemoved(const btCollisionObject* object) {
 // rods (Cosserat ones: cosserat_rod_contacts.cpp; tetrahedral ones not yet), bodies it is
 // attached to, objects without contact response, and pairs that Bullet's filtering keeps apart.
 void CosseratSystem::collide(CosseratBody& rod, double dt, std::vector<Found>& found) {
-    const double reach = 2 * rod.contactRadius() + fastestNode(rod.rod()) * dt;
-    btVector3 lo(BT_LARGE_FLOAT, BT_LARGE_FLOAT, BT_LARGE_FLOAT), hi = -lo;
-    for (const cga::Motor& M : rod.rod().motors()) {
-        lo.setMin(toBt(cga::location(M)));
-        hi.setMax(toBt(cga::location(M)));
-    }
+    const double reach = 2 * rod.contactRadius() + rod.m_fastest * dt;  // boxNodes, at the substep's start
     const btVector3 grow{btScalar(reach), btScalar(reach), btScalar(reach)};
     NearObjects near;
-    m_world->getBroadphase()->aabbTest(lo - grow, hi + grow, near);
+    m_world->getBroadphase()->aabbTest(toBt(rod.m_nodesMin) - grow, toBt(rod.m_nodesMax) + grow, near);
     for (btCollisionObject* object : near.objects) {
         if (object == &rod || CosseratBody::upcast(object) || RodBody::upcast(object)) continue;
         if (object->hasContactResponse() == false || !filtersPass(&rod, object)) continue;
@@ -145,7 +140,7 @@ void CosseratSystem::collideObject(CosseratBody& rod, btCollisionObject* object,
     object->getCollisionShape()->getAabb(object->getWorldTransform(), lo, hi);
     const double objectSpeed =
         body ? double(body->getLinearVelocity().length() + body->getAngularVelocity().length() * (hi - lo).length() * 0.5) : 0.0;
-    const double ahead = 0.25 * r + (fastestNode(rod.rod()) + objectSpeed) * dt;
+    const double ahead = 0.25 * r + (rod.m_fastest + objectSpeed) * dt;
     const btVector3 grow(btScalar(r + ahead), btScalar(r + ahead), btScalar(r + ahead));
     lo -= grow;
     hi += grow;
